@@ -1,0 +1,33 @@
+"""Critical-point geometry (paper Fig. 4): the point of a vulnerable link nearest an obstacle."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+#: A segment shorter than this is treated as a point (its direction is undefined).
+MIN_SEGMENT_LENGTH = 1e-12
+
+
+def critical_point(
+    start: ArrayLike, end: ArrayLike, obstacle: ArrayLike, extended_line: bool = False
+) -> tuple[NDArray[np.float64], float, float]:
+    """Nearest point ``C`` to ``obstacle`` on the segment ``start -> end``.
+
+    Returns ``(C, s, d)`` with ``C = start + s (end - start)`` and ``d = |C - obstacle|``.
+    ``s`` is clamped to [0, 1] unless ``extended_line`` is true (the paper allows the link's
+    extended line). A zero-length segment gives ``s = 0`` (``C = start``).
+    """
+    p0 = np.asarray(start, dtype=float)
+    p1 = np.asarray(end, dtype=float)
+    o = np.asarray(obstacle, dtype=float)
+    seg = p1 - p0
+    ll = float(seg @ seg)
+    if ll < MIN_SEGMENT_LENGTH**2:
+        s = 0.0
+    else:
+        s = float((o - p0) @ seg) / ll
+        if not extended_line:
+            s = min(1.0, max(0.0, s))
+    c = p0 + s * seg
+    return c, s, float(np.linalg.norm(c - o))
