@@ -1,0 +1,87 @@
+"""The adapter contract: a QP in (``qpsolvers.Problem``), a result out, nothing about robots.
+
+Every adapter is created once per run (``make_adapter(name, accuracy=...)``), told the problem
+sizes once (:meth:`SolverAdapter.setup`), then called once per control tick
+(:meth:`SolverAdapter.solve`). Problems arrive dense: ``P (n, n)``, ``q (n,)``, ``A (n_eq, n)``,
+``b (n_eq,)``, ``G (k, n)`` and ``h (k,)`` with ``0 <= k <= max_ineq`` (``G`` and ``h`` are
+``None`` when ``k = 0``), ``lb``/``ub`` ``(n,)`` (entries may be infinite). ``A``/``b`` may be
+``None`` (the relaxed problem of the infeasibility policy has no equality). Adapters that keep a
+solver object alive pad ``G`` to ``max_ineq`` rows with inert rows.
+
+Duals follow qpsolvers' convention: ``y`` for equalities, ``z >= 0`` for ``G x <= h``,
+``z_box`` negative at an active lower bound and positive at an active upper bound.
+
+An adapter never raises out of :meth:`solve` for a solver failure: it returns a result with
+``found = False`` and the reason in ``status``.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import ClassVar
+
+from qpsolvers import Problem, Solution
+
+ACCURACY_PROFILES: dict[str, float | None] = {
+    "default": None,  # each solver's own defaults
+    "low": 1e-3,
+    "mid": 1e-6,
+    "high": 1e-9,
+}
+
+
+@dataclass(frozen=True)
+class SolveResult:
+    """One tick's outcome.
+
+    Attributes:
+        solution: qpsolvers ``Solution`` (x, y, z, z_box, found, obj).
+        status: the solver's own status text, or ``"error: <reason>"``.
+        iterations: solver iterations (-1 when the backend does not report them).
+        solve_ns: wall time of the solver call itself, ``time.perf_counter_ns`` [ns].
+    """
+
+    solution: Solution
+    status: str
+    iterations: int
+    solve_ns: int
+
+    @property
+    def found(self) -> bool:
+        return bool(self.solution.found) and self.solution.x is not None
+
+
+class SolverAdapter(ABC):
+    """Base of every adapter. Subclasses set the class attributes and implement ``solve``."""
+
+    #: registry name, e.g. ``"osqp"`` or ``"qpsolvers:osqp"``
+    name: ClassVar[str]
+    #: the Python package that provides the backend (for versions in manifests)
+    backend: ClassVar[str]
+    #: whether the adapter reuses the previous tick's solution when ``warm_start`` is true
+    supports_warm_start: ClassVar[bool]
+    #: whether the adapter keeps a solver object across ticks
+    persistent: ClassVar[bool]
+
+    def __init__(self, accuracy: str = "default", **options: object) -> None:
+        if accuracy not in ACCURACY_PROFILES:
+            raise ValueError(
+                f"accuracy must be one of {sorted(ACCURACY_PROFILES)}, got {accuracy!r}"
+            )
+        self.accuracy = accuracy
+        self.options = dict(options)
+        self.n = self.n_eq = self.max_ineq = 0
+        self.dt = 0.0
+
+    def setup(self, n: int, n_eq: int, max_ineq: int, dt: float = 0.0) -> None:
+        """Called once per run with the problem sizes and the control period ``dt`` [s]."""
+        self.n, self.n_eq, self.max_ineq, self.dt = n, n_eq, max_ineq, dt
+        self.reset()
+
+    def reset(self) -> None:  # noqa: B027 - optional hook
+        """Forget warm-start state (a new run, or a solve that failed)."""
+
+    @abstractmethod
+    def solve(self, problem: Problem, warm_start: bool = True) -> SolveResult:
+        """Solve one QP; never raise for a solver failure."""
