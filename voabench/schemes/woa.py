@@ -1,0 +1,25 @@
+"""WOA: without obstacle avoidance (paper §IV, scheme 1). No inequality rows."""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from voabench.schemes.base import Scheme
+
+
+@njit(cache=True)
+def pair_rows(jc: np.ndarray, diff: np.ndarray, d: float, G: np.ndarray, r0: int) -> int:
+    return 0
+
+
+@njit(cache=True)
+def pair_rhs(rates, S, d, d1, d2, xi, h, r0, k) -> None:  # noqa: ANN001 - compiled
+    return None
+
+
+class WOA(Scheme):
+    name = "woa"
+    code = 0
+    rows_per_pair = 0
+    summary = "no obstacle avoidance (equality and bounds only)"

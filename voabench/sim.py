@@ -1,0 +1,437 @@
+"""The control loop: state -> QP -> solve -> infeasibility policy -> Euler step -> record.
+
+Two modes (DESIGN §7):
+
+- :func:`run_closed_loop`: one scheme and one solver drive their own robot.
+- :func:`run_replay`: a reference solver drives the robot; every other solver solves the very
+  same QP at every tick, and its agreement with the reference is recorded.
+
+The loop keeps Python work per tick to a handful of calls: the builder fills its arrays in one
+compiled call, the solver is called on views of them, and one more compiled call checks the
+solution against the QP, integrates the state and writes the tick's record row.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+import pandas as pd
+from numba import njit
+from numpy.typing import ArrayLike, NDArray
+from qpsolvers import Problem, Solution
+
+from voabench._validate import finite_vector, positive
+from voabench.schemes.builder import RELAX_WEIGHT, ProblemBuilder, copy_problem, relaxed_problem
+from voabench.solvers.base import SolveResult, SolverAdapter
+from voabench.tasks import Path
+
+InfeasiblePolicy = Literal["relax", "hold", "fail"]
+
+#: Per-tick status codes and their names in the tick table.
+SOLVED, RELAXED, HOLD, FAILED = 0, 1, 2, 3
+STATUS_NAMES = ("solved", "relaxed", "hold", "failed")
+
+
+@dataclass(frozen=True)
+class ControlSettings:
+    """Control-loop parameters.
+
+    Attributes:
+        dt: control period [s] (1 ms: the paper's figures are smooth at that resolution).
+        duration: length of the run [s] (10 s: one revolution of the paper's circle).
+        infeasible: what to do when the solver finds no solution — ``relax`` (solve the
+            problem with the task as a penalty, see :func:`relaxed_problem`; hold if that
+            fails too), ``hold`` (zero velocity) or ``fail`` (stop the run).
+        relax_weight: penalty weight w of the relaxed problem.
+        warm_start: let persistent solvers reuse the previous tick's solution.
+    """
+
+    dt: float = 1e-3
+    duration: float = 10.0
+    infeasible: InfeasiblePolicy = "relax"
+    relax_weight: float = RELAX_WEIGHT
+    warm_start: bool = True
+
+    def __post_init__(self) -> None:
+        positive("control.dt", self.dt)
+        positive("control.duration", self.duration)
+        positive("control.relax_weight", self.relax_weight)
+        if self.infeasible not in ("relax", "hold", "fail"):
+            raise ValueError(f"infeasible must be relax, hold or fail, got {self.infeasible!r}")
+
+    @property
+    def n_ticks(self) -> int:
+        return int(round(self.duration / self.dt))
+
+
+@dataclass(frozen=True)
+class InitialState:
+    """Arm D-H angles, platform pose ``(x_o, y_o, heading)`` and wheel angles at t = 0."""
+
+    theta: NDArray[np.float64]
+    pose: NDArray[np.float64]
+    wheels: NDArray[np.float64] = field(default_factory=lambda: np.zeros(2))
+
+
+@dataclass
+class RunResult:
+    """One run's outcome: run status, per-tick table, per-pair distances, optional QPs."""
+
+    status: str
+    reason: str
+    ticks: pd.DataFrame
+    pair_distances: NDArray[np.float64]
+    pair_labels: list[str]
+    qps: list[Problem] | None = None
+    wall_s: float = 0.0
+
+    @property
+    def n_ticks(self) -> int:
+        return len(self.ticks)
+
+
+class _CallableAdapter(SolverAdapter):
+    """Wraps any ``Problem -> Solution`` callable as an adapter (timing it from outside)."""
+
+    name = "callable"
+    backend = "callable"
+    supports_warm_start = False
+    persistent = False
+
+    def __init__(self, fn: Callable[[Problem], Solution]) -> None:
+        super().__init__()
+        self.fn = fn
+
+    def solve(self, problem: Problem, warm_start: bool = True) -> SolveResult:
+        t0 = time.perf_counter_ns()
+        try:
+            sol = self.fn(problem)
+            status = "solved" if sol.found else "not found"
+        except Exception as exc:  # a failing backend is a failed tick, not a crash
+            sol, status = Solution(problem, found=False), f"error: {exc}"
+        t1 = time.perf_counter_ns()
+        if sol.found and (sol.x is None or not np.all(np.isfinite(sol.x))):
+            sol, status = Solution(problem, found=False), "error: non-finite solution"
+        return SolveResult(sol, status, -1, t1 - t0)
+
+
+def as_adapter(solver: SolverAdapter | Callable[[Problem], Solution]) -> SolverAdapter:
+    return solver if isinstance(solver, SolverAdapter) else _CallableAdapter(solver)
+
+
+def _fresh_like(adapter: SolverAdapter) -> SolverAdapter:
+    if isinstance(adapter, _CallableAdapter):
+        return _CallableAdapter(adapter.fn)
+    return type(adapter)(accuracy=adapter.accuracy, **adapter.options)
+
+
+# record columns (float table)
+_STATE_COLS = ["t", *[f"theta_{i}" for i in range(1, 7)], "x_o", "y_o", "heading"]
+
+
+def _float_columns(n_arm: int, n: int) -> list[str]:
+    return [
+        "t", *[f"theta_{i}" for i in range(1, n_arm + 1)], "x_o", "y_o", "heading",
+        "r_x", "r_y", "r_z", "rd_x", "rd_y", "rd_z", "pos_err_m", "min_distance_m",
+        *[f"theta_dot_{i}" for i in range(1, n + 1)],
+        "eq_residual", "ineq_violation", "bound_violation", "objective",
+    ]
+
+
+@njit(cache=True)
+def finish_tick(
+    k: int,
+    t: float,
+    x: np.ndarray,
+    theta: np.ndarray,
+    wheels: np.ndarray,
+    pose: np.ndarray,
+    pts: np.ndarray,
+    task: np.ndarray,
+    eq: np.ndarray,
+    G: np.ndarray,
+    n_rows: int,
+    bounds: np.ndarray,
+    pair_f: np.ndarray,
+    geom: np.ndarray,
+    dt: float,
+    rec: np.ndarray,
+    rec_pairs: np.ndarray,
+) -> bool:
+    """Record tick ``k`` (state before the step, QP residuals of ``x``), then Euler-step.
+
+    Returns False if the new state is not finite.
+    """
+    n_arm = theta.shape[0]
+    n = x.shape[0]
+    ee = pts.shape[0] - 1
+    row = rec[k]
+    c = 0
+    row[c] = t
+    c += 1
+    for i in range(n_arm):
+        row[c + i] = theta[i]
+    c += n_arm
+    row[c], row[c + 1], row[c + 2] = pose[0], pose[1], pose[2]
+    c += 3
+    err = 0.0
+    for i in range(3):
+        row[c + i] = pts[ee, i]
+        row[c + 3 + i] = task[i]
+        err += (pts[ee, i] - task[i]) ** 2
+    c += 6
+    row[c] = np.sqrt(err)
+    dmin = np.inf
+    for p in range(pair_f.shape[0]):
+        rec_pairs[k, p] = pair_f[p, 0]
+        dmin = min(dmin, pair_f[p, 0])
+    row[c + 1] = dmin
+    c += 2
+    for i in range(n):
+        row[c + i] = x[i]
+    c += n
+    eq_res = 0.0
+    for r in range(eq.shape[0]):
+        acc = -eq[r, n]
+        for j in range(n):
+            acc += eq[r, j] * x[j]
+        eq_res = max(eq_res, abs(acc))
+    ineq = 0.0
+    for r in range(n_rows):
+        acc = -G[r, n]
+        for j in range(n):
+            acc += G[r, j] * x[j]
+        ineq = max(ineq, acc)
+    bnd = 0.0
+    obj = 0.0
+    for j in range(n):
+        bnd = max(bnd, bounds[0, j] - x[j], x[j] - bounds[1, j])
+        obj += 0.5 * x[j] * x[j]
+    row[c], row[c + 1], row[c + 2], row[c + 3] = eq_res, ineq, bnd, obj
+    # explicit Euler step of arm angles, wheel angles and pose (eq. 3)
+    for i in range(n_arm):
+        theta[i] += dt * x[i]
+    wl, wr = x[n_arm], x[n_arm + 1]
+    wheels[0] += dt * wl
+    wheels[1] += dt * wr
+    v = 0.5 * geom[6] * (wl + wr)
+    heading = pose[2]
+    pose[0] += dt * v * np.cos(heading)
+    pose[1] += dt * v * np.sin(heading)
+    pose[2] += dt * geom[6] / (2.0 * geom[7]) * (wr - wl)
+    ok = True
+    for i in range(n_arm):
+        ok = ok and np.isfinite(theta[i])
+    for i in range(3):
+        ok = ok and np.isfinite(pose[i])
+    return ok
+
+
+def _pair_labels(builder: ProblemBuilder) -> list[str]:
+    return [f"o{k}_l{link}" for k in range(len(builder.obstacles)) for link in builder.links]
+
+
+def run_closed_loop(
+    builder: ProblemBuilder,
+    path: Path,
+    solver: SolverAdapter | Callable[[Problem], Solution],
+    initial: InitialState,
+    control: ControlSettings | None = None,
+    record_qps: bool = False,
+    progress: Callable[[int], None] | None = None,
+) -> RunResult:
+    """Drive the robot with ``builder``'s scheme and ``solver`` along ``path``.
+
+    ``progress`` is called with the number of ticks done, every 500 ticks.
+    """
+    control = control or ControlSettings()
+    adapter = as_adapter(solver)
+    robot = builder.robot
+    n, n_arm = builder.n, robot.n_arm
+    theta = finite_vector("initial.theta", initial.theta, n_arm).copy()
+    pose = finite_vector("initial.pose", initial.pose, 3).copy()
+    wheels = finite_vector("initial.wheels", initial.wheels, 2).copy()
+    n_ticks = control.n_ticks
+    dt = control.dt
+    times = np.arange(n_ticks) * dt
+    rd_all = np.ascontiguousarray(path.position(times))
+    rdd_all = np.ascontiguousarray(path.velocity(times))
+
+    builder.reset()
+    adapter.setup(n, builder.n_eq, builder.max_rows, dt)
+    relax_adapter: SolverAdapter | None = None
+    cols = _float_columns(n_arm, n)
+    rec = np.full((n_ticks, len(cols)), np.nan)
+    rec_pairs = np.full((n_ticks, builder.n_pairs), np.nan)
+    rec_rows = np.zeros(n_ticks, dtype=np.int64)
+    rec_status = np.zeros(n_ticks, dtype=np.int8)
+    rec_iter = np.full(n_ticks, -1, dtype=np.int64)
+    rec_found = np.zeros(n_ticks, dtype=np.bool_)
+    rec_build = np.zeros(n_ticks, dtype=np.int64)
+    rec_solve = np.zeros(n_ticks, dtype=np.int64)
+    rec_tick = np.zeros(n_ticks, dtype=np.int64)
+    solver_status: dict[int, str] = {}
+    qps: list[Problem] | None = [] if record_qps else None
+
+    x_prev = np.zeros(n)
+    zero = np.zeros(n)
+    policy = control.infeasible
+    warm = control.warm_start
+    build, problem_of, solve = builder.build, builder.problem, adapter.solve
+    eq, G, bounds, pair_f, pts, task = (
+        builder._eq, builder._G, builder._bounds, builder.pair_f, builder.points, builder._task,
+    )
+    geom = builder._geom
+    perf = time.perf_counter_ns
+    status, reason = "ok", ""
+    done = 0
+    wall0 = time.perf_counter()
+    for k in range(n_ticks):
+        t0 = perf()
+        n_rows = build(theta, pose, rd_all[k], rdd_all[k], x_prev)
+        t1 = perf()
+        problem = problem_of()
+        res = solve(problem, warm)
+        rec_solve[k] = res.solve_ns
+        rec_iter[k] = res.iterations
+        if res.found:
+            x = res.solution.x
+            code = SOLVED
+            rec_found[k] = True
+        else:
+            solver_status[k] = res.status
+            if policy == "fail":
+                x, code = zero, FAILED
+                status, reason = "failed", f"infeasible QP at tick {k} (t={times[k]:.4f} s): {res.status}"
+            elif policy == "relax":
+                if relax_adapter is None:
+                    relax_adapter = _fresh_like(adapter)
+                    relax_adapter.setup(n, 0, builder.max_rows, dt)
+                rres = relax_adapter.solve(relaxed_problem(problem, control.relax_weight), warm)
+                rec_solve[k] += rres.solve_ns
+                if rres.found:
+                    x, code = rres.solution.x, RELAXED
+                else:
+                    x, code = zero, HOLD
+            else:
+                x, code = zero, HOLD
+        if qps is not None:
+            qps.append(copy_problem(problem))
+        ok = finish_tick(k, times[k], x, theta, wheels, pose, pts, task, eq, G, n_rows, bounds,
+                         pair_f, geom, dt, rec, rec_pairs)
+        x_prev[:] = x
+        rec_rows[k] = n_rows
+        rec_status[k] = code
+        rec_build[k] = t1 - t0
+        rec_tick[k] = perf() - t0
+        done = k + 1
+        if code == FAILED:
+            break
+        if not ok:
+            status, reason = "failed", f"non-finite state after tick {k} (t={times[k]:.4f} s)"
+            break
+        if progress is not None and done % 500 == 0:
+            progress(done)
+    wall = time.perf_counter() - wall0
+    ticks = _tick_table(cols, rec[:done], rec_rows[:done], rec_status[:done], rec_iter[:done],
+                        rec_found[:done], rec_build[:done], rec_solve[:done], rec_tick[:done])
+    ticks["solver_status"] = pd.Series(
+        [solver_status.get(k, "") for k in range(done)], dtype="string"
+    )
+    return RunResult(status, reason, ticks, rec_pairs[:done], _pair_labels(builder), qps, wall)
+
+
+def _tick_table(cols, rec, rows, status, iters, found, build_ns, solve_ns, tick_ns) -> pd.DataFrame:  # noqa: ANN001
+    df = pd.DataFrame(rec, columns=cols)
+    df.insert(0, "tick", np.arange(len(df), dtype=np.int64))
+    df["active_rows"] = rows
+    df["status"] = pd.Categorical.from_codes(status.astype(np.int64), categories=list(STATUS_NAMES))
+    df["iterations"] = iters
+    df["found"] = found
+    df["build_us"] = build_ns / 1e3
+    df["solve_us"] = solve_ns / 1e3
+    df["tick_us"] = tick_ns / 1e3
+    return df
+
+
+def solution_agreement(result: SolveResult, ref_x: NDArray[np.float64], problem: Problem) -> dict[str, float]:
+    """``|x - x_ref|_inf``, objective gap and qpsolvers' KKT residuals of one solve."""
+    sol = result.solution
+    if not result.found:
+        return {"dev_ref": np.nan, "obj_gap": np.nan, "primal_residual": np.nan,
+                "dual_residual": np.nan, "duality_gap": np.nan}
+    x = sol.x
+    obj = 0.5 * x @ problem.P @ x + problem.q @ x
+    obj_ref = 0.5 * ref_x @ problem.P @ ref_x + problem.q @ ref_x
+    out = {"dev_ref": float(np.max(np.abs(x - ref_x))), "obj_gap": float(obj - obj_ref)}
+    sol.problem = problem
+    for name in ("primal_residual", "dual_residual", "duality_gap"):
+        try:
+            out[name] = float(getattr(sol, name)())
+        except Exception:  # duals missing: residual undefined for this backend
+            out[name] = np.nan
+    return out
+
+
+def run_replay(
+    builder: ProblemBuilder,
+    path: Path,
+    reference: SolverAdapter | Callable[[Problem], Solution],
+    solvers: Mapping[str, SolverAdapter | Callable[[Problem], Solution]],
+    initial: InitialState,
+    control: ControlSettings | None = None,
+) -> dict[str, RunResult]:
+    """The reference drives the robot; every solver in ``solvers`` solves the same QPs.
+
+    Returns one :class:`RunResult` per solver name. Its tick table holds the reference's state
+    trajectory with the solver's own ``theta_dot``, status, iterations and times, plus
+    ``dev_ref`` (``|x - x_ref|_inf``), ``obj_gap`` and the KKT residuals.
+    """
+    control = control or ControlSettings()
+    ref_run = run_closed_loop(builder, path, reference, initial, control, record_qps=True)
+    assert ref_run.qps is not None
+    x_ref = ref_run.ticks[[f"theta_dot_{i}" for i in range(1, builder.n + 1)]].to_numpy()
+    out: dict[str, RunResult] = {}
+    for name, solver in solvers.items():
+        adapter = as_adapter(solver)
+        adapter.setup(builder.n, builder.n_eq, builder.max_rows, control.dt)
+        rows = []
+        for k, problem in enumerate(ref_run.qps):
+            res = adapter.solve(problem, control.warm_start)
+            agree = solution_agreement(res, x_ref[k], problem)
+            x = res.solution.x if res.found else np.full(builder.n, np.nan)
+            rows.append({"found": res.found, "solver_status": res.status, "iterations": res.iterations,
+                         "solve_us": res.solve_ns / 1e3, "x": x, **agree})
+        sub = pd.DataFrame(rows)
+        ticks = ref_run.ticks.copy()
+        xs = np.vstack(sub.pop("x").to_numpy()) if len(sub) else np.zeros((0, builder.n))
+        for i in range(builder.n):
+            ticks[f"theta_dot_{i + 1}"] = xs[:, i]
+        for col in sub.columns:
+            ticks[col] = sub[col].to_numpy()
+        ticks["solver_status"] = ticks["solver_status"].astype("string")
+        ticks["build_us"] = ref_run.ticks["build_us"]
+        ticks["tick_us"] = ticks["build_us"] + ticks["solve_us"]
+        status = ref_run.status
+        reason = ref_run.reason
+        out[name] = RunResult(status, reason, ticks, ref_run.pair_distances, ref_run.pair_labels)
+    return out
+
+
+def initial_state(theta: ArrayLike, pose: ArrayLike, wheels: ArrayLike = (0.0, 0.0)) -> InitialState:
+    """Validated :class:`InitialState`."""
+    return InitialState(
+        finite_vector("initial.theta", theta), finite_vector("initial.pose", pose, 3),
+        finite_vector("initial.wheels", wheels, 2),
+    )
+
+
+def place_base_on_path(builder: ProblemBuilder, theta: ArrayLike, heading: float, target: ArrayLike) -> NDArray[np.float64]:
+    """Pose ``(x_o, y_o, heading)`` that puts the end effector at ``target`` (x, y) for ``theta``."""
+    ee = builder.robot.link_points(theta, [0.0, 0.0, heading])[-1]
+    tgt = np.asarray(target, dtype=float)
+    return np.array([tgt[0] - ee[0], tgt[1] - ee[1], float(heading)])
