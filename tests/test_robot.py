@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from voabench.robot import JACO2_DH, PAPER_THETA0, DHTable, WMRRM, jaco2_wheelchair
+from voabench.robot import JACO2_DH, PAPER_THETA0, WMRRM, DHTable, jaco2_wheelchair
 from voabench.robot.kernels import KinematicsWorkspace, integrate_state
 
 
@@ -26,7 +26,9 @@ def test_sizes_and_mount_point(robot, rng):
     expected_pc = [pose[0] + c * 0.15, pose[1] + s * 0.15, 0.42]
     np.testing.assert_allclose(pts[0], expected_pc, atol=1e-15)
     np.testing.assert_allclose(robot.ee_position(theta, pose), pts[-1])
-    np.testing.assert_allclose(robot.ee_jacobian(theta, pose), robot.link_jacobians(theta, pose)[-1])
+    np.testing.assert_allclose(
+        robot.ee_jacobian(theta, pose), robot.link_jacobians(theta, pose)[-1]
+    )
 
 
 def test_link_jacobians_match_finite_differences(robot, rng):
@@ -44,7 +46,8 @@ def test_link_jacobians_match_finite_differences(robot, rng):
             wheel[w] = 1.0
             rate = robot.pose_rates(pose, wheel)
             fd = (
-                robot.link_points(theta, pose + h * rate) - robot.link_points(theta, pose - h * rate)
+                robot.link_points(theta, pose + h * rate)
+                - robot.link_points(theta, pose - h * rate)
             ) / (2 * h)
             np.testing.assert_allclose(jac[:, :, 6 + w], fd, atol=1e-6)
 
@@ -56,7 +59,7 @@ def test_point_jacobian_is_interpolated_and_matches_fd(robot, rng):
         s = rng.uniform(0, 1)
         jc = robot.point_jacobian(theta, pose, link, s)
 
-        def point(th, ps):
+        def point(th, ps, s=s, link=link):
             p = robot.link_points(th, ps)
             return (1 - s) * p[link - 1] + s * p[link]
 
@@ -116,7 +119,9 @@ def test_compiled_kernel_agrees_with_reference(robot, rng):
         for r, w in ((robot, ws), (tool_robot, ws_tool)):
             w.update(theta, pose)
             np.testing.assert_allclose(w.points, r.link_points(theta, pose), atol=1e-12, rtol=0)
-            np.testing.assert_allclose(w.jacobians, r.link_jacobians(theta, pose), atol=1e-12, rtol=0)
+            np.testing.assert_allclose(
+                w.jacobians, r.link_jacobians(theta, pose), atol=1e-12, rtol=0
+            )
 
 
 def test_euler_step_matches_pose_rates(robot):
@@ -134,7 +139,9 @@ def test_euler_step_matches_pose_rates(robot):
 def test_kinova_angle_conversion_round_trip(rng):
     q = rng.uniform(-3, 3, 6)
     theta = JACO2_DH.to_dh(q)
-    np.testing.assert_allclose(theta, [-q[0], q[1] - np.pi / 2, q[2] + np.pi / 2, q[3], q[4] - np.pi, q[5] + np.pi / 2])
+    np.testing.assert_allclose(
+        theta, [-q[0], q[1] - np.pi / 2, q[2] + np.pi / 2, q[3], q[4] - np.pi, q[5] + np.pi / 2]
+    )
     np.testing.assert_allclose(JACO2_DH.from_dh(theta), q, atol=1e-15)
 
 

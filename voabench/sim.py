@@ -26,7 +26,7 @@ from qpsolvers import Problem, Solution
 
 from voabench._validate import finite_vector, positive
 from voabench.schemes.builder import RELAX_WEIGHT, ProblemBuilder, copy_problem, relaxed_problem
-from voabench.solvers.base import SolveResult, SolverAdapter
+from voabench.solvers.base import SolverAdapter, SolveResult
 from voabench.tasks import Path
 
 InfeasiblePolicy = Literal["relax", "hold", "fail"]
@@ -135,10 +135,24 @@ _STATE_COLS = ["t", *[f"theta_{i}" for i in range(1, 7)], "x_o", "y_o", "heading
 
 def _float_columns(n_arm: int, n: int) -> list[str]:
     return [
-        "t", *[f"theta_{i}" for i in range(1, n_arm + 1)], "x_o", "y_o", "heading",
-        "r_x", "r_y", "r_z", "rd_x", "rd_y", "rd_z", "pos_err_m", "min_distance_m",
+        "t",
+        *[f"theta_{i}" for i in range(1, n_arm + 1)],
+        "x_o",
+        "y_o",
+        "heading",
+        "r_x",
+        "r_y",
+        "r_z",
+        "rd_x",
+        "rd_y",
+        "rd_z",
+        "pos_err_m",
+        "min_distance_m",
         *[f"theta_dot_{i}" for i in range(1, n + 1)],
-        "eq_residual", "ineq_violation", "bound_violation", "objective",
+        "eq_residual",
+        "ineq_violation",
+        "bound_violation",
+        "objective",
     ]
 
 
@@ -283,7 +297,12 @@ def run_closed_loop(
     warm = control.warm_start
     build, problem_of, solve = builder.build, builder.problem, adapter.solve
     eq, G, bounds, pair_f, pts, task = (
-        builder._eq, builder._G, builder._bounds, builder.pair_f, builder.points, builder._task,
+        builder._eq,
+        builder._G,
+        builder._bounds,
+        builder.pair_f,
+        builder.points,
+        builder._task,
     )
     geom = builder._geom
     perf = time.perf_counter_ns
@@ -306,7 +325,10 @@ def run_closed_loop(
             solver_status[k] = res.status
             if policy == "fail":
                 x, code = zero, FAILED
-                status, reason = "failed", f"infeasible QP at tick {k} (t={times[k]:.4f} s): {res.status}"
+                status, reason = (
+                    "failed",
+                    f"infeasible QP at tick {k} (t={times[k]:.4f} s): {res.status}",
+                )
             elif policy == "relax":
                 if relax_adapter is None:
                     relax_adapter = _fresh_like(adapter)
@@ -321,8 +343,25 @@ def run_closed_loop(
                 x, code = zero, HOLD
         if qps is not None:
             qps.append(copy_problem(problem))
-        ok = finish_tick(k, times[k], x, theta, wheels, pose, pts, task, eq, G, n_rows, bounds,
-                         pair_f, geom, dt, rec, rec_pairs)
+        ok = finish_tick(
+            k,
+            times[k],
+            x,
+            theta,
+            wheels,
+            pose,
+            pts,
+            task,
+            eq,
+            G,
+            n_rows,
+            bounds,
+            pair_f,
+            geom,
+            dt,
+            rec,
+            rec_pairs,
+        )
         x_prev[:] = x
         rec_rows[k] = n_rows
         rec_status[k] = code
@@ -337,8 +376,17 @@ def run_closed_loop(
         if progress is not None and done % 500 == 0:
             progress(done)
     wall = time.perf_counter() - wall0
-    ticks = _tick_table(cols, rec[:done], rec_rows[:done], rec_status[:done], rec_iter[:done],
-                        rec_found[:done], rec_build[:done], rec_solve[:done], rec_tick[:done])
+    ticks = _tick_table(
+        cols,
+        rec[:done],
+        rec_rows[:done],
+        rec_status[:done],
+        rec_iter[:done],
+        rec_found[:done],
+        rec_build[:done],
+        rec_solve[:done],
+        rec_tick[:done],
+    )
     ticks["solver_status"] = pd.Series(
         [solver_status.get(k, "") for k in range(done)], dtype="string"
     )
@@ -358,12 +406,19 @@ def _tick_table(cols, rec, rows, status, iters, found, build_ns, solve_ns, tick_
     return df
 
 
-def solution_agreement(result: SolveResult, ref_x: NDArray[np.float64], problem: Problem) -> dict[str, float]:
+def solution_agreement(
+    result: SolveResult, ref_x: NDArray[np.float64], problem: Problem
+) -> dict[str, float]:
     """``|x - x_ref|_inf``, objective gap and qpsolvers' KKT residuals of one solve."""
     sol = result.solution
     if not result.found:
-        return {"dev_ref": np.nan, "obj_gap": np.nan, "primal_residual": np.nan,
-                "dual_residual": np.nan, "duality_gap": np.nan}
+        return {
+            "dev_ref": np.nan,
+            "obj_gap": np.nan,
+            "primal_residual": np.nan,
+            "dual_residual": np.nan,
+            "duality_gap": np.nan,
+        }
     x = sol.x
     obj = 0.5 * x @ problem.P @ x + problem.q @ x
     obj_ref = 0.5 * ref_x @ problem.P @ ref_x + problem.q @ ref_x
@@ -404,8 +459,16 @@ def run_replay(
             res = adapter.solve(problem, control.warm_start)
             agree = solution_agreement(res, x_ref[k], problem)
             x = res.solution.x if res.found else np.full(builder.n, np.nan)
-            rows.append({"found": res.found, "solver_status": res.status, "iterations": res.iterations,
-                         "solve_us": res.solve_ns / 1e3, "x": x, **agree})
+            rows.append(
+                {
+                    "found": res.found,
+                    "solver_status": res.status,
+                    "iterations": res.iterations,
+                    "solve_us": res.solve_ns / 1e3,
+                    "x": x,
+                    **agree,
+                }
+            )
         sub = pd.DataFrame(rows)
         ticks = ref_run.ticks.copy()
         xs = np.vstack(sub.pop("x").to_numpy()) if len(sub) else np.zeros((0, builder.n))
@@ -422,16 +485,21 @@ def run_replay(
     return out
 
 
-def initial_state(theta: ArrayLike, pose: ArrayLike, wheels: ArrayLike = (0.0, 0.0)) -> InitialState:
+def initial_state(
+    theta: ArrayLike, pose: ArrayLike, wheels: ArrayLike = (0.0, 0.0)
+) -> InitialState:
     """Validated :class:`InitialState`."""
     return InitialState(
-        finite_vector("initial.theta", theta), finite_vector("initial.pose", pose, 3),
+        finite_vector("initial.theta", theta),
+        finite_vector("initial.pose", pose, 3),
         finite_vector("initial.wheels", wheels, 2),
     )
 
 
-def place_base_on_path(builder: ProblemBuilder, theta: ArrayLike, heading: float, target: ArrayLike) -> NDArray[np.float64]:
-    """Pose ``(x_o, y_o, heading)`` that puts the end effector at ``target`` (x, y) for ``theta``."""
+def place_base_on_path(
+    builder: ProblemBuilder, theta: ArrayLike, heading: float, target: ArrayLike
+) -> NDArray[np.float64]:
+    """Pose ``(x_o, y_o, heading)`` putting the end effector over ``target`` (x, y) at ``theta``."""
     ee = builder.robot.link_points(theta, [0.0, 0.0, heading])[-1]
     tgt = np.asarray(target, dtype=float)
     return np.array([tgt[0] - ee[0], tgt[1] - ee[1], float(heading)])

@@ -53,7 +53,11 @@ class Circle(Path):
         ang = self.start_angle + self.omega * np.asarray(t, dtype=float)
         c = self.center
         return np.stack(
-            [c[0] + self.radius * np.cos(ang), c[1] + self.radius * np.sin(ang), np.full_like(ang, c[2])],
+            [
+                c[0] + self.radius * np.cos(ang),
+                c[1] + self.radius * np.sin(ang),
+                np.full_like(ang, c[2]),
+            ],
             axis=-1,
         )
 
@@ -93,14 +97,16 @@ class Lissajous(Path):
         ax, ay, _ = self._args(t)
         c, amp = self.center, self.amplitude
         return np.stack(
-            [c[0] + amp[0] * np.sin(ax), c[1] + amp[1] * np.sin(ay), np.full_like(ax, c[2])], axis=-1
+            [c[0] + amp[0] * np.sin(ax), c[1] + amp[1] * np.sin(ay), np.full_like(ax, c[2])],
+            axis=-1,
         )
 
     def velocity(self, t: ArrayLike) -> NDArray[np.float64]:
         ax, ay, w = self._args(t)
         amp, f = self.amplitude, self.freq
         return np.stack(
-            [amp[0] * f[0] * w * np.cos(ax), amp[1] * f[1] * w * np.cos(ay), np.zeros_like(ax)], axis=-1
+            [amp[0] * f[0] * w * np.cos(ax), amp[1] * f[1] * w * np.cos(ay), np.zeros_like(ax)],
+            axis=-1,
         )
 
 

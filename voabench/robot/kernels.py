@@ -160,8 +160,19 @@ class KinematicsWorkspace:
         self.jacobians = np.zeros((n + 1, 3, n + 2))
 
     def update(self, theta: NDArray[np.float64], pose: NDArray[np.float64]) -> None:
-        """Recompute :attr:`points` and :attr:`jacobians` for the state (no checks, no allocation)."""
+        """Recompute :attr:`points` and :attr:`jacobians` (no checks, no allocation)."""
         whole_body_kinematics(
-            self._a, self._alpha, self._d, self._tool, self._mount, self._wr, self._b,
-            theta, pose, self._p_arm, self._z_arm, self.points, self.jacobians,
+            self._a,
+            self._alpha,
+            self._d,
+            self._tool,
+            self._mount,
+            self._wr,
+            self._b,
+            theta,
+            pose,
+            self._p_arm,
+            self._z_arm,
+            self.points,
+            self.jacobians,
         )

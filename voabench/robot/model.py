@@ -73,9 +73,13 @@ class WMRRM:
         lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
         for name, arr in (("angle_lower", lo), ("angle_upper", hi)):
             if arr.shape != (n_arm,) or np.any(np.isnan(arr)):
-                raise ValueError(f"{name} must be {n_arm} numbers (inf allowed), got {arr.tolist()}")
+                raise ValueError(
+                    f"{name} must be {n_arm} numbers (inf allowed), got {arr.tolist()}"
+                )
         if np.any(lo >= hi):
-            raise ValueError(f"angle_lower must be below angle_upper, got {lo.tolist()} / {hi.tolist()}")
+            raise ValueError(
+                f"angle_lower must be below angle_upper, got {lo.tolist()} / {hi.tolist()}"
+            )
         set_(self, "angle_lower", lo)
         set_(self, "angle_upper", hi)
         for arr in (self.mount, self.tool, rl, lo, hi):
@@ -129,7 +133,7 @@ class WMRRM:
                 jac[k, :, j] = np.cross(axes[j], pts[k] - pts[j])
         return jac
 
-    # -- whole body ---------------------------------------------------------------------------------
+    # -- whole body -------------------------------------------------------------------------
     def mount_position(self, pose: ArrayLike) -> NDArray[np.float64]:
         """World position of ``P_c``."""
         pose = self.check_pose(pose)
@@ -147,7 +151,9 @@ class WMRRM:
         rz = platform.rot_z(pose[2])
         pts, _ = self.arm_points(theta)
         jac_arm = self.arm_jacobians(theta)
-        v_c = platform.mount_velocity_matrix(self.wheel_radius, self.half_track, self.mount, pose[2])
+        v_c = platform.mount_velocity_matrix(
+            self.wheel_radius, self.half_track, self.mount, pose[2]
+        )
         w_row = platform.heading_row(self.wheel_radius, self.half_track)
         out = np.empty((self.n_points, 3, self.n_joints))
         for k in range(self.n_points):
@@ -162,7 +168,9 @@ class WMRRM:
     def ee_jacobian(self, theta: ArrayLike, pose: ArrayLike) -> NDArray[np.float64]:
         return self.link_jacobians(theta, pose)[-1]
 
-    def point_jacobian(self, theta: ArrayLike, pose: ArrayLike, link: int, s: float) -> NDArray[np.float64]:
+    def point_jacobian(
+        self, theta: ArrayLike, pose: ArrayLike, link: int, s: float
+    ) -> NDArray[np.float64]:
         """Jacobian of the point at parameter ``s`` on segment ``link`` (origin link-1 -> link).
 
         The point is taken as fixed on the link: ``(1 - s) J_{link-1} + s J_link``.

@@ -55,4 +55,6 @@ def pose_rates(
     w = np.asarray(wheel_rates, dtype=float)
     v = float(forward_speed_row(wheel_radius) @ w)
     heading = float(pose[2])
-    return np.array([v * np.cos(heading), v * np.sin(heading), float(heading_row(wheel_radius, half_track) @ w)])
+    return np.array(
+        [v * np.cos(heading), v * np.sin(heading), float(heading_row(wheel_radius, half_track) @ w)]
+    )

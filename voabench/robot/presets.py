@@ -63,7 +63,11 @@ def jaco2_wheelchair(**overrides: Any) -> WMRRM:
 
     Any of :data:`JACO2_WHEELCHAIR_DEFAULTS` and ``dh`` may be overridden.
     """
-    params: dict[str, Any] = {"dh": JACO2_DH, "name": "jaco2_wheelchair", **JACO2_WHEELCHAIR_DEFAULTS}
+    params: dict[str, Any] = {
+        "dh": JACO2_DH,
+        "name": "jaco2_wheelchair",
+        **JACO2_WHEELCHAIR_DEFAULTS,
+    }
     unknown = set(overrides) - set(params)
     if unknown:
         raise ValueError(f"jaco2_wheelchair: unknown parameter(s) {sorted(unknown)}")

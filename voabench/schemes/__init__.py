@@ -14,6 +14,16 @@ from voabench.schemes.builder import (
 )
 
 __all__ = [
-    "AvoidanceSettings", "Obstacles", "PairInfo", "ProblemBuilder", "RELAX_WEIGHT", "SCHEMES",
-    "Scheme", "copy_problem", "eta_bounds", "get_scheme", "relaxed_problem", "smooth_factor",
+    "AvoidanceSettings",
+    "Obstacles",
+    "PairInfo",
+    "ProblemBuilder",
+    "RELAX_WEIGHT",
+    "SCHEMES",
+    "Scheme",
+    "copy_problem",
+    "eta_bounds",
+    "get_scheme",
+    "relaxed_problem",
+    "smooth_factor",
 ]

@@ -53,9 +53,13 @@ class AvoidanceSettings:
             if not np.isfinite(v) or v < 0:
                 raise ValueError(f"avoidance.{name} must be a finite number >= 0, got {v!r}")
         if self.d1 >= self.d2:
-            raise ValueError(f"avoidance.d1 must be below avoidance.d2, got d1={self.d1}, d2={self.d2}")
+            raise ValueError(
+                f"avoidance.d1 must be below avoidance.d2, got d1={self.d1}, d2={self.d2}"
+            )
         if self.nu_mode not in ("previous", "latched"):
-            raise ValueError(f"avoidance.nu_mode must be 'previous' or 'latched', got {self.nu_mode!r}")
+            raise ValueError(
+                f"avoidance.nu_mode must be 'previous' or 'latched', got {self.nu_mode!r}"
+            )
 
 
 @njit(cache=True)

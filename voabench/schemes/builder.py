@@ -25,7 +25,7 @@ from voabench._validate import finite_vector, positive
 from voabench.robot.kernels import whole_body_kinematics
 from voabench.robot.model import WMRRM
 from voabench.schemes import damper, toa, toa1, voa, woa
-from voabench.schemes.base import MIN_DIRECTION_NORM, AvoidanceSettings, Scheme, smooth_factor
+from voabench.schemes.base import AvoidanceSettings, Scheme, smooth_factor
 
 SCHEMES: dict[str, type[Scheme]] = {
     cls.name: cls for cls in (woa.WOA, toa1.TOA1, toa.TOA, voa.VOA, damper.Damper)
@@ -52,12 +52,18 @@ class Obstacles:
 
     @classmethod
     def from_points(cls, points: ArrayLike, radii: ArrayLike | None = None) -> Obstacles:
-        pos = np.asarray(points, dtype=float).reshape(-1, 3) if np.size(points) else np.zeros((0, 3))
+        pos = (
+            np.asarray(points, dtype=float).reshape(-1, 3) if np.size(points) else np.zeros((0, 3))
+        )
         if not np.all(np.isfinite(pos)):
             raise ValueError(f"obstacles must be finite, got {pos.tolist()}")
-        rad = np.zeros(pos.shape[0]) if radii is None else np.asarray(radii, dtype=float).reshape(-1)
+        rad = (
+            np.zeros(pos.shape[0]) if radii is None else np.asarray(radii, dtype=float).reshape(-1)
+        )
         if rad.shape != (pos.shape[0],) or np.any(~np.isfinite(rad)) or np.any(rad < 0):
-            raise ValueError(f"obstacle radii must be {pos.shape[0]} numbers >= 0, got {rad.tolist()}")
+            raise ValueError(
+                f"obstacle radii must be {pos.shape[0]} numbers >= 0, got {rad.tolist()}"
+            )
         return cls(np.ascontiguousarray(pos), np.ascontiguousarray(rad))
 
     def __len__(self) -> int:
@@ -236,8 +242,19 @@ def build_tick(
     n_arm = theta.shape[0]
     n = n_arm + 2
     whole_body_kinematics(
-        dh[0], dh[1], dh[2], geom[0:3], geom[3:6], geom[6], geom[7], theta, pose,
-        scratch[0 : n_arm + 1], scratch[n_arm + 1 : 2 * n_arm + 2], pts, jac,
+        dh[0],
+        dh[1],
+        dh[2],
+        geom[0:3],
+        geom[3:6],
+        geom[6],
+        geom[7],
+        theta,
+        pose,
+        scratch[0 : n_arm + 1],
+        scratch[n_arm + 1 : 2 * n_arm + 2],
+        pts,
+        jac,
     )
     ee = pts.shape[0] - 1
     kp = task[6]
@@ -247,9 +264,21 @@ def build_tick(
         eq[r, n] = task[3 + r] + kp * (task[r] - pts[ee, r])
     eta_bounds(theta, limits[0], limits[1], limits[2], limits[3, 0], bounds[0], bounds[1])
     return build_pairs_and_rows(
-        code, pts, jac, links, obstacles, radii, settings, theta_dot_ref, was_active,
-        latched_rates, scratch[2 * n_arm + 2 : 2 * n_arm + 5, :n], G[:, :n], G[:, n],
-        pair_f, pair_i,
+        code,
+        pts,
+        jac,
+        links,
+        obstacles,
+        radii,
+        settings,
+        theta_dot_ref,
+        was_active,
+        latched_rates,
+        scratch[2 * n_arm + 2 : 2 * n_arm + 5, :n],
+        G[:, :n],
+        G[:, n],
+        pair_f,
+        pair_i,
     )
 
 
@@ -302,7 +331,9 @@ class ProblemBuilder:
             links = np.arange(1, n_arm + 1)
         self.links = np.ascontiguousarray(np.asarray(links, dtype=np.int64).reshape(-1))
         if self.links.size == 0 or self.links.min() < 1 or self.links.max() > n_arm:
-            raise ValueError(f"links must be 1-based link indices in 1..{n_arm}, got {self.links.tolist()}")
+            raise ValueError(
+                f"links must be 1-based link indices in 1..{n_arm}, got {self.links.tolist()}"
+            )
         if len(set(self.links.tolist())) != self.links.size:
             raise ValueError(f"links must not repeat, got {self.links.tolist()}")
         self.p = positive("p", p)
@@ -314,7 +345,9 @@ class ProblemBuilder:
         self.max_rows = self.n_pairs * self.scheme.rows_per_pair
 
         self._dh = np.ascontiguousarray(np.stack([robot.dh.a, robot.dh.alpha, robot.dh.d]))
-        self._geom = np.concatenate([robot.tool, robot.mount, [robot.wheel_radius, robot.half_track]])
+        self._geom = np.concatenate(
+            [robot.tool, robot.mount, [robot.wheel_radius, robot.half_track]]
+        )
         self._limits = np.zeros((4, n))
         self._limits[0, :n_arm] = robot.angle_lower
         self._limits[1, :n_arm] = robot.angle_upper
@@ -371,21 +404,47 @@ class ProblemBuilder:
         task[0:3] = r_d
         task[3:6] = rdot_d
         self.n_rows = build_tick(
-            self.scheme.code, self._dh, self._geom, self._limits, theta, pose, task, self.links,
-            self._obst, self._radii, self._settings, theta_dot_ref, self._was_active, self._latched,
-            self._scratch, self.points, self.jacobians, self._eq, self._G, self._bounds,
-            self.pair_f, self.pair_i,
+            self.scheme.code,
+            self._dh,
+            self._geom,
+            self._limits,
+            theta,
+            pose,
+            task,
+            self.links,
+            self._obst,
+            self._radii,
+            self._settings,
+            theta_dot_ref,
+            self._was_active,
+            self._latched,
+            self._scratch,
+            self.points,
+            self.jacobians,
+            self._eq,
+            self._G,
+            self._bounds,
+            self.pair_f,
+            self.pair_i,
         )
         return self.n_rows
 
     def build_checked(
-        self, theta: ArrayLike, pose: ArrayLike, r_d: ArrayLike, rdot_d: ArrayLike,
+        self,
+        theta: ArrayLike,
+        pose: ArrayLike,
+        r_d: ArrayLike,
+        rdot_d: ArrayLike,
         theta_dot_ref: ArrayLike | None = None,
     ) -> Problem:
         """Validated :meth:`build` returning a fresh, independent ``qpsolvers.Problem``."""
         th = finite_vector("theta", theta, self.robot.n_arm)
         ps = finite_vector("pose", pose, 3)
-        ref = np.zeros(self.n) if theta_dot_ref is None else finite_vector("theta_dot_ref", theta_dot_ref, self.n)
+        ref = (
+            np.zeros(self.n)
+            if theta_dot_ref is None
+            else finite_vector("theta_dot_ref", theta_dot_ref, self.n)
+        )
         self.build(th, ps, finite_vector("r_d", r_d, 3), finite_vector("rdot_d", rdot_d, 3), ref)
         return copy_problem(self.problem())
 
@@ -393,9 +452,14 @@ class ProblemBuilder:
         """The current tick's QP as views into the builder's arrays (valid until the next build)."""
         k = self.n_rows
         return Problem(
-            self.P, self.q,
-            self.G_full[:k] if k else None, self.h_full[:k] if k else None,
-            self.A, self.b, self.lb, self.ub,
+            self.P,
+            self.q,
+            self.G_full[:k] if k else None,
+            self.h_full[:k] if k else None,
+            self.A,
+            self.b,
+            self.lb,
+            self.ub,
         )
 
     def pairs(self) -> PairInfo:
@@ -417,11 +481,20 @@ class ProblemBuilder:
 
 def copy_problem(problem: Problem) -> Problem:
     """A ``Problem`` owning copies of all its arrays."""
+
     def c(x):  # noqa: ANN001, ANN202
         return None if x is None else np.array(x, dtype=float, copy=True)
 
-    return Problem(c(problem.P), c(problem.q), c(problem.G), c(problem.h), c(problem.A),
-                   c(problem.b), c(problem.lb), c(problem.ub))
+    return Problem(
+        c(problem.P),
+        c(problem.q),
+        c(problem.G),
+        c(problem.h),
+        c(problem.A),
+        c(problem.b),
+        c(problem.lb),
+        c(problem.ub),
+    )
 
 
 def relaxed_problem(problem: Problem, weight: float = RELAX_WEIGHT) -> Problem:
@@ -433,6 +506,12 @@ def relaxed_problem(problem: Problem, weight: float = RELAX_WEIGHT) -> Problem:
     """
     A, b = problem.A, problem.b
     return Problem(
-        problem.P + weight * A.T @ A, problem.q - weight * A.T @ b,
-        problem.G, problem.h, None, None, problem.lb, problem.ub,
+        problem.P + weight * A.T @ A,
+        problem.q - weight * A.T @ b,
+        problem.G,
+        problem.h,
+        None,
+        None,
+        problem.lb,
+        problem.ub,
     )
