@@ -25,7 +25,25 @@ from numpy.typing import ArrayLike, NDArray
 from qpsolvers import Problem, Solution
 
 from voabench._validate import finite_vector, positive
-from voabench.schemes.builder import RELAX_WEIGHT, ProblemBuilder, copy_problem, relaxed_problem
+from voabench.schemes.builder import (
+    F_BOUNDS,
+    F_EQ,
+    F_G,
+    F_GEOM,
+    F_PAIR_F,
+    F_POSE,
+    F_PTS,
+    F_REF,
+    F_TASK,
+    F_THETA,
+    F_WHEELS,
+    RELAX_WEIGHT,
+    ProblemBuilder,
+    copy_problem,
+    relaxed_problem,
+    view1,
+    view2,
+)
 from voabench.solvers.base import SolverAdapter, SolveResult
 from voabench.tasks import Path
 
@@ -158,28 +176,32 @@ def _float_columns(n_arm: int, n: int) -> list[str]:
 
 @njit(cache=True)
 def finish_tick(
+    fbuf: np.ndarray,
+    flay: np.ndarray,
     k: int,
     t: float,
     x: np.ndarray,
-    theta: np.ndarray,
-    wheels: np.ndarray,
-    pose: np.ndarray,
-    pts: np.ndarray,
-    task: np.ndarray,
-    eq: np.ndarray,
-    G: np.ndarray,
     n_rows: int,
-    bounds: np.ndarray,
-    pair_f: np.ndarray,
-    geom: np.ndarray,
     dt: float,
     rec: np.ndarray,
     rec_pairs: np.ndarray,
 ) -> bool:
     """Record tick ``k`` (state before the step, QP residuals of ``x``), then Euler-step.
 
-    Returns False if the new state is not finite.
+    ``x`` also becomes the builder's reference rate for the next tick. Returns False if the
+    new state is not finite.
     """
+    theta = view1(fbuf, flay, F_THETA)
+    pose = view1(fbuf, flay, F_POSE)
+    wheels = view1(fbuf, flay, F_WHEELS)
+    ref = view1(fbuf, flay, F_REF)
+    pts = view2(fbuf, flay, F_PTS)
+    task = view1(fbuf, flay, F_TASK)
+    eq = view2(fbuf, flay, F_EQ)
+    G = view2(fbuf, flay, F_G)
+    bounds = view2(fbuf, flay, F_BOUNDS)
+    pair_f = view2(fbuf, flay, F_PAIR_F)
+    geom = view1(fbuf, flay, F_GEOM)
     n_arm = theta.shape[0]
     n = x.shape[0]
     ee = pts.shape[0] - 1
@@ -207,6 +229,7 @@ def finish_tick(
     c += 2
     for i in range(n):
         row[c + i] = x[i]
+        ref[i] = x[i]
     c += n
     eq_res = 0.0
     for r in range(eq.shape[0]):
@@ -245,6 +268,14 @@ def finish_tick(
     return ok
 
 
+@njit(cache=True)
+def set_task(fbuf: np.ndarray, flay: np.ndarray, traj: np.ndarray, k: int) -> None:
+    """Copy tick ``k``'s ``[r_d, rdot_d]`` into the builder's task slot."""
+    task = view1(fbuf, flay, F_TASK)
+    for i in range(6):
+        task[i] = traj[k, i]
+
+
 def _pair_labels(builder: ProblemBuilder) -> list[str]:
     return [f"o{k}_l{link}" for k in range(len(builder.obstacles)) for link in builder.links]
 
@@ -266,75 +297,60 @@ def run_closed_loop(
     adapter = as_adapter(solver)
     robot = builder.robot
     n, n_arm = builder.n, robot.n_arm
-    theta = finite_vector("initial.theta", initial.theta, n_arm).copy()
-    pose = finite_vector("initial.pose", initial.pose, 3).copy()
-    wheels = finite_vector("initial.wheels", initial.wheels, 2).copy()
+    theta = finite_vector("initial.theta", initial.theta, n_arm)
+    pose = finite_vector("initial.pose", initial.pose, 3)
+    wheels = finite_vector("initial.wheels", initial.wheels, 2)
     n_ticks = control.n_ticks
     dt = control.dt
     times = np.arange(n_ticks) * dt
-    rd_all = np.ascontiguousarray(path.position(times))
-    rdd_all = np.ascontiguousarray(path.velocity(times))
+    traj = np.ascontiguousarray(np.hstack([path.position(times), path.velocity(times)]))
 
     builder.reset()
+    builder.theta[:] = theta
+    builder.pose[:] = pose
+    builder.wheels[:] = wheels
+    builder.ref[:] = 0.0
     adapter.setup(n, builder.n_eq, builder.max_rows, dt)
     relax_adapter: SolverAdapter | None = None
     cols = _float_columns(n_arm, n)
     rec = np.full((n_ticks, len(cols)), np.nan)
     rec_pairs = np.full((n_ticks, builder.n_pairs), np.nan)
-    rec_rows = np.zeros(n_ticks, dtype=np.int64)
-    rec_status = np.zeros(n_ticks, dtype=np.int8)
-    rec_iter = np.full(n_ticks, -1, dtype=np.int64)
-    rec_found = np.zeros(n_ticks, dtype=np.bool_)
-    rec_build = np.zeros(n_ticks, dtype=np.int64)
-    rec_solve = np.zeros(n_ticks, dtype=np.int64)
-    rec_tick = np.zeros(n_ticks, dtype=np.int64)
+    rec_i = np.zeros((n_ticks, _N_INT_COLS), dtype=np.int64)
     solver_status: dict[int, str] = {}
     qps: list[Problem] | None = [] if record_qps else None
 
-    x_prev = np.zeros(n)
     zero = np.zeros(n)
     policy = control.infeasible
     warm = control.warm_start
-    build, problem_of, solve = builder.build, builder.problem, adapter.solve
-    eq, G, bounds, pair_f, pts, task = (
-        builder._eq,
-        builder._G,
-        builder._bounds,
-        builder.pair_f,
-        builder.points,
-        builder._task,
-    )
-    geom = builder._geom
+    build, problem_of, solve = builder.build_current, builder.problem, adapter.solve
+    fbuf, flay = builder._fbuf, builder._flay
     perf = time.perf_counter_ns
     status, reason = "ok", ""
     done = 0
     wall0 = time.perf_counter()
     for k in range(n_ticks):
         t0 = perf()
-        n_rows = build(theta, pose, rd_all[k], rdd_all[k], x_prev)
+        set_task(fbuf, flay, traj, k)
+        n_rows = build()
         t1 = perf()
         problem = problem_of()
         res = solve(problem, warm)
-        rec_solve[k] = res.solve_ns
-        rec_iter[k] = res.iterations
+        solve_ns = res.solve_ns
         if res.found:
             x = res.solution.x
             code = SOLVED
-            rec_found[k] = True
         else:
             solver_status[k] = res.status
             if policy == "fail":
                 x, code = zero, FAILED
-                status, reason = (
-                    "failed",
-                    f"infeasible QP at tick {k} (t={times[k]:.4f} s): {res.status}",
-                )
+                status = "failed"
+                reason = f"infeasible QP at tick {k} (t={times[k]:.4f} s): {res.status}"
             elif policy == "relax":
                 if relax_adapter is None:
                     relax_adapter = _fresh_like(adapter)
                     relax_adapter.setup(n, 0, builder.max_rows, dt)
                 rres = relax_adapter.solve(relaxed_problem(problem, control.relax_weight), warm)
-                rec_solve[k] += rres.solve_ns
+                solve_ns += rres.solve_ns
                 if rres.found:
                     x, code = rres.solution.x, RELAXED
                 else:
@@ -343,30 +359,10 @@ def run_closed_loop(
                 x, code = zero, HOLD
         if qps is not None:
             qps.append(copy_problem(problem))
-        ok = finish_tick(
-            k,
-            times[k],
-            x,
-            theta,
-            wheels,
-            pose,
-            pts,
-            task,
-            eq,
-            G,
-            n_rows,
-            bounds,
-            pair_f,
-            geom,
-            dt,
-            rec,
-            rec_pairs,
-        )
-        x_prev[:] = x
-        rec_rows[k] = n_rows
-        rec_status[k] = code
-        rec_build[k] = t1 - t0
-        rec_tick[k] = perf() - t0
+        ok = finish_tick(fbuf, flay, k, times[k], x, n_rows, dt, rec, rec_pairs)
+        ri = rec_i[k]
+        ri[0], ri[1], ri[2], ri[3], ri[4] = n_rows, code, res.iterations, t1 - t0, solve_ns
+        ri[5] = perf() - t0
         done = k + 1
         if code == FAILED:
             break
@@ -376,33 +372,28 @@ def run_closed_loop(
         if progress is not None and done % 500 == 0:
             progress(done)
     wall = time.perf_counter() - wall0
-    ticks = _tick_table(
-        cols,
-        rec[:done],
-        rec_rows[:done],
-        rec_status[:done],
-        rec_iter[:done],
-        rec_found[:done],
-        rec_build[:done],
-        rec_solve[:done],
-        rec_tick[:done],
-    )
+    ticks = _tick_table(cols, rec[:done], rec_i[:done])
     ticks["solver_status"] = pd.Series(
         [solver_status.get(k, "") for k in range(done)], dtype="string"
     )
     return RunResult(status, reason, ticks, rec_pairs[:done], _pair_labels(builder), qps, wall)
 
 
-def _tick_table(cols, rec, rows, status, iters, found, build_ns, solve_ns, tick_ns) -> pd.DataFrame:  # noqa: ANN001
+_N_INT_COLS = 6  # active_rows, status, iterations, build_ns, solve_ns, tick_ns
+
+
+def _tick_table(
+    cols: list[str], rec: NDArray[np.float64], rec_i: NDArray[np.int64]
+) -> pd.DataFrame:
     df = pd.DataFrame(rec, columns=cols)
     df.insert(0, "tick", np.arange(len(df), dtype=np.int64))
-    df["active_rows"] = rows
-    df["status"] = pd.Categorical.from_codes(status.astype(np.int64), categories=list(STATUS_NAMES))
-    df["iterations"] = iters
-    df["found"] = found
-    df["build_us"] = build_ns / 1e3
-    df["solve_us"] = solve_ns / 1e3
-    df["tick_us"] = tick_ns / 1e3
+    df["active_rows"] = rec_i[:, 0]
+    df["status"] = pd.Categorical.from_codes(rec_i[:, 1], categories=list(STATUS_NAMES))
+    df["iterations"] = rec_i[:, 2]
+    df["found"] = rec_i[:, 1] == SOLVED
+    df["build_us"] = rec_i[:, 3] / 1e3
+    df["solve_us"] = rec_i[:, 4] / 1e3
+    df["tick_us"] = rec_i[:, 5] / 1e3
     return df
 
 

@@ -206,55 +206,68 @@ def build_pairs_and_rows(
     return row
 
 
+# Fields of the builder's one float buffer, in layout order, with their number of dimensions.
+# Packing every array into one buffer keeps a tick to a single compiled call with four
+# arguments (unboxing each array argument costs about 75 ns).
+F_FIELDS = (
+    ("dh", 2), ("geom", 1), ("limits", 2), ("theta", 1), ("pose", 1), ("wheels", 1),
+    ("task", 1), ("ref", 1), ("obstacles", 2), ("radii", 1), ("settings", 1), ("scratch", 2),
+    ("points", 2), ("jacobians", 3), ("eq", 2), ("G", 2), ("bounds", 2), ("pair_f", 2),
+    ("latched", 2),
+)
+I_FIELDS = (("links", 1), ("pair_i", 2), ("was_active", 1))
+F_DH, F_GEOM, F_LIMITS, F_THETA, F_POSE, F_WHEELS, F_TASK, F_REF = range(8)
+F_OBST, F_RADII, F_SETTINGS, F_SCRATCH, F_PTS, F_JAC, F_EQ, F_G = range(8, 16)
+F_BOUNDS, F_PAIR_F, F_LATCHED = range(16, 19)
+I_LINKS, I_PAIR_I, I_WAS_ACTIVE = range(3)
+
+
+@njit(cache=True)
+def view1(buf: np.ndarray, lay: np.ndarray, i: int) -> np.ndarray:
+    o = lay[i, 0]
+    return buf[o : o + lay[i, 1]]
+
+
+@njit(cache=True)
+def view2(buf: np.ndarray, lay: np.ndarray, i: int) -> np.ndarray:
+    o = lay[i, 0]
+    return buf[o : o + lay[i, 1] * lay[i, 2]].reshape((lay[i, 1], lay[i, 2]))
+
+
+@njit(cache=True)
+def view3(buf: np.ndarray, lay: np.ndarray, i: int) -> np.ndarray:
+    o = lay[i, 0]
+    n0, n1, n2 = lay[i, 1], lay[i, 2], lay[i, 3]
+    return buf[o : o + n0 * n1 * n2].reshape((n0, n1, n2))
+
+
 @njit(cache=True)
 def build_tick(
-    code: int,
-    dh: np.ndarray,
-    geom: np.ndarray,
-    limits: np.ndarray,
-    theta: np.ndarray,
-    pose: np.ndarray,
-    task: np.ndarray,
-    links: np.ndarray,
-    obstacles: np.ndarray,
-    radii: np.ndarray,
-    settings: np.ndarray,
-    theta_dot_ref: np.ndarray,
-    was_active: np.ndarray,
-    latched_rates: np.ndarray,
-    scratch: np.ndarray,
-    pts: np.ndarray,
-    jac: np.ndarray,
-    eq: np.ndarray,
-    G: np.ndarray,
-    bounds: np.ndarray,
-    pair_f: np.ndarray,
-    pair_i: np.ndarray,
+    code: int, fbuf: np.ndarray, flay: np.ndarray, ibuf: np.ndarray, ilay: np.ndarray
 ) -> int:
     """Kinematics, pair rows, equality and bounds for one tick; returns the inequality rows.
 
-    Packed inputs: ``dh = [a; alpha; d]`` (3, n_arm); ``geom = [tool(3), mount(3), w_r, b]``;
-    ``limits = [angle_lower; angle_upper; rate_limits(:n_arm); p]`` (3, n_arm) plus wheels in
-    ``limits``'s last column block (see :class:`ProblemBuilder`); ``task = [r_d, rdot_d, k_p]``.
-    Outputs: ``eq = [A | b]`` (3, n + 1), ``G`` (max_rows, n + 1) with ``h`` in the last
-    column, ``bounds = [lb; ub]`` (2, n).
+    Reads ``theta``, ``pose``, ``task = [r_d, rdot_d, k_p]`` and ``ref`` (the reference rate
+    for ``nu``) from the buffer; writes ``points``, ``jacobians``, ``eq = [A | b]``,
+    ``G = [G | h]`` (max_rows, n + 1), ``bounds = [lb; ub]`` and the pair records.
     """
+    dh = view2(fbuf, flay, F_DH)
+    geom = view1(fbuf, flay, F_GEOM)
+    limits = view2(fbuf, flay, F_LIMITS)
+    theta = view1(fbuf, flay, F_THETA)
+    pose = view1(fbuf, flay, F_POSE)
+    task = view1(fbuf, flay, F_TASK)
+    scratch = view2(fbuf, flay, F_SCRATCH)
+    pts = view2(fbuf, flay, F_PTS)
+    jac = view3(fbuf, flay, F_JAC)
+    eq = view2(fbuf, flay, F_EQ)
+    G = view2(fbuf, flay, F_G)
+    bounds = view2(fbuf, flay, F_BOUNDS)
     n_arm = theta.shape[0]
     n = n_arm + 2
     whole_body_kinematics(
-        dh[0],
-        dh[1],
-        dh[2],
-        geom[0:3],
-        geom[3:6],
-        geom[6],
-        geom[7],
-        theta,
-        pose,
-        scratch[0 : n_arm + 1],
-        scratch[n_arm + 1 : 2 * n_arm + 2],
-        pts,
-        jac,
+        dh[0], dh[1], dh[2], geom[0:3], geom[3:6], geom[6], geom[7], theta, pose,
+        scratch[0 : n_arm + 1], scratch[n_arm + 1 : 2 * n_arm + 2], pts, jac,
     )
     ee = pts.shape[0] - 1
     kp = task[6]
@@ -264,22 +277,31 @@ def build_tick(
         eq[r, n] = task[3 + r] + kp * (task[r] - pts[ee, r])
     eta_bounds(theta, limits[0], limits[1], limits[2], limits[3, 0], bounds[0], bounds[1])
     return build_pairs_and_rows(
-        code,
-        pts,
-        jac,
-        links,
-        obstacles,
-        radii,
-        settings,
-        theta_dot_ref,
-        was_active,
-        latched_rates,
-        scratch[2 * n_arm + 2 : 2 * n_arm + 5, :n],
-        G[:, :n],
-        G[:, n],
-        pair_f,
-        pair_i,
+        code, pts, jac, view1(ibuf, ilay, I_LINKS), view2(fbuf, flay, F_OBST),
+        view1(fbuf, flay, F_RADII), view1(fbuf, flay, F_SETTINGS), view1(fbuf, flay, F_REF),
+        view1(ibuf, ilay, I_WAS_ACTIVE), view2(fbuf, flay, F_LATCHED),
+        scratch[2 * n_arm + 2 : 2 * n_arm + 5, :n], G[:, :n], G[:, n],
+        view2(fbuf, flay, F_PAIR_F), view2(ibuf, ilay, I_PAIR_I),
     )
+
+
+def _pack(fields, shapes: dict[str, tuple[int, ...]], dtype):  # noqa: ANN001, ANN202
+    """One buffer holding every field, its layout table and a dict of named views."""
+    lay = np.zeros((len(fields), 4), dtype=np.int64)
+    off = 0
+    for i, (name, ndim) in enumerate(fields):
+        shape = shapes[name]
+        assert len(shape) == ndim, name
+        lay[i, 0] = off
+        lay[i, 1 : 1 + ndim] = shape
+        off += int(np.prod(shape))
+    buf = np.zeros(max(off, 1), dtype=dtype)
+    views = {}
+    for i, (name, _) in enumerate(fields):
+        shape = shapes[name]
+        size = int(np.prod(shape))
+        views[name] = buf[lay[i, 0] : lay[i, 0] + size].reshape(shape)
+    return buf, lay, views
 
 
 @dataclass(frozen=True)
@@ -344,48 +366,57 @@ class ProblemBuilder:
         self.n_pairs = len(obstacles) * self.links.size
         self.max_rows = self.n_pairs * self.scheme.rows_per_pair
 
-        self._dh = np.ascontiguousarray(np.stack([robot.dh.a, robot.dh.alpha, robot.dh.d]))
-        self._geom = np.concatenate(
+        n_pts, n_pairs, rows = n_arm + 1, self.n_pairs, max(self.max_rows, 1)
+        fshapes = {
+            "dh": (3, n_arm), "geom": (8,), "limits": (4, n), "theta": (n_arm,), "pose": (3,),
+            "wheels": (2,), "task": (7,), "ref": (n,), "obstacles": (len(obstacles), 3),
+            "radii": (len(obstacles),), "settings": (5,), "scratch": (2 * n_arm + 5, max(3, n)),
+            "points": (n_pts, 3), "jacobians": (n_pts, 3, n), "eq": (3, n + 1), "G": (rows, n + 1),
+            "bounds": (2, n), "pair_f": (n_pairs, 6), "latched": (n_pairs, 3),
+        }
+        ishapes = {"links": (self.links.size,), "pair_i": (n_pairs, 3), "was_active": (n_pairs,)}
+        self._fbuf, self._flay, f = _pack(F_FIELDS, fshapes, np.float64)
+        self._ibuf, self._ilay, i = _pack(I_FIELDS, ishapes, np.int64)
+        self.f, self.i = f, i
+        f["dh"][:] = np.stack([robot.dh.a, robot.dh.alpha, robot.dh.d])
+        f["geom"][:] = np.concatenate(
             [robot.tool, robot.mount, [robot.wheel_radius, robot.half_track]]
         )
-        self._limits = np.zeros((4, n))
-        self._limits[0, :n_arm] = robot.angle_lower
-        self._limits[1, :n_arm] = robot.angle_upper
-        self._limits[2] = robot.rate_limits
-        self._limits[3, 0] = self.p
+        f["limits"][0, :n_arm] = robot.angle_lower
+        f["limits"][1, :n_arm] = robot.angle_upper
+        f["limits"][2] = robot.rate_limits
+        f["limits"][3, 0] = self.p
         av = self.avoidance
-        self._settings = np.array(
-            [av.d1, av.d2, av.damper_gain, float(av.extended_line), float(av.nu_mode == "latched")]
-        )
-        self._obst = np.ascontiguousarray(obstacles.positions)
-        self._radii = np.ascontiguousarray(obstacles.radii)
-        self._task = np.zeros(7)
-        self._task[6] = self.feedback_gain
-        self._scratch = np.zeros((2 * n_arm + 5, max(3, n)))
-        self.points = np.zeros((n_arm + 1, 3))
-        self.jacobians = np.zeros((n_arm + 1, 3, n))
-        self._eq = np.zeros((3, n + 1))
-        self._G = np.zeros((max(self.max_rows, 1), n + 1))
-        self._bounds = np.zeros((2, n))
-        self.pair_f = np.zeros((self.n_pairs, 6))
-        self.pair_i = np.zeros((self.n_pairs, 3), dtype=np.int64)
-        self._was_active = np.zeros(self.n_pairs, dtype=np.bool_)
-        self._latched = np.zeros((self.n_pairs, 3))
+        f["settings"][:] = [
+            av.d1, av.d2, av.damper_gain, float(av.extended_line), float(av.nu_mode == "latched"),
+        ]
+        f["obstacles"][:] = obstacles.positions
+        f["radii"][:] = obstacles.radii
+        f["task"][6] = self.feedback_gain
+        i["links"][:] = self.links
+        #: state the kernel reads: arm angles, platform pose, wheel angles, reference rate
+        self.theta, self.pose, self.wheels, self.ref = f["theta"], f["pose"], f["wheels"], f["ref"]
+        self.task = f["task"]
+        self.points, self.jacobians = f["points"], f["jacobians"]
+        self.pair_f, self.pair_i = f["pair_f"], i["pair_i"]
         # views handed to solvers
         self.P = np.eye(n)
         self.q = np.zeros(n)
-        self.A = self._eq[:, :n]
-        self.b = self._eq[:, n]
-        self.G_full = self._G[:, :n]
-        self.h_full = self._G[:, n]
-        self.lb = self._bounds[0]
-        self.ub = self._bounds[1]
+        self.A = f["eq"][:, :n]
+        self.b = f["eq"][:, n]
+        self.G_full = f["G"][:, :n]
+        self.h_full = f["G"][:, n]
+        self.lb = f["bounds"][0]
+        self.ub = f["bounds"][1]
+        self._G_views = [self.G_full[:k] for k in range(self.max_rows + 1)]
+        self._h_views = [self.h_full[:k] for k in range(self.max_rows + 1)]
+        self._problem = Problem(self.P, self.q, None, None, self.A, self.b, self.lb, self.ub)
         self.n_rows = 0
 
     def reset(self) -> None:
         """Forget pair activity (and latched rates): call before a new run."""
-        self._was_active[:] = False
-        self._latched[:] = 0.0
+        self.i["was_active"][:] = 0
+        self.f["latched"][:] = 0.0
         self.n_rows = 0
 
     def build(
@@ -400,33 +431,16 @@ class ProblemBuilder:
 
         No argument checks (hot path); use :meth:`build_checked` from outside a control loop.
         """
-        task = self._task
-        task[0:3] = r_d
-        task[3:6] = rdot_d
-        self.n_rows = build_tick(
-            self.scheme.code,
-            self._dh,
-            self._geom,
-            self._limits,
-            theta,
-            pose,
-            task,
-            self.links,
-            self._obst,
-            self._radii,
-            self._settings,
-            theta_dot_ref,
-            self._was_active,
-            self._latched,
-            self._scratch,
-            self.points,
-            self.jacobians,
-            self._eq,
-            self._G,
-            self._bounds,
-            self.pair_f,
-            self.pair_i,
-        )
+        self.theta[:] = theta
+        self.pose[:] = pose
+        self.task[0:3] = r_d
+        self.task[3:6] = rdot_d
+        self.ref[:] = theta_dot_ref
+        return self.build_current()
+
+    def build_current(self) -> int:
+        """Build from the state, task point and reference rate already in the buffer."""
+        self.n_rows = build_tick(self.scheme.code, self._fbuf, self._flay, self._ibuf, self._ilay)
         return self.n_rows
 
     def build_checked(
@@ -449,18 +463,18 @@ class ProblemBuilder:
         return copy_problem(self.problem())
 
     def problem(self) -> Problem:
-        """The current tick's QP as views into the builder's arrays (valid until the next build)."""
+        """The current tick's QP as views into the builder's buffer.
+
+        The same ``Problem`` object is returned at every tick, its arrays updated in place:
+        valid until the next build; use :func:`copy_problem` to keep one.
+        """
         k = self.n_rows
-        return Problem(
-            self.P,
-            self.q,
-            self.G_full[:k] if k else None,
-            self.h_full[:k] if k else None,
-            self.A,
-            self.b,
-            self.lb,
-            self.ub,
-        )
+        prob = self._problem
+        if k:
+            prob.G, prob.h = self._G_views[k], self._h_views[k]
+        else:
+            prob.G = prob.h = None
+        return prob
 
     def pairs(self) -> PairInfo:
         """Pair records of the current tick (copies)."""
