@@ -47,7 +47,9 @@ def make_path(center_xy: np.ndarray, args: argparse.Namespace) -> Lissajous:
     )
 
 
-def run(scheme: str, center_xy: np.ndarray, heading: float, args: argparse.Namespace, robot, obstacle):  # noqa: ANN001, ANN201, E501
+def run(
+    scheme: str, center_xy: np.ndarray, heading: float, args: argparse.Namespace, robot, obstacle
+):  # noqa: ANN001, ANN201, E501
     path = make_path(center_xy, args)
     builder = ProblemBuilder(robot, scheme, Obstacles.from_points([obstacle]))
     pose = place_base_on_path(builder, PAPER_THETA0, heading, path.position(0.0))
@@ -57,7 +59,9 @@ def run(scheme: str, center_xy: np.ndarray, heading: float, args: argparse.Names
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--amplitude", type=float, nargs=2, default=[0.5, 0.3])
     ap.add_argument("--freq", type=float, nargs=2, default=[1.0, 2.0])
     ap.add_argument("--phase", type=float, default=np.pi / 2)
@@ -117,18 +121,30 @@ def main() -> None:
         )
         results.append(
             {
-                "heading": heading, "t": t, "link": link, "center": shift, "base": pose[:2], "ok": ok,
-                "woa_d": woa.min_distance_m.min(), "voa_d": voa.min_distance_m.min(),
-                "voa_err": voa.pos_err_m.max(), "toa_d": toa.min_distance_m.min(),
-                "toa_err": toa.pos_err_m.max(), "toa_infeasible": int((toa.status != "solved").sum()),
+                "heading": heading,
+                "t": t,
+                "link": link,
+                "center": shift,
+                "base": pose[:2],
+                "ok": ok,
+                "woa_d": woa.min_distance_m.min(),
+                "voa_d": voa.min_distance_m.min(),
+                "voa_err": voa.pos_err_m.max(),
+                "toa_d": toa.min_distance_m.min(),
+                "toa_err": toa.pos_err_m.max(),
+                "toa_infeasible": int((toa.status != "solved").sum()),
             }
         )
     good = sorted((r for r in results if r["ok"]), key=lambda r: (r["voa_err"], r["woa_d"]))
     print(f"{len(good)} placements where WOA collides and VOA keeps d >= d1 with error <= 1e-3 m")
-    print("head  t[s] link  center_x center_y |  WOA d  |  VOA d   VOA err  |  TOA d   TOA err  infeasible")
+    print(
+        "head  t[s] link  center_x center_y |  WOA d  |  VOA d   VOA err  "
+        "|  TOA d   TOA err  infeasible"
+    )
     for r in good[: args.top]:
         print(
-            f"{r['heading']:4.2f} {r['t']:5.2f} {r['link']:4d}  {r['center'][0]:8.4f} {r['center'][1]:8.4f} | "
+            f"{r['heading']:4.2f} {r['t']:5.2f} {r['link']:4d}  "
+            f"{r['center'][0]:8.4f} {r['center'][1]:8.4f} | "
             f"{r['woa_d']:.4f} | {r['voa_d']:.4f}  {r['voa_err']:.2e} | {r['toa_d']:.4f}  "
             f"{r['toa_err']:.2e}  {r['toa_infeasible']}"
         )
