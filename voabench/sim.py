@@ -185,12 +185,22 @@ def finish_tick(
     dt: float,
     rec: np.ndarray,
     rec_pairs: np.ndarray,
+    rec_i: np.ndarray,
+    code: int,
+    iterations: int,
+    build_ns: int,
+    solve_ns: int,
 ) -> bool:
     """Record tick ``k`` (state before the step, QP residuals of ``x``), then Euler-step.
 
     ``x`` also becomes the builder's reference rate for the next tick. Returns False if the
     new state is not finite.
     """
+    rec_i[k, 0] = n_rows
+    rec_i[k, 1] = code
+    rec_i[k, 2] = iterations
+    rec_i[k, 3] = build_ns
+    rec_i[k, 4] = solve_ns
     theta = view1(fbuf, flay, F_THETA)
     pose = view1(fbuf, flay, F_POSE)
     wheels = view1(fbuf, flay, F_WHEELS)
@@ -268,14 +278,6 @@ def finish_tick(
     return ok
 
 
-@njit(cache=True)
-def set_task(fbuf: np.ndarray, flay: np.ndarray, traj: np.ndarray, k: int) -> None:
-    """Copy tick ``k``'s ``[r_d, rdot_d]`` into the builder's task slot."""
-    task = view1(fbuf, flay, F_TASK)
-    for i in range(6):
-        task[i] = traj[k, i]
-
-
 def _pair_labels(builder: ProblemBuilder) -> list[str]:
     return [f"o{k}_l{link}" for k in range(len(builder.obstacles)) for link in builder.links]
 
@@ -322,7 +324,7 @@ def run_closed_loop(
     zero = np.zeros(n)
     policy = control.infeasible
     warm = control.warm_start
-    build, problem_of, solve = builder.build_current, builder.problem, adapter.solve
+    build, problem_of, solve = builder.build_from, builder.problem, adapter.solve
     fbuf, flay = builder._fbuf, builder._flay
     perf = time.perf_counter_ns
     status, reason = "ok", ""
@@ -330,8 +332,7 @@ def run_closed_loop(
     wall0 = time.perf_counter()
     for k in range(n_ticks):
         t0 = perf()
-        set_task(fbuf, flay, traj, k)
-        n_rows = build()
+        n_rows = build(traj, k)
         t1 = perf()
         problem = problem_of()
         res = solve(problem, warm)
@@ -359,10 +360,23 @@ def run_closed_loop(
                 x, code = zero, HOLD
         if qps is not None:
             qps.append(copy_problem(problem))
-        ok = finish_tick(fbuf, flay, k, times[k], x, n_rows, dt, rec, rec_pairs)
-        ri = rec_i[k]
-        ri[0], ri[1], ri[2], ri[3], ri[4] = n_rows, code, res.iterations, t1 - t0, solve_ns
-        ri[5] = perf() - t0
+        ok = finish_tick(
+            fbuf,
+            flay,
+            k,
+            times[k],
+            x,
+            n_rows,
+            dt,
+            rec,
+            rec_pairs,
+            rec_i,
+            code,
+            res.iterations,
+            t1 - t0,
+            solve_ns,
+        )
+        rec_i[k, 5] = perf() - t0
         done = k + 1
         if code == FAILED:
             break

@@ -113,7 +113,7 @@ def build_pairs_and_rows(
     theta_dot_ref: np.ndarray,
     was_active: np.ndarray,
     latched_rates: np.ndarray,
-    jc: np.ndarray,
+    work: np.ndarray,
     G: np.ndarray,
     h: np.ndarray,
     pair_f: np.ndarray,
@@ -123,15 +123,17 @@ def build_pairs_and_rows(
 
     ``settings = [d1, d2, xi, extended_line, latched]``. Per pair ``p = obstacle * L + link``:
     ``pair_f[p] = [d, s, S, Cx, Cy, Cz]`` and ``pair_i[p] = [active, first row, row count]``.
-    ``was_active`` is updated to this tick's activity.
+    ``was_active`` is updated to this tick's activity. ``work`` is (5, n) scratch: rows 0-2
+    receive a pair's J_c, row 3 holds ``C - O`` and row 4 the pair's rates.
     """
+    jc = work[:3]
+    diff = work[3, :3]
+    rates = work[4, :3]
     d1, d2, xi = settings[0], settings[1], settings[2]
     extended = settings[3] != 0.0
     latched = settings[4] != 0.0
     n = jac.shape[2]
     n_links = links.shape[0]
-    diff = np.empty(3)
-    rates = np.empty(3)
     row = 0
     for k in range(obstacles.shape[0]):
         ox, oy, oz = obstacles[k, 0], obstacles[k, 1], obstacles[k, 2]
@@ -210,9 +212,24 @@ def build_pairs_and_rows(
 # Packing every array into one buffer keeps a tick to a single compiled call with four
 # arguments (unboxing each array argument costs about 75 ns).
 F_FIELDS = (
-    ("dh", 2), ("geom", 1), ("limits", 2), ("theta", 1), ("pose", 1), ("wheels", 1),
-    ("task", 1), ("ref", 1), ("obstacles", 2), ("radii", 1), ("settings", 1), ("scratch", 2),
-    ("points", 2), ("jacobians", 3), ("eq", 2), ("G", 2), ("bounds", 2), ("pair_f", 2),
+    ("dh", 2),
+    ("geom", 1),
+    ("limits", 2),
+    ("theta", 1),
+    ("pose", 1),
+    ("wheels", 1),
+    ("task", 1),
+    ("ref", 1),
+    ("obstacles", 2),
+    ("radii", 1),
+    ("settings", 1),
+    ("scratch", 2),
+    ("points", 2),
+    ("jacobians", 3),
+    ("eq", 2),
+    ("G", 2),
+    ("bounds", 2),
+    ("pair_f", 2),
     ("latched", 2),
 )
 I_FIELDS = (("links", 1), ("pair_i", 2), ("was_active", 1))
@@ -266,8 +283,19 @@ def build_tick(
     n_arm = theta.shape[0]
     n = n_arm + 2
     whole_body_kinematics(
-        dh[0], dh[1], dh[2], geom[0:3], geom[3:6], geom[6], geom[7], theta, pose,
-        scratch[0 : n_arm + 1], scratch[n_arm + 1 : 2 * n_arm + 2], pts, jac,
+        dh[0],
+        dh[1],
+        dh[2],
+        geom[0:3],
+        geom[3:6],
+        geom[6],
+        geom[7],
+        theta,
+        pose,
+        scratch[0 : n_arm + 1],
+        scratch[n_arm + 1 : 2 * n_arm + 2],
+        pts,
+        jac,
     )
     ee = pts.shape[0] - 1
     kp = task[6]
@@ -277,12 +305,39 @@ def build_tick(
         eq[r, n] = task[3 + r] + kp * (task[r] - pts[ee, r])
     eta_bounds(theta, limits[0], limits[1], limits[2], limits[3, 0], bounds[0], bounds[1])
     return build_pairs_and_rows(
-        code, pts, jac, view1(ibuf, ilay, I_LINKS), view2(fbuf, flay, F_OBST),
-        view1(fbuf, flay, F_RADII), view1(fbuf, flay, F_SETTINGS), view1(fbuf, flay, F_REF),
-        view1(ibuf, ilay, I_WAS_ACTIVE), view2(fbuf, flay, F_LATCHED),
-        scratch[2 * n_arm + 2 : 2 * n_arm + 5, :n], G[:, :n], G[:, n],
-        view2(fbuf, flay, F_PAIR_F), view2(ibuf, ilay, I_PAIR_I),
+        code,
+        pts,
+        jac,
+        view1(ibuf, ilay, I_LINKS),
+        view2(fbuf, flay, F_OBST),
+        view1(fbuf, flay, F_RADII),
+        view1(fbuf, flay, F_SETTINGS),
+        view1(fbuf, flay, F_REF),
+        view1(ibuf, ilay, I_WAS_ACTIVE),
+        view2(fbuf, flay, F_LATCHED),
+        scratch[2 * n_arm + 2 : 2 * n_arm + 7, :n],
+        G[:, :n],
+        G[:, n],
+        view2(fbuf, flay, F_PAIR_F),
+        view2(ibuf, ilay, I_PAIR_I),
     )
+
+
+@njit(cache=True)
+def build_tick_from(
+    code: int,
+    fbuf: np.ndarray,
+    flay: np.ndarray,
+    ibuf: np.ndarray,
+    ilay: np.ndarray,
+    traj: np.ndarray,
+    k: int,
+) -> int:
+    """:func:`build_tick` with the task point taken from row ``k`` of ``traj`` (T, 6)."""
+    task = view1(fbuf, flay, F_TASK)
+    for i in range(6):
+        task[i] = traj[k, i]
+    return build_tick(code, fbuf, flay, ibuf, ilay)
 
 
 def _pack(fields, shapes: dict[str, tuple[int, ...]], dtype):  # noqa: ANN001, ANN202
@@ -368,11 +423,25 @@ class ProblemBuilder:
 
         n_pts, n_pairs, rows = n_arm + 1, self.n_pairs, max(self.max_rows, 1)
         fshapes = {
-            "dh": (3, n_arm), "geom": (8,), "limits": (4, n), "theta": (n_arm,), "pose": (3,),
-            "wheels": (2,), "task": (7,), "ref": (n,), "obstacles": (len(obstacles), 3),
-            "radii": (len(obstacles),), "settings": (5,), "scratch": (2 * n_arm + 5, max(3, n)),
-            "points": (n_pts, 3), "jacobians": (n_pts, 3, n), "eq": (3, n + 1), "G": (rows, n + 1),
-            "bounds": (2, n), "pair_f": (n_pairs, 6), "latched": (n_pairs, 3),
+            "dh": (3, n_arm),
+            "geom": (8,),
+            "limits": (4, n),
+            "theta": (n_arm,),
+            "pose": (3,),
+            "wheels": (2,),
+            "task": (7,),
+            "ref": (n,),
+            "obstacles": (len(obstacles), 3),
+            "radii": (len(obstacles),),
+            "settings": (5,),
+            "scratch": (2 * n_arm + 7, max(3, n)),
+            "points": (n_pts, 3),
+            "jacobians": (n_pts, 3, n),
+            "eq": (3, n + 1),
+            "G": (rows, n + 1),
+            "bounds": (2, n),
+            "pair_f": (n_pairs, 6),
+            "latched": (n_pairs, 3),
         }
         ishapes = {"links": (self.links.size,), "pair_i": (n_pairs, 3), "was_active": (n_pairs,)}
         self._fbuf, self._flay, f = _pack(F_FIELDS, fshapes, np.float64)
@@ -388,7 +457,11 @@ class ProblemBuilder:
         f["limits"][3, 0] = self.p
         av = self.avoidance
         f["settings"][:] = [
-            av.d1, av.d2, av.damper_gain, float(av.extended_line), float(av.nu_mode == "latched"),
+            av.d1,
+            av.d2,
+            av.damper_gain,
+            float(av.extended_line),
+            float(av.nu_mode == "latched"),
         ]
         f["obstacles"][:] = obstacles.positions
         f["radii"][:] = obstacles.radii
@@ -441,6 +514,13 @@ class ProblemBuilder:
     def build_current(self) -> int:
         """Build from the state, task point and reference rate already in the buffer."""
         self.n_rows = build_tick(self.scheme.code, self._fbuf, self._flay, self._ibuf, self._ilay)
+        return self.n_rows
+
+    def build_from(self, traj: NDArray[np.float64], k: int) -> int:
+        """Control-loop form: the task point is row ``k`` of ``traj = [r_d | rdot_d]`` (T, 6)."""
+        self.n_rows = build_tick_from(
+            self.scheme.code, self._fbuf, self._flay, self._ibuf, self._ilay, traj, k
+        )
         return self.n_rows
 
     def build_checked(
