@@ -1,0 +1,398 @@
+"""The ``voabench`` command line (DESIGN §9).
+
+    voabench run CONFIG [--out DIR] [--jobs N] [--resume] [--schemes ...] [--solvers ...]
+                        [--duration S] [--quiet]
+    voabench report DIR
+    voabench solvers
+    voabench validate CONFIG [--schemes ...] [--solvers ...] [--duration S] [--dump]
+    voabench export-qps CONFIG --out DIR [--solver NAME] [--schemes ...] [--duration S]
+                        [--every K] [--name NAME]
+    voabench bench [ARGS ...]
+
+CONFIG is a YAML file or the name of an embedded config (``quick``, ``paper``). Exit status:
+0 on success, 2 on a bad config or bad arguments (one line on stderr naming the key, no
+traceback, nothing written), 1 for anything else.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, NoReturn
+
+from voabench import __version__
+from voabench.config import ConfigError
+
+EXIT_OK, EXIT_ERROR, EXIT_USAGE = 0, 1, 2
+
+
+class UsageError(Exception):
+    """Bad command-line arguments (exit 2)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        raise UsageError(f"{self.prog}: {message} (see --help)")
+
+
+def _names(values: Sequence[str] | None) -> list[str] | None:
+    """Space- or comma-separated names -> a list (None if the option was not given)."""
+    if values is None:
+        return None
+    names = [n for v in values for n in v.replace(",", " ").split() if n]
+    if not names:
+        raise UsageError("an empty list of names")
+    return names
+
+
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number of seconds, got {text!r}") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a positive number of seconds, got {text!r}")
+    return value
+
+
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {text!r}")
+    return value
+
+
+def _overrides(args: argparse.Namespace) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    schemes = _names(getattr(args, "schemes", None))
+    if schemes is not None:
+        out["schemes"] = schemes
+    solvers = _names(getattr(args, "solvers", None))
+    if solvers is not None:
+        out["solvers"] = solvers
+    if getattr(args, "duration", None) is not None:
+        out["task.duration"] = args.duration
+        out["control.duration"] = None
+    return out
+
+
+def _add_matrix_options(p: argparse.ArgumentParser, solvers: bool = True) -> None:
+    p.add_argument(
+        "--schemes",
+        nargs="+",
+        metavar="SCHEME",
+        help="schemes to run instead of the config's (space- or comma-separated)",
+    )
+    if solvers:
+        p.add_argument(
+            "--solvers",
+            nargs="+",
+            metavar="SOLVER",
+            help=(
+                "solvers to run instead of the config's (a "
+                "variant named in the config keeps its options)"
+            ),
+        )
+    p.add_argument(
+        "--duration", type=_seconds, metavar="S", help="run length [s] instead of task.duration"
+    )
+
+
+def _out_dir(text: str) -> Path:
+    out = Path(text)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {text}: exists and is not a directory")
+    return out
+
+
+# --- commands --------------------------------------------------------------------------------
+
+
+def cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from voabench.config import load_experiment
+    from voabench.harness import run_experiment
+
+    experiment = load_experiment(args.config, _overrides(args))
+    out = _out_dir(args.out or str(Path("results") / experiment.name))
+    show = not args.quiet and sys.stdout.isatty()
+    if not args.quiet:
+        n_s = len(experiment.scenarios)
+        print(f"{experiment.name}: {experiment.n_runs} run(s) over {n_s} scenario(s) -> {out}")
+    summary = run_experiment(
+        experiment,
+        out,
+        jobs=args.jobs,
+        resume=args.resume,
+        progress=show,
+        command=["voabench", *argv],
+    )
+    if not args.quiet:
+        for r in summary.itertuples():
+            print(
+                f"  {r.run_id:<40} {r.outcome:<10} max err {r.max_pos_err_m:.2e} m  "
+                f"min d {r.min_distance_m:.4f} m  infeasible {r.infeasible_ticks}"
+            )
+        print(f"wrote {out}/summary.csv, ticks.parquet, report.md, manifest.json, figures/")
+    return EXIT_OK
+
+
+def cmd_report(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from voabench.figures import write_figures
+    from voabench.report import write_report
+
+    out = Path(args.dir)
+    if not out.is_dir():
+        raise UsageError(f"report: {args.dir}: no such directory")
+    for name in ("summary.csv", "ticks.parquet", "manifest.json"):
+        if not (out / name).is_file():
+            raise UsageError(f"report: {args.dir}: no {name} (not a voabench run directory)")
+    path = write_report(out)
+    figures = write_figures(out)
+    print(f"wrote {path} and {len(figures)} figure(s) in {out / 'figures'}")
+    return EXIT_OK
+
+
+def cmd_solvers(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from voabench.config import SOLVER_VARIANTS
+    from voabench.solvers import backend_table
+    from voabench.solvers.base import ACCURACY_PROFILES
+
+    rows = [("name", "backend", "version", "warm start", "persistent", "installed")]
+    for r in backend_table():
+        rows.append(
+            (
+                r["name"],
+                r["backend"],
+                r["version"] or "-",
+                "yes" if r["supports_warm_start"] else "no",
+                "yes" if r["persistent"] else "no",
+                "yes" if r["installed"] else "no",
+            )
+        )
+    widths = [max(len(str(row[i])) for row in rows) for i in range(len(rows[0]))]
+    for row in rows:
+        print("  ".join(str(c).ljust(w) for c, w in zip(row, widths, strict=True)).rstrip())
+    print()
+    print("variants: " + ", ".join(f"{k} = {a} {o}" for k, (a, o) in SOLVER_VARIANTS.items()))
+    print(
+        "accuracy profiles: "
+        + ", ".join(
+            f"{k} ({'solver defaults' if v is None else f'{v:g}'})"
+            for k, v in ACCURACY_PROFILES.items()
+        )
+    )
+    return EXIT_OK
+
+
+def cmd_validate(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    import yaml
+
+    from voabench.config import load_experiment
+
+    experiment = load_experiment(args.config, _overrides(args))
+    print(
+        f"{experiment.source}: valid; config {experiment.name!r}, hash {experiment.hash[:16]}, "
+        f"{experiment.n_runs} run(s)"
+    )
+    for s in experiment.scenarios:
+        print(
+            f"  scenario {s.name!r}: {s.mode}, {s.task.path} "
+            f"for {s.duration:g} s at dt {s.control.dt:g} s "
+            f"({s.n_ticks} ticks); schemes {', '.join(s.schemes)}; solvers "
+            f"{', '.join(x.name for x in s.solvers)}; seeds {s.seeds}; repeat {s.repeat}"
+        )
+    if args.dump:
+        print(
+            yaml.safe_dump(experiment.resolved(), sort_keys=False, default_flow_style=None), end=""
+        )
+    return EXIT_OK
+
+
+def cmd_export(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    import re
+
+    from voabench.config import load_experiment
+    from voabench.export import export_qps
+
+    if args.name is not None and not re.fullmatch(r"[a-z][a-z0-9_]*", args.name):
+        raise UsageError(f"export-qps: --name must be a lowercase identifier, got {args.name!r}")
+    overrides = _overrides(args)
+    if args.solver is not None:
+        overrides["solvers"] = [args.solver]
+    experiment = load_experiment(args.config, overrides)
+    out = _out_dir(args.out)
+    result = export_qps(experiment, out, solver=args.solver, name=args.name, every=args.every)
+    print(f"wrote {result.n_problems} QPs to {result.parquet} and the test set {result.test_set}")
+    print(f"run it with: qpbenchmark {result.test_set} run")
+    return EXIT_OK
+
+
+def cmd_bench(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    try:
+        from voabench import bench
+    except ImportError:
+        print(
+            "voabench bench: error: voabench.bench is not available in this installation",
+            file=sys.stderr,
+        )
+        return EXIT_ERROR
+    code = bench.main(list(args.args))
+    return int(code or 0)
+
+
+# --- parser and entry point -------------------------------------------------------------------
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="voabench",
+        description=(
+            "Benchmark and reproduce QP-based obstacle avoidance (WOA / TOA / VOA / damper) of a "
+            "wheelchair-mounted JACO2 across QP solvers."
+        ),
+    )
+    parser.add_argument("--version", action="version", version=f"voabench {__version__}")
+    parser.add_argument(
+        "--traceback", action="store_true", help="show the traceback of an unexpected error"
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+
+    p = sub.add_parser(
+        "run",
+        help="run a config's matrix scenario x scheme x solver",
+        description="Run every scenario x scheme x solver (x seed x repeat) of CONFIG "
+        "and write summary.csv, ticks.parquet, report.md, manifest.json "
+        "and figures/ into DIR.",
+    )
+    p.add_argument(
+        "config", metavar="CONFIG", help="YAML file or embedded config name (quick, paper)"
+    )
+    p.add_argument("--out", metavar="DIR", help="output directory (default results/<config name>)")
+    p.add_argument(
+        "--jobs", type=_count, default=1, metavar="N", help="parallel worker processes (default 1)"
+    )
+    p.add_argument("--resume", action="store_true", help="keep the runs already finished in DIR")
+    _add_matrix_options(p)
+    p.add_argument("--quiet", action="store_true", help="no progress bars, no summary lines")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser(
+        "report",
+        help="rewrite report.md and figures/ from a run directory",
+        description=(
+            "Regenerate DIR/report.md and DIR/figures/ from DIR's stored tables and manifest."
+        ),
+    )
+    p.add_argument("dir", metavar="DIR")
+    p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser(
+        "solvers",
+        help="list solver adapters: backend, version, warm start, installed",
+        description="List every solver adapter with its backend, version, warm-start "
+        "support and whether it is installed.",
+    )
+    p.set_defaults(func=cmd_solvers)
+
+    p = sub.add_parser(
+        "validate",
+        help="check a config and show what it would run",
+        description="Validate CONFIG (and the overrides) without running anything.",
+    )
+    p.add_argument("config", metavar="CONFIG")
+    _add_matrix_options(p)
+    p.add_argument("--dump", action="store_true", help="print every resolved scenario as YAML")
+    p.set_defaults(func=cmd_validate)
+
+    p = sub.add_parser(
+        "export-qps",
+        help="write a run's QP sequence as a qpbenchmark test set",
+        description="Drive each scenario and scheme of CONFIG with one solver, record "
+        "every tick's QP and write DIR/<name>.parquet (qpbenchmark's "
+        "problem list) and DIR/<name>.py (a qpbenchmark test set).",
+    )
+    p.add_argument("config", metavar="CONFIG")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.add_argument(
+        "--solver",
+        metavar="SOLVER",
+        help="driving solver (default: the reference in replay mode, else the first solver)",
+    )
+    _add_matrix_options(p, solvers=False)
+    p.add_argument(
+        "--every", type=_count, default=1, metavar="K", help="keep one tick in K (default 1)"
+    )
+    p.add_argument("--name", metavar="NAME", help="test-set name (default qps_<config name>)")
+    p.set_defaults(func=cmd_export)
+
+    p = sub.add_parser(
+        "bench",
+        help="timing benchmark (voabench.bench); arguments are passed on",
+        add_help=False,
+        prefix_chars="\0",
+    )
+    p.add_argument("args", nargs=argparse.REMAINDER)
+    p.set_defaults(func=cmd_bench)
+    return parser
+
+
+def _sigterm(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except UsageError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except SystemExit as exc:  # --help, --version
+        return int(exc.code or 0)
+    previous = signal.getsignal(signal.SIGTERM)
+    try:
+        signal.signal(signal.SIGTERM, _sigterm)
+    except ValueError:  # not the main thread
+        previous = None
+    try:
+        return args.func(args, argv)
+    except ConfigError as exc:
+        print(f"config error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except UsageError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return EXIT_ERROR
+    except Exception as exc:
+        from voabench.harness.runner import Interrupted
+
+        if isinstance(exc, Interrupted):
+            print(str(exc), file=sys.stderr)
+            return EXIT_ERROR
+        if args.traceback:
+            raise
+        text = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+        print(
+            f"error: {type(exc).__name__}"
+            + (f": {text}" if text else "")
+            + " (--traceback shows where)",
+            file=sys.stderr,
+        )
+        return EXIT_ERROR
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,80 @@
+"""Configuration errors as one line that names the offending key or file.
+
+:class:`ConfigError` is what the command line turns into ``config error: <message>`` and exit
+code 2. :func:`format_validation_error` condenses a pydantic ``ValidationError`` into that one
+line: the dotted key (``avoidance.d1``, ``obstacles[0].position``), what is wrong with it, and a
+count of any further problems.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+from pydantic import ValidationError
+
+
+class ConfigError(ValueError):
+    """A bad configuration: the message is one line naming the key or the file."""
+
+
+class KeyedError(ValueError):
+    """Raised inside validators whose message already names its keys in full."""
+
+
+#: pydantic wraps a discriminated union member's errors in the tag: drop it from the key
+_UNION_TAGS = {"circle", "lissajous", "line"}
+
+
+def dotted(loc: Sequence[Any]) -> str:
+    """``('obstacles', 0, 'position')`` -> ``obstacles[0].position``."""
+    out = ""
+    for i, part in enumerate(loc):
+        if isinstance(part, int):
+            out += f"[{part}]"
+        elif i > 0 and loc[0] == "task" and i == 1 and part in _UNION_TAGS:
+            continue
+        else:
+            out += ("." if out else "") + str(part)
+    return out
+
+
+def _message(err: dict[str, Any]) -> str:
+    msg = str(err.get("msg", ""))
+    for prefix in ("Value error, ", "Assertion failed, "):
+        if msg.startswith(prefix):
+            msg = msg[len(prefix) :]
+    return msg[:1].lower() + msg[1:] if msg and not msg[:2].isupper() else msg
+
+
+def format_validation_error(
+    exc: ValidationError, known_keys: Iterable[str] = (), prefix: str = ""
+) -> str:
+    """One line for the first error of ``exc`` (``prefix`` is prepended to the key)."""
+    errors = exc.errors(include_url=False)
+    first = errors[0]
+    key = dotted(first.get("loc", ()))
+    if prefix:
+        key = f"{prefix}.{key}" if key else prefix
+    kind = first.get("type")
+    ctx_error = (first.get("ctx") or {}).get("error")
+    if kind == "extra_forbidden":
+        leaf = str(first["loc"][-1]) if first.get("loc") else key
+        close = difflib.get_close_matches(leaf, list(known_keys), n=1, cutoff=0.75)
+        hint = f" (did you mean '{close[0]}'?)" if close else ""
+        line = f"unknown key '{key}'{hint}"
+    elif isinstance(ctx_error, KeyedError):
+        line = str(ctx_error)
+    elif kind == "union_tag_invalid":
+        ctx = first.get("ctx") or {}
+        tag_key = f"{key}.{str(ctx.get('discriminator', 'path')).strip(chr(39))}"
+        line = f"{tag_key}: unknown value {ctx.get('tag')!r}; known: {ctx.get('expected_tags')}"
+    elif kind == "missing":
+        line = f"{key}: required key is missing"
+    else:
+        line = f"{key}: {_message(first)}" if key else _message(first)
+    more = len(errors) - 1
+    if more:
+        line += f" (and {more} more problem{'s' if more > 1 else ''})"
+    return line

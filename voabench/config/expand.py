@@ -1,0 +1,288 @@
+"""A config file -> the list of scenarios it describes.
+
+The file's top level is a base :class:`~voabench.config.schema.Scenario` plus four file-level
+keys: ``name``, ``description``, ``scenarios`` (a list of partial overrides of the base, each
+with a ``name``) and ``sweep`` (a mapping from dotted keys such as ``avoidance.d2`` or
+``robot.mount`` to lists of values, expanded as a cartesian product). With both, every listed
+scenario is swept. Command-line overrides (dotted keys too) are applied last, to every scenario.
+
+Overrides merge into the base key by key; lists are replaced whole. Two rules keep partial
+overrides meaningful: a ``task`` with a different ``path`` replaces the base task, and setting
+one of ``initial.theta`` / ``initial.theta_pi`` (or ``initial.base`` / ``initial.place_base``)
+drops the other.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import itertools
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from pydantic import ValidationError
+
+from voabench.config.errors import ConfigError, KeyedError, format_validation_error
+from voabench.config.schema import Scenario, SolverSpec, known_keys, solver_entries
+
+FILE_KEYS = ("name", "description", "scenarios", "sweep")
+_EXCLUSIVE = (("theta", "theta_pi"), ("base", "place_base"))
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """A validated config: its scenarios in order, and where it came from."""
+
+    name: str
+    description: str
+    source: str
+    raw: dict[str, Any]
+    scenarios: tuple[Scenario, ...]
+    overrides: dict[str, Any] = field(default_factory=dict)
+
+    def resolved(self) -> dict[str, Any]:
+        """Everything that determines the runs, as plain JSON-able data."""
+        return {
+            "name": self.name,
+            "scenarios": [s.model_dump(mode="json") for s in self.scenarios],
+        }
+
+    @property
+    def hash(self) -> str:
+        """SHA-256 of :meth:`resolved` in canonical JSON."""
+        return canonical_hash(self.resolved())
+
+    @property
+    def n_runs(self) -> int:
+        return sum(
+            len(s.schemes) * len(s.solvers) * len(s.seeds) * s.repeat for s in self.scenarios
+        )
+
+
+def canonical_hash(data: Any) -> str:
+    text = json.dumps(data, sort_keys=True, separators=(",", ":"), allow_nan=True)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+# --- dotted keys and merging ------------------------------------------------------------------
+
+
+def _parts(key: str) -> list[str | int]:
+    return [int(p) if p.isdigit() else p for p in key.split(".")]
+
+
+def set_dotted(data: dict[str, Any], key: str, value: Any) -> None:
+    """Set ``data[a][b]...`` for ``key = "a.b..."`` (integers index lists), creating mappings."""
+    parts = _parts(key)
+    node: Any = data
+    for i, part in enumerate(parts[:-1]):
+        nxt = parts[i + 1]
+        if isinstance(part, int):
+            if not isinstance(node, list) or part >= len(node):
+                raise ConfigError(f"{key}: no entry {part} to set")
+            node = node[part]
+            continue
+        if not isinstance(node.get(part), dict | list):
+            node[part] = [] if isinstance(nxt, int) else {}
+        node = node[part]
+        if part == "task" and not isinstance(nxt, int) and isinstance(node, dict):
+            node.setdefault("path", "circle")
+    last = parts[-1]
+    if isinstance(last, int):
+        if not isinstance(node, list) or last >= len(node):
+            raise ConfigError(f"{key}: no entry {last} to set")
+        node[last] = value
+    elif isinstance(node, dict):
+        _assign(node, parts[-2] if len(parts) > 1 else None, last, value)
+    else:
+        raise ConfigError(f"{key}: cannot set a key inside {type(node).__name__}")
+
+
+def _assign(node: dict[str, Any], parent: Any, key: str, value: Any) -> None:
+    if parent == "initial":
+        for group in _EXCLUSIVE:
+            if key in group:
+                for other in group:
+                    if other != key:
+                        node.pop(other, None)
+    node[key] = value
+
+
+def merge(
+    base: dict[str, Any], override: Mapping[str, Any], parent: str | None = None
+) -> dict[str, Any]:
+    """``base`` with ``override`` merged in (see the module docstring for the rules)."""
+    out = copy.deepcopy(base)
+    for key, value in override.items():
+        if key == "task" and isinstance(value, dict) and isinstance(out.get("task"), dict):
+            if value.get("path", out["task"].get("path", "circle")) != out["task"].get(
+                "path", "circle"
+            ):
+                out["task"] = copy.deepcopy(value)
+                continue
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = merge(out[key], value, key)
+        else:
+            _assign(out, parent, key, copy.deepcopy(value))
+    return out
+
+
+# --- expansion ------------------------------------------------------------------------------
+
+
+def _label(value: Any, index: int) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int | float | str) and value is not None:
+        return str(value)
+    return f"#{index}"
+
+
+def _sweep_points(sweep: Mapping[str, Any]) -> list[tuple[str, dict[str, Any]]]:
+    axes = []
+    for key, values in sweep.items():
+        if not isinstance(key, str) or not key:
+            raise ConfigError(f"sweep: keys must be dotted config keys, got {key!r}")
+        head = key.split(".")[0]
+        if head not in Scenario.model_fields or head == "name":
+            raise ConfigError(f"sweep: unknown key '{key}'")
+        if not isinstance(values, list) or not values:
+            raise ConfigError(f"sweep.{key}: must be a non-empty list of values")
+        axes.append([(f"{key}={_label(v, i)}", key, v) for i, v in enumerate(values)])
+    points = []
+    for combo in itertools.product(*axes):
+        name = ",".join(label for label, _, _ in combo)
+        points.append((name, {key: value for _, key, value in combo}))
+    return points
+
+
+def _validate(raw: dict[str, Any], name: str, where: str) -> Scenario:
+    data = dict(raw)
+    data["name"] = name
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as exc:
+        line = format_validation_error(exc, known_keys())
+        raise ConfigError(f"{where}: {line}" if where else line) from None
+    except KeyedError as exc:
+        raise ConfigError(f"{where}: {exc}" if where else str(exc)) from None
+
+
+def check_solvers(scenario: Scenario, where: str = "") -> None:
+    """Every solver (and the replay reference) must be installed and accept its options."""
+    from voabench import solvers as registry
+
+    specs: list[tuple[str, SolverSpec]] = [("solvers", s) for s in scenario.solvers]
+    if scenario.mode == "replay":
+        specs.append(("reference", scenario.reference))
+    prefix = f"{where}: " if where else ""
+    for key, spec in specs:
+        if spec.solver not in registry.available_adapters():
+            try:
+                registry.make_adapter(spec.solver)
+            except ValueError as exc:
+                raise ConfigError(f"{prefix}{key}: {exc}") from None
+        try:
+            registry.make_adapter(spec.solver, scenario.solver_accuracy(spec), **spec.options)
+        except (TypeError, ValueError) as exc:
+            label = f"{key}.{spec.name}" if key == "solvers" else key
+            raise ConfigError(f"{prefix}{label}: {exc}") from None
+
+
+def select_solvers(raw_solvers: Any, names: list[str]) -> list[Any]:
+    """The ``--solvers`` override: keep a listed variant's options, else use the bare name."""
+    try:
+        entries = solver_entries(raw_solvers) if raw_solvers is not None else []
+    except KeyedError:
+        entries = []
+    by_name = {e["name"]: e for e in entries if isinstance(e, dict) and "name" in e}
+    return [by_name.get(n, n) for n in names]
+
+
+def expand(
+    raw: Mapping[str, Any],
+    default_name: str,
+    source: str = "",
+    overrides: Mapping[str, Any] | None = None,
+) -> Experiment:
+    """Validate ``raw`` (a config file's mapping) into an :class:`Experiment`.
+
+    ``overrides`` maps dotted keys to values, applied to every scenario; the key ``solvers``
+    takes a list of names (see :func:`select_solvers`). Raises :class:`ConfigError`.
+    """
+    raw = dict(raw)
+    name = raw.get("name", default_name)
+    if not isinstance(name, str) or not name.strip() or "/" in name:
+        raise ConfigError(f"name: must be a non-empty string without '/', got {name!r}")
+    description = raw.get("description", "")
+    if not isinstance(description, str):
+        raise ConfigError("description: must be a string")
+    scenarios_raw = raw.get("scenarios")
+    sweep = raw.get("sweep")
+    base = {k: v for k, v in raw.items() if k not in FILE_KEYS}
+
+    listed: list[tuple[str, dict[str, Any]]] = []
+    if scenarios_raw is None:
+        listed.append(("base", {}))
+    else:
+        if not isinstance(scenarios_raw, list) or not scenarios_raw:
+            raise ConfigError(
+                "scenarios: must be a non-empty list of partial configs, each with a name"
+            )
+        for i, item in enumerate(scenarios_raw):
+            if not isinstance(item, dict) or not isinstance(item.get("name"), str):
+                raise ConfigError(f"scenarios[{i}]: must be a mapping with a name")
+            for key in ("scenarios", "sweep", "description"):
+                if key in item:
+                    raise ConfigError(f"scenarios[{i}].{key}: only allowed at the top level")
+            listed.append((item["name"], {k: v for k, v in item.items() if k != "name"}))
+    points: list[tuple[str, dict[str, Any]]] = [("", {})]
+    if sweep is not None:
+        if not isinstance(sweep, dict) or not sweep:
+            raise ConfigError("sweep: must be a mapping from dotted keys to lists of values")
+        points = _sweep_points(sweep)
+
+    scenarios: list[Scenario] = []
+    for scen_name, override in listed:
+        merged = merge(base, override)
+        for point_name, assignments in points:
+            if not point_name:
+                full_name = scen_name
+            elif scenarios_raw is None:
+                full_name = point_name
+            else:
+                full_name = f"{scen_name}:{point_name}"
+            if not full_name.strip() or "/" in full_name:
+                raise ConfigError(
+                    f"scenarios: {full_name!r} is not a usable name (no '/', not empty)"
+                )
+            data = copy.deepcopy(merged)
+            for key, value in assignments.items():
+                set_dotted(data, key, copy.deepcopy(value))
+            for key, value in (overrides or {}).items():
+                if key == "solvers":
+                    data["solvers"] = select_solvers(data.get("solvers"), list(value))
+                else:
+                    set_dotted(data, key, copy.deepcopy(value))
+            where = (
+                ""
+                if full_name == "base" and len(listed) * len(points) == 1
+                else f"scenario '{full_name}'"
+            )
+            scenario = _validate(data, full_name, where)
+            check_solvers(scenario, where)
+            scenarios.append(scenario)
+    names = [s.name for s in scenarios]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise ConfigError(f"scenarios: duplicate name {dup[0]!r}")
+    return Experiment(
+        name=name,
+        description=description,
+        source=source,
+        raw=dict(raw),
+        scenarios=tuple(scenarios),
+        overrides=dict(overrides or {}),
+    )

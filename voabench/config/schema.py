@@ -1,0 +1,663 @@
+"""The experiment schema of DESIGN §9: one pydantic model per section of the YAML.
+
+A :class:`Scenario` is one fully specified experiment: robot, initial state, task, obstacles,
+avoidance and limit parameters, control settings, the schemes and solvers to run, and how. Every
+model forbids unknown keys. Each field's description says what it is and, for a value the paper
+does not give, why the default is what it is.
+
+Vectors are checked for NaN and length here; lengths that depend on the robot (joint angles,
+rate limits) are checked against its joint count in :meth:`Scenario._check_robot_sizes`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from functools import cache
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    field_validator,
+    model_validator,
+)
+
+from voabench.config.errors import KeyedError
+
+# --- building blocks ------------------------------------------------------------------------
+
+
+class Section(BaseModel):
+    """Base of every config model: unknown keys are errors, values are immutable."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+def _finite(v: list[float]) -> list[float]:
+    if not all(math.isfinite(x) for x in v):
+        raise ValueError(f"must be finite numbers, got {v}")
+    return v
+
+
+def _no_nan(v: list[float]) -> list[float]:
+    if any(math.isnan(x) for x in v):
+        raise ValueError(f"must be numbers (inf allowed), got {v}")
+    return v
+
+
+def _length(n: int) -> Callable[[list[Any]], list[Any]]:
+    def check(v: list[Any]) -> list[Any]:
+        if len(v) != n:
+            raise ValueError(f"must have {n} entries, got {len(v)}")
+        return v
+
+    return check
+
+
+def _non_empty(v: list[Any]) -> list[Any]:
+    if not v:
+        raise ValueError("must not be empty")
+    return v
+
+
+Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+Vector = Annotated[list[float], AfterValidator(_finite)]
+Vec2 = Annotated[list[float], AfterValidator(_finite), AfterValidator(_length(2))]
+Vec3 = Annotated[list[float], AfterValidator(_finite), AfterValidator(_length(3))]
+Limits = Annotated[list[float], AfterValidator(_no_nan)]
+
+ACCURACIES = ("default", "low", "mid", "high")
+Accuracy = Literal["default", "low", "mid", "high"]
+
+#: The paper's initial arm configuration (D-H variables) in units of pi.
+PAPER_THETA0_PI = (-1.46, 1.44, 0.48, 1.27, 0.58, 0.77)
+#: The paper's circle-experiment obstacle [m].
+PAPER_OBSTACLE = (0.45, -0.05, 0.85)
+
+# --- robot ----------------------------------------------------------------------------------
+
+
+class DHSection(Section):
+    """A classic D-H table, one entry per revolute joint (replaces the preset's arm)."""
+
+    a: Vector = Field(description="link lengths a_i [m]")
+    alpha: Vector = Field(description="link twists alpha_i [rad]")
+    d: Vector = Field(description="link offsets d_i [m]")
+    offset: Vector | None = Field(None, description="theta_DH = sign * q + offset [rad]; default 0")
+    sign: list[Literal[-1, 1]] | None = Field(None, description="see offset; default +1")
+
+    @model_validator(mode="after")
+    def _same_length(self) -> DHSection:
+        cols = {k: getattr(self, k) for k in ("a", "alpha", "d", "offset", "sign")}
+        sizes = {k: len(v) for k, v in cols.items() if v is not None}
+        if len(set(sizes.values())) != 1 or sizes["a"] == 0:
+            raise KeyedError(
+                f"robot.dh: a, alpha, d, offset and sign must have one entry per joint, got {sizes}"
+            )
+        return self
+
+
+def _mount(v: Any) -> Any:
+    if isinstance(v, list) and len(v) == 3:
+        for i, x in enumerate(v):
+            if x == "auto":
+                if i != 2:
+                    raise ValueError("only the height (third entry) may be 'auto'")
+            elif isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
+                raise ValueError(f"must be 3 finite numbers [x, y, z] (z may be 'auto'), got {v}")
+    elif isinstance(v, list):
+        raise ValueError(f"must have 3 entries, got {len(v)}")
+    return v
+
+
+class RobotSection(Section):
+    """The robot: a preset with any of its parameters overridden; null keeps the preset's (§3)."""
+
+    preset: str = Field(
+        "jaco2_wheelchair",
+        description=(
+            "robot preset (voabench.robot.PRESETS): the paper's wheelchair carrying a Kinova JACO2"
+        ),
+    )
+    wheel_radius: Positive | None = Field(
+        None,
+        description=(
+            "w_r [m]; default the preset's (0.10: a typical powered-wheelchair drive wheel)"
+        ),
+    )
+    half_track: Positive | None = Field(
+        None,
+        description=(
+            "b, half the distance between the drive wheels [m]; default the preset's (0.25)"
+        ),
+    )
+    mount: Annotated[list[float | Literal["auto"]], AfterValidator(_mount)] | None = Field(
+        None,
+        description=(
+            "P_c in the platform frame [x, y, z] [m]; z = auto puts the end effector on the path's "
+            "start point at t = 0; default the preset's x, y "
+            "with z = auto, so the run starts on the path"
+        ),
+    )
+    tool: Vec3 | None = Field(
+        None,
+        description=(
+            "end-effector point in the last D-H frame [m]; default the preset's (the frame origin)"
+        ),
+    )
+    rate_limits: Limits | None = Field(
+        None,
+        description=(
+            "arm and wheel rate limits [rad/s], one per joint "
+            "then two wheels; default the preset's (1 and 5)"
+        ),
+    )
+    angle_lower: Limits | None = Field(
+        None,
+        description=(
+            "D-H joint-angle lower limits [rad] (-.inf: none); "
+            "default the preset's (none: the paper gives none)"
+        ),
+    )
+    angle_upper: Limits | None = Field(
+        None, description="D-H joint-angle upper limits [rad] (.inf: none); default the preset's"
+    )
+    dh: DHSection | None = Field(None, description="D-H table replacing the preset's arm")
+
+    @field_validator("preset")
+    @classmethod
+    def _known_preset(cls, v: str) -> str:
+        from voabench.robot import PRESETS
+
+        if v not in PRESETS:
+            raise ValueError(f"unknown preset {v!r}; known: {', '.join(sorted(PRESETS))}")
+        return v
+
+    @field_validator("rate_limits")
+    @classmethod
+    def _positive_rates(cls, v: list[float] | None) -> list[float] | None:
+        if v is not None and any(x <= 0 for x in v):
+            raise ValueError(f"must be positive, got {v}")
+        return v
+
+    def n_arm(self) -> int:
+        """Arm joint count: the D-H table's, or the preset's."""
+        if self.dh is not None:
+            return len(self.dh.a)
+        return _preset_n_arm(self.preset)
+
+
+@cache
+def _preset_n_arm(preset: str) -> int:
+    from voabench.robot import PRESETS
+
+    return PRESETS[preset]().n_arm
+
+
+# --- initial state --------------------------------------------------------------------------
+
+
+class JitterSection(Section):
+    """Random perturbation of the initial state, drawn from each seed (0: seeds are identical)."""
+
+    theta: NonNegative = Field(0.0, description="std of each arm angle's perturbation [rad]")
+    base: NonNegative = Field(0.0, description="std of the perturbation of x_o and y_o [m]")
+    heading: NonNegative = Field(0.0, description="std of the heading's perturbation [rad]")
+
+
+class InitialSection(Section):
+    """The state at t = 0: arm angles, platform pose, wheel angles."""
+
+    theta: Vector | None = Field(None, description="arm D-H angles [rad]; give theta or theta_pi")
+    theta_pi: Vector | None = Field(
+        None, description="arm D-H angles in units of pi; default the paper's theta(0)"
+    )
+    heading: Finite = Field(
+        5.4,
+        description=(
+            "platform heading [rad] (not in the paper; 5.4 reproduces its circle result, DESIGN §3)"
+        ),
+    )
+    place_base: Literal["on_path_start"] | None = Field(
+        None,
+        description=(
+            "on_path_start: P_o placed so the end effector "
+            "starts on the path (the default without base)"
+        ),
+    )
+    base: Vec2 | None = Field(None, description="[x, y] of P_o [m]; give base or place_base")
+    wheels: Vec2 = Field(
+        [0.0, 0.0], description="wheel angles [rad] (they do not change the motion)"
+    )
+    jitter: JitterSection = Field(
+        JitterSection(), description="per-seed perturbation of this state"
+    )
+
+    @model_validator(mode="after")
+    def _exclusive(self) -> InitialSection:
+        if self.theta is not None and self.theta_pi is not None:
+            raise KeyedError("initial: give initial.theta or initial.theta_pi, not both")
+        if self.base is not None and self.place_base is not None:
+            raise KeyedError("initial: give initial.base or initial.place_base, not both")
+        return self
+
+    def theta_rad(self) -> np.ndarray:
+        """Arm angles [rad]: theta, pi * theta_pi, or the paper's theta(0)."""
+        if self.theta is not None:
+            return np.array(self.theta, dtype=float)
+        return np.pi * np.array(self.theta_pi if self.theta_pi is not None else PAPER_THETA0_PI)
+
+
+# --- task ------------------------------------------------------------------------------------
+
+
+class _TaskBase(Section):
+    duration: Positive = Field(
+        10.0, description="run length [s] (DESIGN §4: one revolution of the paper's circle)"
+    )
+
+
+class CircleTask(_TaskBase):
+    """Circle in a horizontal plane (the paper's first experiment)."""
+
+    path: Literal["circle"] = "circle"
+    center: Vec3 = Field(
+        [0.0, 0.0, 0.7], description="centre [m] (paper: plane z = 0.7; x, y are ours)"
+    )
+    radius: Positive = Field(0.5, description="radius [m] (paper)")
+    start_angle: Finite = Field(
+        5.6,
+        description=(
+            "polar angle of r_d(0) [rad] (ours: reproduces the paper's circle result, DESIGN §3)"
+        ),
+    )
+    period: Positive = Field(10.0, description="time of one revolution [s] (paper: 10 s)")
+    direction: Literal[1, -1] = Field(
+        1, description="+1 counter-clockwise seen from +z (the paper's Fig. 7), -1 clockwise"
+    )
+
+
+class LissajousTask(_TaskBase):
+    """Lissajous figure x = c_x + A_x sin(a w t + phase), y = c_y + A_y sin(b w t)."""
+
+    path: Literal["lissajous"]
+    center: Vec3 = Field(
+        [0.0, 0.0, 0.7], description="centre [m] (paper: plane z = 0.7; x, y are ours)"
+    )
+    amplitude: Vec2 = Field(
+        [0.5, 0.3], description="[A_x, A_y] [m] (ours: amplitudes DESIGN §3 found workable)"
+    )
+    freq: Vec2 = Field([1.0, 2.0], description="[a, b] (a 1:2 figure, DESIGN §3)")
+    phase: Finite = Field(math.pi / 2, description="delta [rad] (pi/2 gives the figure-eight)")
+    period: Positive = Field(10.0, description="2 pi / w [s] (10 s, as the circle)")
+
+
+class LineTask(_TaskBase):
+    """Point-to-point straight line."""
+
+    path: Literal["line"]
+    start: Vec3 = Field(description="start point [m]")
+    end: Vec3 = Field(description="end point [m]")
+    travel_time: Positive | None = Field(
+        None, description="time from start to end [s]; default the duration"
+    )
+    profile: Literal["linear", "smooth"] = Field(
+        "smooth", description="time scaling (smooth: quintic, starts and ends at rest)"
+    )
+
+
+Task = Annotated[CircleTask | LissajousTask | LineTask, Field(discriminator="path")]
+
+# --- obstacles, avoidance, limits, control ----------------------------------------------------
+
+
+class ObstacleSection(Section):
+    """An obstacle point, or a sphere when radius > 0 ([x, y, z] or {position, radius})."""
+
+    position: Vec3 = Field(description="[x, y, z] [m]")
+    radius: NonNegative = Field(
+        0.0, description="sphere radius subtracted from d [m] (paper: a point)"
+    )
+
+
+def _obstacle_items(v: Any) -> Any:
+    if isinstance(v, list):
+        return [{"position": o} if isinstance(o, list) else o for o in v]
+    return v
+
+
+class AvoidanceSection(Section):
+    """Thresholds and options of the obstacle-avoidance rows (DESIGN §5)."""
+
+    d1: NonNegative = Field(0.05, description="inner safety threshold [m] (paper)")
+    d2: Positive = Field(
+        0.10, description="outer threshold: a pair has rows only while d < d2 [m] (paper)"
+    )
+    nu_mode: Literal["previous", "latched"] = Field(
+        "previous",
+        description=(
+            "theta_dot in nu: the previous tick's solution (reproduces "
+            "the paper, DESIGN §5) or the rate latched on entering d2"
+        ),
+    )
+    extended_line: bool = Field(
+        False,
+        description=(
+            "critical point on the link's extended line (the "
+            "paper allows it; the segment is the link)"
+        ),
+    )
+    damper_gain: NonNegative = Field(
+        1.0, description="xi of the velocity damper [m/s] (the gain Robotics Toolbox's NEO uses)"
+    )
+
+    @model_validator(mode="after")
+    def _ordered(self) -> AvoidanceSection:
+        if self.d1 >= self.d2:
+            raise KeyedError(f"avoidance.d1 must be below avoidance.d2 ({self.d1} >= {self.d2})")
+        return self
+
+
+class LimitsSection(Section):
+    """Physical-limit parameters (paper eq. 11)."""
+
+    p: Positive = Field(
+        2.0,
+        description=(
+            "gain turning angle limits into rate bounds (paper: "
+            "'positive'; 2 stops 1 rad/s within 0.5 rad)"
+        ),
+    )
+
+
+class ControlSection(Section):
+    """The control loop (DESIGN §4)."""
+
+    dt: Positive = Field(
+        0.001, description="control period [s] (DESIGN §4: 1 ms keeps the paper's figures smooth)"
+    )
+    feedback_gain: NonNegative = Field(
+        5.0,
+        description=(
+            "k_p [1/s] (not in the paper; its tiny errors need some position feedback, DESIGN §4)"
+        ),
+    )
+    relax_weight: Positive = Field(
+        1e6,
+        description=(
+            "task penalty of the relax policy (the task residual outweighs ½|x|² by six orders)"
+        ),
+    )
+    duration: Positive | None = Field(
+        None, description="run length [s]; overrides task.duration when given"
+    )
+
+
+# --- solvers --------------------------------------------------------------------------------
+
+#: names that stand for an adapter with options, usable wherever a solver name is
+SOLVER_VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
+    "lvi_pdnn_discrete": ("lvi_pdnn", {"mode": "discrete"}),
+    "lvi_pdnn_continuous": ("lvi_pdnn", {"mode": "continuous"}),
+}
+
+
+class SolverSpec(Section):
+    """One solver column of the matrix: an adapter, its options and accuracy."""
+
+    name: str = Field(description="label in tables and run ids")
+    solver: str = Field(description="registry name of the adapter (see: voabench solvers)")
+    accuracy: Accuracy | None = Field(
+        None, description="accuracy profile; default the config's accuracy"
+    )
+    options: dict[str, Any] = Field(
+        {}, description="adapter options, e.g. mode: continuous for lvi_pdnn"
+    )
+
+
+def solver_entry(item: Any, where: str = "solvers") -> dict[str, Any]:
+    """One solver entry in any accepted form -> the :class:`SolverSpec` fields.
+
+    Forms: ``name``; ``{name: null}``; ``{name: {option: value, ...}}`` where the options may
+    hold ``solver`` (the adapter, when ``name`` is a variant's own label) and ``accuracy``; and
+    ``{name: ..., solver: ..., accuracy: ..., options: {...}}`` (the stored form).
+    """
+    if isinstance(item, str):
+        adapter, options = SOLVER_VARIANTS.get(item, (item, {}))
+        return {"name": item, "solver": adapter, "options": dict(options)}
+    if isinstance(item, dict) and "name" in item:
+        out = dict(item)
+        out.setdefault("solver", SOLVER_VARIANTS.get(str(out["name"]), (out["name"], {}))[0])
+        return out
+    if isinstance(item, dict) and len(item) == 1:
+        ((label, opts),) = item.items()
+        if opts is None:
+            opts = {}
+        if not isinstance(opts, dict):
+            raise KeyedError(f"{where}.{label}: options must be a mapping, got {opts!r}")
+        opts = dict(opts)
+        adapter, base = SOLVER_VARIANTS.get(str(label), (str(label), {}))
+        adapter = opts.pop("solver", adapter)
+        out: dict[str, Any] = {"name": str(label), "solver": adapter, "options": {**base, **opts}}
+        if "accuracy" in opts:
+            out["accuracy"] = out["options"].pop("accuracy")
+        return out
+    raise KeyedError(f"{where}: an entry is a solver name or {{name: {{options}}}}, got {item!r}")
+
+
+def solver_entries(v: Any) -> Any:
+    """Every accepted form of the solvers key -> a list of :class:`SolverSpec` field dicts."""
+    if isinstance(v, str):
+        v = [s for s in v.replace(",", " ").split() if s]
+    if isinstance(v, dict):
+        v = [{k: opts} for k, opts in v.items()]
+    if isinstance(v, list):
+        return [solver_entry(item) for item in v]
+    return v
+
+
+def _reference_entry(v: Any) -> Any:
+    if isinstance(v, str | dict):
+        return solver_entry(v, "reference")
+    return v
+
+
+# --- the scenario ---------------------------------------------------------------------------
+
+Mode = Literal["closed_loop", "replay"]
+
+
+def _default_obstacles() -> list[ObstacleSection]:
+    return [ObstacleSection(position=list(PAPER_OBSTACLE))]
+
+
+def _default_task(v: Any) -> Any:
+    if isinstance(v, dict) and "path" not in v:
+        return {"path": "circle", **v}
+    return v
+
+
+class Scenario(Section):
+    """One fully specified experiment (DESIGN §9). Its defaults are the paper's circle run."""
+
+    name: str = Field("base", description="scenario name in tables and run ids")
+    robot: RobotSection = Field(RobotSection(), description="robot preset and overrides")
+    initial: InitialSection = Field(InitialSection(), description="state at t = 0")
+    task: Annotated[Task, BeforeValidator(_default_task)] = Field(
+        CircleTask(), description="reference path (circle | lissajous | line) and duration"
+    )
+    obstacles: Annotated[list[ObstacleSection], BeforeValidator(_obstacle_items)] = Field(
+        default_factory=_default_obstacles,
+        description="obstacle points (paper's circle: [0.45, -0.05, 0.85])",
+    )
+    links: Literal["all"] | list[int] = Field(
+        "all", description="vulnerable links, 1-based (paper: all six)"
+    )
+    avoidance: AvoidanceSection = Field(
+        AvoidanceSection(), description="avoidance thresholds and options"
+    )
+    limits: LimitsSection = Field(LimitsSection(), description="physical-limit parameters")
+    control: ControlSection = Field(ControlSection(), description="control-loop parameters")
+    infeasible: Literal["relax", "hold", "fail"] = Field(
+        "relax",
+        description=(
+            "policy for a QP without solution (relax: the task becomes a penalty, DESIGN §5)"
+        ),
+    )
+    schemes: Annotated[list[str], AfterValidator(_non_empty)] = Field(
+        ["woa", "toa", "voa"], description="avoidance schemes (the paper compares woa, toa, voa)"
+    )
+    solvers: Annotated[
+        list[SolverSpec], BeforeValidator(solver_entries), AfterValidator(_non_empty)
+    ] = Field(
+        default_factory=lambda: [SolverSpec(name="daqp", solver="daqp")],
+        description=(
+            "solvers: names, {name: {options}} or variants "
+            "(default daqp: exact and fastest on these QPs)"
+        ),
+    )
+    accuracy: Accuracy = Field(
+        "default", description="accuracy profile (default: each solver's own tolerances)"
+    )
+    warm_start: bool = Field(
+        True, description="persistent solvers reuse the previous tick (what a controller does)"
+    )
+    mode: Mode = Field(
+        "closed_loop", description="closed_loop: each solver drives; replay: the reference drives"
+    )
+    reference: Annotated[SolverSpec, BeforeValidator(_reference_entry)] = Field(
+        SolverSpec(name="reference", solver="reference"),
+        description="replay mode's driving solver (CVXPY + Clarabel at high accuracy)",
+    )
+    success_tolerance: Positive = Field(
+        1e-3, description="largest position error of a successful run [m] (the paper's claim)"
+    )
+    agreement_tolerance: Positive = Field(
+        1e-4,
+        description=(
+            "replay: largest |x - x_ref|_inf of an agreeing solver "
+            "[rad/s] (tight enough to see default tolerances)"
+        ),
+    )
+    repeat: Annotated[int, Field(ge=1)] = Field(1, description="timing repetitions of every run")
+    seeds: Annotated[list[int], AfterValidator(_non_empty)] = Field(
+        [0], description="one run per seed; each seed draws initial.jitter"
+    )
+
+    @field_validator("schemes")
+    @classmethod
+    def _known_schemes(cls, v: list[str]) -> list[str]:
+        from voabench.schemes import SCHEMES
+
+        for s in v:
+            if s not in SCHEMES:
+                raise KeyedError(
+                    f"schemes: unknown scheme {s!r}; known: {', '.join(sorted(SCHEMES))}"
+                )
+        if len(set(v)) != len(v):
+            raise KeyedError(f"schemes: listed twice: {sorted({s for s in v if v.count(s) > 1})}")
+        return v
+
+    @field_validator("solvers")
+    @classmethod
+    def _unique_solvers(cls, v: list[SolverSpec]) -> list[SolverSpec]:
+        names = [s.name for s in v]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise KeyedError(
+                f"solvers: {dup[0]!r} listed twice; give a variant its own name, "
+                f"e.g. {{{dup[0]}_2: {{solver: {dup[0]}, ...}}}}"
+            )
+        for s in v:
+            if "/" in s.name or not s.name.strip():
+                raise KeyedError(f"solvers: {s.name!r} is not a usable name (no '/', not empty)")
+        return v
+
+    @field_validator("links")
+    @classmethod
+    def _links_shape(cls, v: Literal["all"] | list[int]) -> Literal["all"] | list[int]:
+        if isinstance(v, list):
+            if not v:
+                raise ValueError("must list at least one link (or be 'all')")
+            if len(set(v)) != len(v):
+                raise ValueError(f"must not repeat a link, got {v}")
+        return v
+
+    @model_validator(mode="after")
+    def _check_robot_sizes(self) -> Scenario:
+        n_arm = self.robot.n_arm()
+        init = self.initial
+        arm = "one per arm joint"
+        for key, vec, n, what in (
+            ("initial.theta", init.theta, n_arm, arm),
+            ("initial.theta_pi", init.theta_pi, n_arm, arm),
+            (
+                "robot.rate_limits",
+                self.robot.rate_limits,
+                n_arm + 2,
+                f"{n_arm} arm joints, then 2 wheels",
+            ),
+            ("robot.angle_lower", self.robot.angle_lower, n_arm, arm),
+            ("robot.angle_upper", self.robot.angle_upper, n_arm, arm),
+        ):
+            if vec is not None and len(vec) != n:
+                raise KeyedError(f"{key}: must have {n} entries ({what}), got {len(vec)}")
+        if init.theta is None and init.theta_pi is None and n_arm != len(PAPER_THETA0_PI):
+            raise KeyedError(f"initial.theta: required for a robot with {n_arm} joints")
+        lo, hi = self.robot.angle_lower, self.robot.angle_upper
+        if lo is not None and hi is not None and any(a >= b for a, b in zip(lo, hi, strict=True)):
+            raise KeyedError(f"robot.angle_lower must be below robot.angle_upper ({lo} / {hi})")
+        if isinstance(self.links, list) and (min(self.links) < 1 or max(self.links) > n_arm):
+            raise KeyedError(f"links: must be 1-based link numbers in 1..{n_arm}, got {self.links}")
+        if self.control.dt > self.duration:
+            raise KeyedError(
+                f"control.dt must not exceed the duration ({self.control.dt} > {self.duration})"
+            )
+        return self
+
+    # -- derived values ----------------------------------------------------------------------
+    @property
+    def duration(self) -> float:
+        """Run length [s]: control.duration if given, else task.duration."""
+        return self.control.duration if self.control.duration is not None else self.task.duration
+
+    @property
+    def n_ticks(self) -> int:
+        return int(round(self.duration / self.control.dt))
+
+    def solver_accuracy(self, spec: SolverSpec) -> str:
+        return spec.accuracy or self.accuracy
+
+
+def section_models() -> list[type[BaseModel]]:
+    """Every model of the schema (for key listings and suggestions)."""
+    return [
+        Scenario,
+        RobotSection,
+        DHSection,
+        InitialSection,
+        JitterSection,
+        CircleTask,
+        LissajousTask,
+        LineTask,
+        ObstacleSection,
+        AvoidanceSection,
+        LimitsSection,
+        ControlSection,
+        SolverSpec,
+    ]
+
+
+def known_keys() -> set[str]:
+    """Every key name the schema knows, at any depth (plus the file-level ones)."""
+    keys = {"scenarios", "sweep", "description"}
+    for model in section_models():
+        keys.update(model.model_fields)
+    return keys

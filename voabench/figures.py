@@ -1,0 +1,252 @@
+"""Figures of an output directory, drawn from the stored tables and the manifest alone.
+
+Per scenario, the paper's figure kinds:
+
+- ``path3d_<scenario>.png``: the robot's links at evenly spaced instants, the end-effector and
+  desired paths, the platform's track and the obstacles with their d1 spheres; one panel per
+  scheme (Figs. 7-8). Link positions are recomputed from the stored joint angles and pose with
+  the robot rebuilt from the manifest's resolved config.
+- ``min_distance_<scenario>.png``: smallest obstacle-link distance against time with the d1 and
+  d2 lines (Fig. 9); one panel per solver, one line per scheme.
+- ``pos_error_<scenario>.png``: position error against time, log scale (Fig. 10).
+
+And ``solve_time.png``: the distribution of per-tick solve times of each solver.
+Each scenario's figures show its first seed and repetition. Matplotlib draws through its Agg
+canvas, without pyplot, so no display or global backend is touched.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+
+SNAPSHOTS = 12
+
+
+def _ordered(values: Any) -> list[str]:
+    out: list[str] = []
+    for v in values:
+        if v not in out:
+            out.append(v)
+    return out
+
+
+def scenario_slugs(summary: pd.DataFrame) -> dict[str, str]:
+    """A file-name-safe, unique slug per scenario, in order."""
+    slugs: dict[str, str] = {}
+    for i, name in enumerate(_ordered(summary["scenario"])):
+        slug = re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("_") or "scenario"
+        if slug in slugs.values():
+            slug = f"{slug}_{i}"
+        slugs[name] = slug
+    return slugs
+
+
+def _shown(summary: pd.DataFrame, scenario: str) -> pd.DataFrame:
+    """The runs a scenario's figures show: first seed, first repetition, with ticks."""
+    df = summary[(summary["scenario"] == scenario) & (summary["ticks"] > 0)]
+    if not len(df):
+        return df
+    return df[(df["seed"] == df["seed"].iloc[0]) & (df["repeat"] == df["repeat"].min())]
+
+
+def figure_files(summary: pd.DataFrame) -> list[str]:
+    """The figure file names :func:`write_figures` writes for this summary, in order."""
+    names: list[str] = []
+    for scenario, slug in scenario_slugs(summary).items():
+        if len(_shown(summary, scenario)):
+            names += [f"path3d_{slug}.png", f"min_distance_{slug}.png", f"pos_error_{slug}.png"]
+    if (summary["ticks"] > 0).any() if len(summary) else False:
+        names.append("solve_time.png")
+    return names
+
+
+def _scenario_config(manifest: dict[str, Any], name: str) -> Any:
+    from voabench.config import Scenario
+
+    for s in manifest["config"]["resolved"]["scenarios"]:
+        if s["name"] == name:
+            return Scenario.model_validate(s)
+    raise KeyError(f"scenario {name!r} not in the manifest")
+
+
+def _path3d(path: Path, scenario: Any, runs: pd.DataFrame, ticks: pd.DataFrame) -> None:
+    from voabench.harness.scene import build_robot
+
+    robot = build_robot(scenario)
+    schemes = _ordered(runs["scheme"])
+    fig = Figure(figsize=(4.6 * len(schemes), 4.6), layout="constrained")
+    obstacles = np.array([o.position for o in scenario.obstacles]).reshape(-1, 3)
+    theta_cols = [f"theta_{i}" for i in range(1, robot.n_arm + 1)]
+    for k, scheme in enumerate(schemes):
+        run = runs[runs["scheme"] == scheme].iloc[0]
+        t = ticks[ticks["run_id"] == run["run_id"]]
+        ax = fig.add_subplot(1, len(schemes), k + 1, projection="3d")
+        idx = np.unique(np.linspace(0, len(t) - 1, SNAPSHOTS).round().astype(int))
+        colors = np.linspace(0.75, 0.15, idx.size)
+        th = t[theta_cols].to_numpy()
+        pose = t[["x_o", "y_o", "heading"]].to_numpy()
+        for c, i in zip(colors, idx, strict=True):
+            pts = robot.link_points(th[i], pose[i])
+            ax.plot(pts[:, 0], pts[:, 1], pts[:, 2], color=str(c), lw=1.2)
+        ax.plot(t["rd_x"], t["rd_y"], t["rd_z"], "k--", lw=0.8, label="desired")
+        ax.plot(t["r_x"], t["r_y"], t["r_z"], color="tab:blue", lw=1.2, label="end effector")
+        ax.plot(t["x_o"], t["y_o"], np.zeros(len(t)), color="tab:green", lw=1.0, label="platform")
+        if obstacles.size:
+            ax.scatter(
+                obstacles[:, 0],
+                obstacles[:, 1],
+                obstacles[:, 2],
+                color="tab:red",
+                s=25,
+                label="obstacle",
+                depthshade=False,
+            )
+            u, v = np.mgrid[0 : 2 * np.pi : 16j, 0 : np.pi : 9j]
+            r = scenario.avoidance.d1
+            for o in obstacles:
+                ax.plot_wireframe(
+                    o[0] + r * np.cos(u) * np.sin(v),
+                    o[1] + r * np.sin(u) * np.sin(v),
+                    o[2] + r * np.cos(v),
+                    color="tab:red",
+                    lw=0.3,
+                    alpha=0.5,
+                )
+        allpts = np.vstack(
+            [
+                t[["r_x", "r_y", "r_z"]].to_numpy(),
+                obstacles,
+                np.column_stack([pose[:, :2], np.zeros(len(pose))]),
+            ]
+        )
+        span = np.ptp(allpts, axis=0)
+        ax.set_box_aspect(np.maximum(span, 0.05 * span.max() + 1e-9))
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.set_zlabel("z [m]")
+        ax.set_title(f"{scheme} ({run['solver']}): {run['outcome']}")
+        if k == 0:
+            ax.legend(loc="upper left", fontsize=7)
+    fig.suptitle(f"{scenario.name}: robot links over time")
+    fig.savefig(path, dpi=110)
+
+
+def _per_solver(
+    path: Path,
+    runs: pd.DataFrame,
+    ticks: pd.DataFrame,
+    column: str,
+    ylabel: str,
+    title: str,
+    log: bool,
+    lines: list[tuple[float, str, str]],
+) -> None:
+    solvers = _ordered(runs["solver"])
+    fig = Figure(figsize=(5.2 * len(solvers), 3.6), layout="constrained")
+    axes = fig.subplots(1, len(solvers), squeeze=False, sharey=True)[0]
+    for ax, solver in zip(axes, solvers, strict=True):
+        for r in runs[runs["solver"] == solver].itertuples():
+            t = ticks[ticks["run_id"] == r.run_id]
+            y = t[column].to_numpy(dtype=float)
+            if log:
+                y = np.where(y > 0, y, np.nan)
+            ax.plot(t["t"], y, lw=1.0, label=r.scheme)
+        for value, style, label in lines:
+            ax.axhline(value, ls=style, color="0.3", lw=0.8, label=label)
+        if log:
+            ax.set_yscale("log")
+        ax.set_xlabel("t [s]")
+        ax.set_title(solver)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel(ylabel)
+    axes[0].legend(fontsize=7)
+    fig.suptitle(title)
+    fig.savefig(path, dpi=110)
+
+
+def _solve_times(path: Path, summary: pd.DataFrame, ticks: pd.DataFrame) -> None:
+    fig = Figure(figsize=(6.4, 4.0), layout="constrained")
+    ax = fig.subplots()
+    data = {}
+    for solver in _ordered(summary["solver"]):
+        ids = set(summary[summary["solver"] == solver]["run_id"])
+        v = ticks[ticks["run_id"].isin(ids)]["solve_us"].to_numpy(dtype=float)
+        v = v[np.isfinite(v) & (v > 0)]
+        if v.size:
+            data[solver] = v
+    if data:
+        lo = min(v.min() for v in data.values())
+        hi = max(v.max() for v in data.values())
+        bins = np.geomspace(lo, hi * 1.0001, 60) if hi > lo else 10
+        for solver, v in data.items():
+            ax.hist(
+                v,
+                bins=bins,
+                histtype="step",
+                lw=1.3,
+                label=f"{solver} (median {np.median(v):.1f} µs)",
+            )
+        ax.set_xscale("log")
+        ax.legend(fontsize=8)
+    ax.set_xlabel("solve time per tick [µs]")
+    ax.set_ylabel("ticks")
+    ax.set_title("Solve-time distribution per solver")
+    ax.grid(alpha=0.3)
+    fig.savefig(path, dpi=110)
+
+
+def write_figures(out: Path) -> list[Path]:
+    """(Re)draw every figure of ``out`` from its stored tables and manifest."""
+    from voabench.manifest import read_manifest
+    from voabench.results import read_summary
+
+    summary = read_summary(str(out / "summary.csv"))
+    ticks = pd.read_parquet(out / "ticks.parquet")
+    manifest = read_manifest(out)
+    fig_dir = out / "figures"
+    fig_dir.mkdir(exist_ok=True)
+    for old in fig_dir.glob("*.png"):
+        old.unlink()
+    written: list[Path] = []
+    for scenario, slug in scenario_slugs(summary).items():
+        runs = _shown(summary, scenario)
+        if not len(runs):
+            continue
+        cfg = _scenario_config(manifest, scenario)
+        p = fig_dir / f"path3d_{slug}.png"
+        _path3d(p, cfg, runs, ticks)
+        d1, d2 = cfg.avoidance.d1, cfg.avoidance.d2
+        q = fig_dir / f"min_distance_{slug}.png"
+        _per_solver(
+            q,
+            runs,
+            ticks,
+            "min_distance_m",
+            "min distance [m]",
+            f"{scenario}: smallest obstacle-link distance",
+            False,
+            [(d1, "--", f"d1 = {d1:g} m"), (d2, ":", f"d2 = {d2:g} m")],
+        )
+        e = fig_dir / f"pos_error_{slug}.png"
+        _per_solver(
+            e,
+            runs,
+            ticks,
+            "pos_err_m",
+            "position error [m]",
+            f"{scenario}: end-effector position error",
+            True,
+            [(cfg.success_tolerance, "--", f"tolerance {cfg.success_tolerance:g} m")],
+        )
+        written += [p, q, e]
+    if len(summary) and (summary["ticks"] > 0).any():
+        s = fig_dir / "solve_time.png"
+        _solve_times(s, summary, ticks)
+        written.append(s)
+    return written

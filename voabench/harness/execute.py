@@ -1,0 +1,153 @@
+"""Executing one job: build the scene, make the solvers, run the simulator, summarise, store.
+
+Nothing a run does is fatal to the sweep. A setup error (a robot the model rejects, a base that
+cannot be placed), a solver that cannot be built, a solver that raises, a state that turns
+non-finite: each is recorded as a failed run with its reason, and the job returns normally.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import pandas as pd
+from qpsolvers import Problem
+
+from voabench.harness.plan import Job, RunSpec
+from voabench.harness.scene import Scene, build_scene
+from voabench.harness.store import tick_frame, write_part
+from voabench.results import RunSummary, summarize
+from voabench.sim import run_closed_loop, run_replay
+from voabench.solvers import make_adapter
+from voabench.solvers.base import SolverAdapter, SolveResult
+
+#: ``progress(run_index, ticks_done)``
+Progress = Callable[[int, int], None]
+
+
+def describe(exc: BaseException) -> str:
+    """One line: the exception's type and the first line of its message."""
+    text = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def _failed(spec: RunSpec, reason: str, wall_s: float) -> tuple[RunSummary, pd.DataFrame]:
+    ticks = tick_frame(spec.run_id, pd.DataFrame(), None, [])
+    return summarize(spec.coords, ticks, "failed", reason, wall_s), ticks
+
+
+def _adapter(spec: RunSpec) -> SolverAdapter:
+    return make_adapter(spec.solver.solver, spec.coords.accuracy, **spec.solver.options)
+
+
+def closed_loop(spec: RunSpec, progress: Progress | None = None) -> tuple[RunSummary, pd.DataFrame]:
+    """One closed-loop run: the run's solver drives its own robot."""
+    t0 = time.perf_counter()
+    try:
+        scene: Scene = build_scene(spec.scenario, spec.coords.scheme, spec.coords.seed)
+    except Exception as exc:  # an invalid setup is a recorded failure, not a crash
+        return _failed(spec, f"setup: {describe(exc)}", time.perf_counter() - t0)
+    try:
+        adapter = _adapter(spec)
+    except Exception as exc:
+        return _failed(spec, f"solver setup: {describe(exc)}", time.perf_counter() - t0)
+    report = None if progress is None else (lambda done: progress(spec.index, done))
+    if report is not None:
+        report(0)
+    try:
+        result = run_closed_loop(
+            scene.builder, scene.path, adapter, scene.initial, scene.control, progress=report
+        )
+    except Exception as exc:
+        return _failed(spec, f"solver crashed: {describe(exc)}", time.perf_counter() - t0)
+    ticks = tick_frame(spec.run_id, result.ticks, result.pair_distances, result.pair_labels)
+    return summarize(spec.coords, ticks, result.status, result.reason, result.wall_s), ticks
+
+
+class _Guarded(SolverAdapter):
+    """Wraps an adapter so that an exception fails its remaining ticks instead of the group."""
+
+    name = "guarded"
+    backend = "guarded"
+    supports_warm_start = False
+    persistent = False
+
+    def __init__(self, inner: SolverAdapter) -> None:
+        super().__init__(accuracy=inner.accuracy)
+        self.inner = inner
+        self.crash: str | None = None
+        self.ticks = 0
+
+    def setup(self, n: int, n_eq: int, max_ineq: int, dt: float = 0.0) -> None:
+        try:
+            self.inner.setup(n, n_eq, max_ineq, dt)
+        except Exception as exc:
+            self.crash = f"solver crashed in setup: {describe(exc)}"
+
+    def solve(self, problem: Problem, warm_start: bool = True) -> SolveResult:
+        from qpsolvers import Solution
+
+        k = self.ticks
+        self.ticks += 1
+        if self.crash is None:
+            try:
+                return self.inner.solve(problem, warm_start)
+            except Exception as exc:
+                self.crash = f"solver crashed at tick {k}: {describe(exc)}"
+        sol = Solution(problem)
+        sol.found = False
+        return SolveResult(sol, "error: crashed earlier", -1, 0)
+
+
+def replay(job: Job) -> list[tuple[RunSpec, RunSummary, pd.DataFrame]]:
+    """A replay group: the reference drives once, every solver solves the same QPs."""
+    t0 = time.perf_counter()
+    s = job.scenario
+    out: list[tuple[RunSpec, RunSummary, pd.DataFrame]] = []
+    try:
+        scene = build_scene(s, job.scheme, job.seed)
+        reference = make_adapter(
+            s.reference.solver, s.solver_accuracy(s.reference), **s.reference.options
+        )
+    except Exception as exc:
+        reason = f"setup: {describe(exc)}"
+        return [(spec, *_failed(spec, reason, time.perf_counter() - t0)) for spec in job.runs]
+    guarded: dict[str, _Guarded] = {}
+    for spec in job.runs:
+        try:
+            guarded[spec.solver.name] = _Guarded(_adapter(spec))
+        except Exception as exc:
+            out.append((spec, *_failed(spec, f"solver setup: {describe(exc)}", 0.0)))
+    try:
+        results = (
+            run_replay(scene.builder, scene.path, reference, guarded, scene.initial, scene.control)
+            if guarded
+            else {}
+        )
+    except Exception as exc:
+        reason = f"reference crashed: {describe(exc)}"
+        return [(spec, *_failed(spec, reason, time.perf_counter() - t0)) for spec in job.runs]
+    for spec in job.runs:
+        if spec.solver.name not in results:
+            continue
+        res = results[spec.solver.name]
+        ticks = tick_frame(spec.run_id, res.ticks, res.pair_distances, res.pair_labels)
+        crash = guarded[spec.solver.name].crash
+        status, reason = ("failed", crash) if crash else (res.status, res.reason)
+        wall = float(ticks["solve_us"].sum() / 1e6) if len(ticks) else 0.0
+        out.append((spec, summarize(spec.coords, ticks, status, reason, wall), ticks))
+    order = {spec.index: i for i, spec in enumerate(job.runs)}
+    return sorted(out, key=lambda r: order[r[0].index])
+
+
+def execute_job(job: Job, out: Path, progress: Progress | None = None) -> list[RunSummary]:
+    """Run ``job`` and write each of its runs' part file; return their summary rows."""
+    if job.scenario.mode == "replay":
+        records = replay(job)
+    else:
+        spec = job.runs[0]
+        records = [(spec, *closed_loop(spec, progress))]
+    for spec, summary, ticks in records:
+        write_part(out, spec, summary, ticks)
+    return [summary for _, summary, _ in records]

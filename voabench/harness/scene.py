@@ -1,0 +1,129 @@
+"""A scenario's objects: robot, path, obstacles, initial state and control settings.
+
+:func:`build_scene` turns a validated :class:`~voabench.config.Scenario` (plus a seed) into
+the values :mod:`voabench.sim` takes. Anything the schema cannot check (a robot the model
+rejects, a base placement that fails) raises here, at run time, and is recorded with the run.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from voabench.config import Scenario
+from voabench.config.schema import CircleTask, LissajousTask, RobotSection
+from voabench.robot import PRESETS, WMRRM
+from voabench.robot.dh import DHTable
+from voabench.schemes import AvoidanceSettings, Obstacles, ProblemBuilder
+from voabench.sim import ControlSettings, InitialState, place_base_on_path
+from voabench.tasks import Circle, Line, Lissajous, Path
+
+
+@dataclass(frozen=True)
+class Scene:
+    """Everything one run needs except the solver."""
+
+    robot: WMRRM
+    path: Path
+    builder: ProblemBuilder
+    initial: InitialState
+    control: ControlSettings
+
+
+def build_path(s: Scenario) -> Path:
+    task = s.task
+    if isinstance(task, CircleTask):
+        return Circle(task.center, task.radius, task.start_angle, task.period, task.direction)
+    if isinstance(task, LissajousTask):
+        return Lissajous(task.center, task.amplitude, task.freq, task.phase, task.period)
+    travel = task.travel_time if task.travel_time is not None else s.duration
+    return Line(task.start, task.end, travel, task.profile)
+
+
+def build_robot(s: Scenario, path: Path | None = None) -> WMRRM:
+    """The preset with the config's overrides (None: the preset's value); ``mount`` z = auto is
+    resolved against the path's start point."""
+    section: RobotSection = s.robot
+    factory = PRESETS[section.preset]
+    overrides: dict[str, object] = {}
+    for key in ("wheel_radius", "half_track", "tool", "rate_limits", "angle_lower", "angle_upper"):
+        value = getattr(section, key)
+        if value is not None:
+            overrides[key] = np.asarray(value, dtype=float)
+    if section.dh is not None:
+        dh = section.dh
+        overrides["dh"] = DHTable(dh.a, dh.alpha, dh.d, dh.offset, dh.sign)
+    mount = section.mount
+    auto = mount is None or mount[2] == "auto"
+    if mount is not None and not auto:
+        overrides["mount"] = np.asarray(mount, dtype=float)
+    robot = factory(**overrides)
+    if mount is not None and auto:
+        robot = factory(
+            **overrides, mount=np.array([float(mount[0]), float(mount[1]), robot.mount[2]])
+        )
+    if auto:
+        path = path or build_path(s)
+        robot = robot.with_mount_height_for(s.initial.theta_rad(), float(path.position(0.0)[2]))
+    return robot
+
+
+def build_obstacles(s: Scenario) -> Obstacles:
+    return (
+        Obstacles.from_points([o.position for o in s.obstacles], [o.radius for o in s.obstacles])
+        if s.obstacles
+        else Obstacles.from_points(np.zeros((0, 3)))
+    )
+
+
+def build_builder(s: Scenario, robot: WMRRM, scheme: str) -> ProblemBuilder:
+    av = s.avoidance
+    return ProblemBuilder(
+        robot,
+        scheme,
+        build_obstacles(s),
+        links=None if s.links == "all" else s.links,
+        avoidance=AvoidanceSettings(av.d1, av.d2, av.nu_mode, av.extended_line, av.damper_gain),
+        p=s.limits.p,
+        feedback_gain=s.control.feedback_gain,
+    )
+
+
+def build_control(s: Scenario) -> ControlSettings:
+    return ControlSettings(
+        dt=s.control.dt,
+        duration=s.duration,
+        infeasible=s.infeasible,
+        relax_weight=s.control.relax_weight,
+        warm_start=s.warm_start,
+    )
+
+
+def build_initial(s: Scenario, builder: ProblemBuilder, path: Path, seed: int) -> InitialState:
+    """Initial state, perturbed by ``initial.jitter`` drawn from ``seed`` (after placement)."""
+    init = s.initial
+    theta = init.theta_rad()
+    if init.base is not None:
+        pose = np.array([init.base[0], init.base[1], init.heading], dtype=float)
+    else:
+        pose = place_base_on_path(builder, theta, init.heading, path.position(0.0))
+    jit = init.jitter
+    if jit.theta or jit.base or jit.heading:
+        rng = np.random.default_rng(seed)
+        theta = theta + rng.normal(0.0, 1.0, theta.shape) * jit.theta
+        pose = pose + np.concatenate(
+            [rng.normal(0.0, 1.0, 2) * jit.base, rng.normal(0.0, 1.0, 1) * jit.heading]
+        )
+    if not (np.all(np.isfinite(theta)) and np.all(np.isfinite(pose))):
+        raise ValueError(
+            f"initial state is not finite: theta={theta.tolist()}, pose={pose.tolist()}"
+        )
+    return InitialState(theta, pose, np.asarray(init.wheels, dtype=float))
+
+
+def build_scene(s: Scenario, scheme: str, seed: int) -> Scene:
+    path = build_path(s)
+    robot = build_robot(s, path)
+    builder = build_builder(s, robot, scheme)
+    return Scene(robot, path, builder, build_initial(s, builder, path, seed), build_control(s))

@@ -1,0 +1,130 @@
+"""``manifest.json``: what ran, with what, where — everything a report needs besides the tables.
+
+The manifest holds the config as read and as resolved (every scenario with every default
+filled in), its hash, the command line, the run list, the versions of Python, of voabench's
+dependencies and of each solver backend used, and a description of the machine.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import importlib.metadata
+import json
+import os
+import platform
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from voabench import __version__
+from voabench.config import Experiment
+from voabench.harness.plan import plan
+
+#: packages whose versions every manifest records
+CORE_PACKAGES = (
+    "numpy",
+    "scipy",
+    "numba",
+    "qpsolvers",
+    "pydantic",
+    "pandas",
+    "pyarrow",
+    "matplotlib",
+    "pyyaml",
+    "tqdm",
+)
+
+
+def package_version(name: str) -> str | None:
+    try:
+        return importlib.metadata.version(name)
+    except importlib.metadata.PackageNotFoundError:
+        return None
+
+
+def cpu_name() -> str:
+    """The CPU model (from /proc/cpuinfo on Linux), else what ``platform`` says."""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            for line in fh:
+                if line.lower().startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine() or "unknown"
+
+
+def machine() -> dict[str, Any]:
+    return {
+        "cpu": cpu_name(),
+        "cpu_count": os.cpu_count(),
+        "architecture": platform.machine(),
+        "system": platform.system(),
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "python_implementation": platform.python_implementation(),
+    }
+
+
+def solver_rows(adapters: set[str]) -> list[dict[str, Any]]:
+    """Backend rows (name, backend, version, warm start, persistent) of the adapters used."""
+    from voabench.solvers import backend_table
+
+    return [
+        {k: row.get(k) for k in ("name", "backend", "version", "supports_warm_start", "persistent")}
+        for row in backend_table()
+        if row["name"] in adapters
+    ]
+
+
+def build_manifest(experiment: Experiment, command: Sequence[str]) -> dict[str, Any]:
+    runs = [
+        {
+            "run_id": r.run_id,
+            "scenario": r.coords.scenario,
+            "scheme": r.coords.scheme,
+            "solver": r.coords.solver,
+            "seed": r.coords.seed,
+            "repeat": r.coords.repeat,
+            "key": r.key,
+            "fingerprint": r.fingerprint,
+        }
+        for job in plan(experiment)
+        for r in job.runs
+    ]
+    adapters = {s.solver for sc in experiment.scenarios for s in sc.solvers}
+    adapters |= {sc.reference.solver for sc in experiment.scenarios if sc.mode == "replay"}
+    return {
+        "voabench": __version__,
+        "created": _dt.datetime.now(_dt.UTC).replace(microsecond=0).isoformat(),
+        "command": list(command),
+        "config": {
+            "name": experiment.name,
+            "description": experiment.description,
+            "source": experiment.source,
+            "hash": experiment.hash,
+            "overrides": experiment.overrides,
+            "raw": experiment.raw,
+            "resolved": experiment.resolved(),
+        },
+        "runs": runs,
+        "packages": {name: package_version(name) for name in CORE_PACKAGES},
+        "solvers": solver_rows(adapters),
+        "machine": machine(),
+        "python_executable": sys.executable,
+    }
+
+
+def write_manifest(out: Path, experiment: Experiment, command: Sequence[str]) -> dict[str, Any]:
+    data = build_manifest(experiment, command)
+    tmp = out / f".manifest.json.tmp-{os.getpid()}"
+    tmp.write_text(
+        json.dumps(data, indent=2, sort_keys=False, default=str) + "\n", encoding="utf-8"
+    )
+    os.replace(tmp, out / "manifest.json")
+    return data
+
+
+def read_manifest(out: Path) -> dict[str, Any]:
+    return json.loads((out / "manifest.json").read_text(encoding="utf-8"))

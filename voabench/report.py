@@ -1,0 +1,385 @@
+"""``report.md``: the Markdown report of an output directory, in the manner of qpbenchmark's.
+
+A header (config, hash, command, machine, versions), the settings of every scenario, results by
+scheme and by solver — success, accuracy, the shifted geometric mean (shift 10 µs) and
+percentiles of solve and tick times — every run, the failures with their reasons, and the
+figures. It is a pure function of ``summary.csv``, ``ticks.parquet`` and ``manifest.json``:
+``voabench report DIR`` rewrites it byte for byte.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from voabench.figures import figure_files
+from voabench.manifest import read_manifest
+from voabench.results import SHGEOM_SHIFT_US, read_summary, shifted_geometric_mean
+
+
+def _num(x: Any, spec: str) -> str:
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        return str(x)
+    if math.isnan(v):
+        return "-"
+    if math.isinf(v):
+        return "inf" if v > 0 else "-inf"
+    return format(v, spec)
+
+
+def err(x: Any) -> str:
+    return _num(x, ".2e")
+
+
+def dist(x: Any) -> str:
+    return _num(x, ".4f")
+
+
+def us(x: Any) -> str:
+    return _num(x, ".1f")
+
+
+def table(
+    header: Sequence[str], rows: Iterable[Sequence[Any]], align: Sequence[str] | None = None
+) -> str:
+    """A Markdown table; ``align`` holds ``l`` or ``r`` per column (default: first left)."""
+    align = align or ["l"] + ["r"] * (len(header) - 1)
+    lines = [
+        "| " + " | ".join(header) + " |",
+        "|" + "|".join(":--" if a == "l" else "--:" for a in align) + "|",
+    ]
+    for row in rows:
+        lines.append("| " + " | ".join(str(c).replace("|", "\\|") for c in row) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _ordered(values: Iterable[str]) -> list[str]:
+    seen: list[str] = []
+    for v in values:
+        if v not in seen:
+            seen.append(v)
+    return seen
+
+
+def _header(summary: pd.DataFrame, manifest: dict[str, Any]) -> str:
+    cfg = manifest["config"]
+    mach = manifest["machine"]
+    counts = summary["outcome"].value_counts()
+    outcome_text = ", ".join(
+        f"{int(counts[o])} {o}"
+        for o in ("success", "collided", "lost_path", "disagrees", "failed")
+        if o in counts
+    )
+    modes = ", ".join(_ordered(summary["mode"])) or "-"
+    rows = [
+        ("Config", f"`{cfg['source'] or cfg['name']}`"),
+        ("Config hash", f"`{cfg['hash'][:16]}`"),
+        ("Mode", modes),
+        ("Runs", f"{len(summary)} ({outcome_text})" if len(summary) else "0"),
+        ("Created", manifest["created"]),
+        ("Command", f"`{' '.join(manifest['command'])}`" if manifest["command"] else "-"),
+        ("voabench", manifest["voabench"]),
+        ("Python", f"{mach['python']} ({mach['python_implementation']})"),
+        ("CPU", f"{mach['cpu']} ({mach['cpu_count']} logical cores, {mach['architecture']})"),
+        ("Platform", mach["platform"]),
+    ]
+    out = f"# voabench report: {cfg['name']}\n\n"
+    if cfg.get("description"):
+        out += f"{cfg['description']}\n\n"
+    out += table(["", ""], rows, ["l", "l"])
+    return out
+
+
+def _task_text(task: dict[str, Any]) -> str:
+    if task["path"] == "circle":
+        return f"circle r={task['radius']} m, T={task['period']} s"
+    if task["path"] == "lissajous":
+        return f"lissajous A={task['amplitude']} m, f={task['freq']}, T={task['period']} s"
+    return f"line {task['start']} -> {task['end']} ({task['profile']})"
+
+
+def _settings(manifest: dict[str, Any]) -> str:
+    rows = []
+    for s in manifest["config"]["resolved"]["scenarios"]:
+        duration = (
+            s["control"]["duration"]
+            if s["control"]["duration"] is not None
+            else s["task"]["duration"]
+        )
+        obstacles = (
+            "; ".join(
+                str(o["position"]) + (f" r={o['radius']}" if o["radius"] else "")
+                for o in s["obstacles"]
+            )
+            or "none"
+        )
+        rows.append(
+            (
+                s["name"],
+                _task_text(s["task"]),
+                duration,
+                s["control"]["dt"] * 1e3,
+                s["control"]["feedback_gain"],
+                s["limits"]["p"],
+                s["avoidance"]["d1"],
+                s["avoidance"]["d2"],
+                obstacles,
+                s["infeasible"],
+                s["accuracy"],
+                "yes" if s["warm_start"] else "no",
+            )
+        )
+    return "## Settings\n\n" + table(
+        [
+            "Scenario",
+            "Task",
+            "Duration [s]",
+            "dt [ms]",
+            "k_p [1/s]",
+            "p",
+            "d1 [m]",
+            "d2 [m]",
+            "Obstacles [m]",
+            "Infeasible",
+            "Accuracy",
+            "Warm start",
+        ],
+        rows,
+    )
+
+
+def _count(df: pd.DataFrame, outcome: str) -> int:
+    return int((df["outcome"] == outcome).sum())
+
+
+def _by_scheme(summary: pd.DataFrame) -> str:
+    rows = []
+    for scheme in _ordered(summary["scheme"]):
+        df = summary[summary["scheme"] == scheme]
+        rows.append(
+            (
+                scheme,
+                len(df),
+                _count(df, "success"),
+                _count(df, "collided"),
+                _count(df, "lost_path"),
+                _count(df, "failed"),
+                err(df["max_pos_err_m"].max()),
+                err(df["rms_pos_err_m"].max()),
+                dist(df["min_distance_m"].min()),
+                int(df["infeasible_ticks"].sum()),
+            )
+        )
+    return (
+        "## Results by scheme\n\n"
+        "Worst run of each scheme over every scenario and solver: largest maximum and RMS "
+        "position error, smallest obstacle distance; infeasible ticks summed.\n\n"
+        + table(
+            [
+                "Scheme",
+                "Runs",
+                "Success",
+                "Collided",
+                "Lost path",
+                "Failed",
+                "Max error [m]",
+                "RMS error [m]",
+                "Min distance [m]",
+                "Infeasible ticks",
+            ],
+            rows,
+        )
+    )
+
+
+def _times(ticks: pd.DataFrame, run_ids: Iterable[str], column: str) -> np.ndarray:
+    if column not in ticks.columns:
+        return np.zeros(0)
+    sel = ticks[ticks["run_id"].isin(set(run_ids))][column].to_numpy(dtype=float)
+    return sel[~np.isnan(sel)]
+
+
+def _pcts(v: np.ndarray) -> list[str]:
+    if v.size == 0:
+        return ["-"] * 4
+    return [us(np.percentile(v, q)) for q in (50, 95, 99)] + [us(v.max())]
+
+
+def _by_solver(summary: pd.DataFrame, ticks: pd.DataFrame) -> str:
+    solvers = _ordered(summary["solver"])
+    stats = {}
+    for solver in solvers:
+        df = summary[summary["solver"] == solver]
+        solve = _times(ticks, df["run_id"], "solve_us")
+        tick = _times(ticks, df["run_id"], "tick_us")
+        stats[solver] = (
+            df,
+            solve,
+            tick,
+            shifted_geometric_mean(solve),
+            shifted_geometric_mean(tick),
+        )
+    finite = [v[3] for v in stats.values() if not math.isnan(v[3])]
+    best = min(finite) if finite else math.nan
+    rows = []
+    for solver, (df, solve, tick, sg_solve, sg_tick) in stats.items():
+        rel = (
+            (sg_solve + SHGEOM_SHIFT_US) / (best + SHGEOM_SHIFT_US)
+            if not math.isnan(sg_solve)
+            else math.nan
+        )
+        rows.append(
+            (
+                solver,
+                ", ".join(_ordered(df["adapter"])),
+                ", ".join(_ordered(df["accuracy"])),
+                len(df),
+                f"{100.0 * _count(df, 'success') / len(df):.0f}%",
+                err(df["max_pos_err_m"].max()),
+                int(df["infeasible_ticks"].sum()),
+                us(sg_solve),
+                _num(rel, ".2f"),
+                *_pcts(solve),
+                us(sg_tick),
+                *_pcts(tick)[:2],
+            )
+        )
+    return (
+        "## Results by solver\n\n"
+        f"Times over every tick of every run of the solver. Shifted geometric mean with a shift of "
+        f"{SHGEOM_SHIFT_US:g} µs (qpbenchmark's convention); *rel.* is the ratio of shifted means "
+        "to the fastest solver's (1.00 = fastest).\n\n"
+        + table(
+            [
+                "Solver",
+                "Adapter",
+                "Accuracy",
+                "Runs",
+                "Success",
+                "Max error [m]",
+                "Infeasible ticks",
+                "Solve shgeom [µs]",
+                "rel.",
+                "Solve p50 [µs]",
+                "Solve p95 [µs]",
+                "Solve p99 [µs]",
+                "Solve max [µs]",
+                "Tick shgeom [µs]",
+                "Tick p50 [µs]",
+                "Tick p95 [µs]",
+            ],
+            rows,
+        )
+    )
+
+
+def _runs(summary: pd.DataFrame) -> str:
+    replay = bool((summary["mode"] == "replay").any())
+    header = [
+        "Run",
+        "Outcome",
+        "Ticks",
+        "Max error [m]",
+        "RMS error [m]",
+        "Final error [m]",
+        "Min distance [m]",
+        "Infeasible",
+        "Relaxed",
+        "Max eq. residual",
+        "Solve p50 [µs]",
+        "Solve p95 [µs]",
+        "Tick p50 [µs]",
+    ]
+    if replay:
+        header.append("Max dev. ref")
+    rows = []
+    for r in summary.itertuples(index=False):
+        row = [
+            f"`{r.run_id}`",
+            r.outcome,
+            int(r.ticks),
+            err(r.max_pos_err_m),
+            err(r.rms_pos_err_m),
+            err(r.final_pos_err_m),
+            dist(r.min_distance_m),
+            int(r.infeasible_ticks),
+            int(r.relaxed_ticks),
+            err(r.max_eq_residual),
+            us(r.solve_us_median),
+            us(r.solve_us_p95),
+            us(r.tick_us_median),
+        ]
+        if replay:
+            row.append(err(r.max_dev_ref))
+        rows.append(row)
+    out = "## Runs\n\n" + table(header, rows)
+    failed = summary[summary["reason"].astype(str) != ""]
+    if len(failed):
+        out += "\n### Failures\n\n" + "".join(
+            f"- `{r.run_id}`: {r.reason}\n" for r in failed.itertuples()
+        )
+    return out
+
+
+def _versions(manifest: dict[str, Any]) -> str:
+    pkgs = table(
+        ["Package", "Version"],
+        [(k, v or "not installed") for k, v in manifest["packages"].items()],
+        ["l", "l"],
+    )
+    solvers = table(
+        ["Adapter", "Backend", "Version", "Warm start", "Persistent"],
+        [
+            (
+                s["name"],
+                s["backend"],
+                s["version"] or "-",
+                "yes" if s["supports_warm_start"] else "no",
+                "yes" if s["persistent"] else "no",
+            )
+            for s in manifest["solvers"]
+        ],
+        ["l", "l", "l", "l", "l"],
+    )
+    return "## Versions\n\n" + pkgs + "\n" + solvers
+
+
+def _figures(names: Sequence[str]) -> str:
+    if not names:
+        return ""
+    return "## Figures\n\n" + "".join(f"![{Path(n).stem}](figures/{n})\n\n" for n in names)
+
+
+def render(summary: pd.DataFrame, ticks: pd.DataFrame, manifest: dict[str, Any]) -> str:
+    """The report's text."""
+    parts = [_header(summary, manifest), _settings(manifest)]
+    if len(summary):
+        parts += [_by_scheme(summary), _by_solver(summary, ticks), _runs(summary)]
+    parts += [_versions(manifest), _figures(figure_files(summary))]
+    return "\n".join(p for p in parts if p).rstrip("\n") + "\n"
+
+
+def load_tables(out: Path) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]]:
+    """``(summary, ticks, manifest)`` of an output directory."""
+    summary = read_summary(str(out / "summary.csv"))
+    ticks = pd.read_parquet(out / "ticks.parquet")
+    return summary, ticks, read_manifest(out)
+
+
+def write_report(out: Path) -> Path:
+    """(Re)write ``out/report.md`` from the stored tables and manifest."""
+    summary, ticks, manifest = load_tables(out)
+    text = render(summary, ticks, manifest)
+    path = out / "report.md"
+    tmp = out / f".report.md.tmp-{os.getpid()}"
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
+    return path

@@ -1,0 +1,286 @@
+"""The tidy results table: one :class:`RunSummary` row per run, computed from its tick rows.
+
+Every report and figure is computed from two stored tables: ``summary.csv`` (these rows) and
+``ticks.parquet`` (the tick rows they summarise). The columns are those of DESIGN §9 and more;
+their order is the field order of :class:`RunSummary`.
+
+Outcome of a run, in this order of precedence:
+
+- ``failed``: the run stopped early (solver crash, non-finite state, ``infeasible: fail``, a
+  setup error) or recorded no tick;
+- ``collided``: ``min_distance_m < d1``;
+- ``lost_path``: ``max_pos_err_m > success_tolerance``;
+- ``disagrees`` (replay mode only): ``max_dev_ref > agreement_tolerance``;
+- ``success`` otherwise.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+import pandas as pd
+
+OUTCOMES = ("success", "collided", "lost_path", "disagrees", "failed")
+
+#: shift of the shifted geometric mean of times [µs] (qpbenchmark's 10 µs convention)
+SHGEOM_SHIFT_US = 10.0
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """One run of the matrix scenario x scheme x solver x seed x repeat.
+
+    Attributes:
+        run_id: ``scenario/scheme/solver`` (plus ``/seed<k>`` and ``/rep<k>`` when those vary).
+        scenario, scheme, solver: the run's coordinates (solver is the config's label).
+        adapter: registry name of the solver's adapter; accuracy: its profile.
+        mode: ``closed_loop`` or ``replay``; reference: replay's driving solver ("" otherwise).
+        seed, repeat: the seed and the timing-repetition index.
+        ticks: tick rows recorded; expected_ticks: the duration's tick count.
+        status: ``ok`` or ``failed`` (the simulator's run status); outcome: see the module.
+        reason: why a run failed ("" if it did not).
+        max_pos_err_m, rms_pos_err_m, final_pos_err_m: end-effector position error [m].
+        min_distance_m: smallest obstacle-link distance over the run [m]; d1, d2: thresholds.
+        collided: ``min_distance_m < d1``.
+        infeasible_ticks: ticks whose QP the solver did not solve (``found`` false).
+        relaxed_ticks, hold_ticks: ticks the infeasibility policy relaxed or held.
+        max_eq_residual, max_ineq_violation, max_bound_violation: worst violation of the
+            applied velocity against the tick's QP.
+        iterations_median: median solver iterations (-1 when the backend does not report them).
+        solve_us_*: solver-call time per tick [µs]; build_us_median: QP build time;
+            tick_us_*: the whole tick.
+        wall_s: wall time of the run [s].
+        max_dev_ref: replay only, max over ticks of ``|x - x_ref|_inf``; max_primal_residual,
+            max_dual_residual, max_duality_gap: replay only, qpsolvers' KKT residuals.
+        success_tolerance, agreement_tolerance: the thresholds the outcome used.
+    """
+
+    run_id: str
+    scenario: str
+    scheme: str
+    solver: str
+    adapter: str
+    accuracy: str
+    mode: str
+    reference: str
+    seed: int
+    repeat: int
+    ticks: int
+    expected_ticks: int
+    status: str
+    outcome: str
+    reason: str
+    max_pos_err_m: float
+    rms_pos_err_m: float
+    final_pos_err_m: float
+    min_distance_m: float
+    d1: float
+    d2: float
+    collided: bool
+    infeasible_ticks: int
+    relaxed_ticks: int
+    hold_ticks: int
+    max_eq_residual: float
+    max_ineq_violation: float
+    max_bound_violation: float
+    iterations_median: float
+    solve_us_median: float
+    solve_us_p95: float
+    solve_us_max: float
+    build_us_median: float
+    tick_us_median: float
+    tick_us_p95: float
+    tick_us_max: float
+    wall_s: float
+    max_dev_ref: float
+    max_primal_residual: float
+    max_dual_residual: float
+    max_duality_gap: float
+    success_tolerance: float
+    agreement_tolerance: float
+
+    def row(self) -> dict[str, object]:
+        return asdict(self)
+
+
+SUMMARY_COLUMNS: tuple[str, ...] = tuple(f.name for f in fields(RunSummary))
+
+#: columns that do not depend on timing: equal between two runs of the same config
+DETERMINISTIC_COLUMNS: tuple[str, ...] = tuple(
+    c
+    for c in SUMMARY_COLUMNS
+    if not (c.startswith(("solve_us", "tick_us", "build_us")) or c == "wall_s")
+)
+
+
+@dataclass(frozen=True)
+class RunCoordinates:
+    """What identifies a run, before it has results."""
+
+    run_id: str
+    scenario: str
+    scheme: str
+    solver: str
+    adapter: str
+    accuracy: str
+    mode: str
+    reference: str
+    seed: int
+    repeat: int
+    expected_ticks: int
+    d1: float
+    d2: float
+    success_tolerance: float
+    agreement_tolerance: float
+
+
+def _max(series: pd.Series) -> float:
+    vals = series.to_numpy(dtype=float)
+    vals = vals[~np.isnan(vals)]
+    return float(vals.max()) if vals.size else math.nan
+
+
+def _pct(series: pd.Series, q: float) -> float:
+    vals = series.to_numpy(dtype=float)
+    vals = vals[~np.isnan(vals)]
+    return float(np.percentile(vals, q)) if vals.size else math.nan
+
+
+def outcome_of(
+    status: str,
+    n_ticks: int,
+    min_distance: float,
+    d1: float,
+    max_err: float,
+    success_tolerance: float,
+    mode: str,
+    max_dev_ref: float,
+    agreement_tolerance: float,
+) -> str:
+    if status != "ok" or n_ticks == 0:
+        return "failed"
+    if min_distance < d1:
+        return "collided"
+    if not max_err <= success_tolerance:
+        return "lost_path"
+    if mode == "replay" and not (max_dev_ref <= agreement_tolerance):
+        return "disagrees"
+    return "success"
+
+
+def summarize(
+    coords: RunCoordinates, ticks: pd.DataFrame, status: str, reason: str, wall_s: float
+) -> RunSummary:
+    """The summary row of one run from its tick rows."""
+    n = len(ticks)
+    empty = n == 0
+
+    def col(name: str) -> pd.Series:
+        return ticks[name] if not empty else pd.Series([], dtype=float)
+
+    err = col("pos_err_m").to_numpy(dtype=float)
+    max_err = _max(col("pos_err_m"))
+    rms = float(np.sqrt(np.mean(err**2))) if n else math.nan
+    final = float(err[-1]) if n else math.nan
+    dmin_vals = col("min_distance_m").to_numpy(dtype=float)
+    min_d = float(np.min(dmin_vals)) if n else math.nan
+    found = ticks["found"].to_numpy(dtype=bool) if not empty else np.zeros(0, dtype=bool)
+    status_col = ticks["status"].astype(str).to_numpy() if not empty else np.zeros(0, dtype=str)
+
+    def has(name: str) -> bool:
+        return (not empty) and name in ticks.columns
+
+    max_dev = _max(ticks["dev_ref"]) if has("dev_ref") else math.nan
+    it = col("iterations").to_numpy(dtype=float) if not empty else np.zeros(0)
+    return RunSummary(
+        run_id=coords.run_id,
+        scenario=coords.scenario,
+        scheme=coords.scheme,
+        solver=coords.solver,
+        adapter=coords.adapter,
+        accuracy=coords.accuracy,
+        mode=coords.mode,
+        reference=coords.reference,
+        seed=coords.seed,
+        repeat=coords.repeat,
+        ticks=n,
+        expected_ticks=coords.expected_ticks,
+        status=status,
+        outcome=outcome_of(
+            status,
+            n,
+            min_d,
+            coords.d1,
+            max_err,
+            coords.success_tolerance,
+            coords.mode,
+            max_dev,
+            coords.agreement_tolerance,
+        ),
+        reason=reason,
+        max_pos_err_m=max_err,
+        rms_pos_err_m=rms,
+        final_pos_err_m=final,
+        min_distance_m=min_d,
+        d1=coords.d1,
+        d2=coords.d2,
+        collided=bool(n and min_d < coords.d1),
+        infeasible_ticks=int((~found).sum()),
+        relaxed_ticks=int((status_col == "relaxed").sum()),
+        hold_ticks=int((status_col == "hold").sum()),
+        max_eq_residual=_max(col("eq_residual")),
+        max_ineq_violation=_max(col("ineq_violation")),
+        max_bound_violation=_max(col("bound_violation")),
+        iterations_median=float(np.median(it)) if it.size else math.nan,
+        solve_us_median=_pct(col("solve_us"), 50),
+        solve_us_p95=_pct(col("solve_us"), 95),
+        solve_us_max=_max(col("solve_us")),
+        build_us_median=_pct(col("build_us"), 50),
+        tick_us_median=_pct(col("tick_us"), 50),
+        tick_us_p95=_pct(col("tick_us"), 95),
+        tick_us_max=_max(col("tick_us")),
+        wall_s=float(wall_s),
+        max_dev_ref=max_dev,
+        max_primal_residual=_max(ticks["primal_residual"]) if has("primal_residual") else math.nan,
+        max_dual_residual=_max(ticks["dual_residual"]) if has("dual_residual") else math.nan,
+        max_duality_gap=_max(ticks["duality_gap"]) if has("duality_gap") else math.nan,
+        success_tolerance=coords.success_tolerance,
+        agreement_tolerance=coords.agreement_tolerance,
+    )
+
+
+def shifted_geometric_mean(values: np.ndarray, shift: float = SHGEOM_SHIFT_US) -> float:
+    """``exp(mean(log(v + shift))) - shift`` of non-negative values (qpbenchmark's shgeom)."""
+    v = np.asarray(values, dtype=float)
+    v = v[~np.isnan(v)]
+    if v.size == 0:
+        return math.nan
+    if np.any(v < 0):
+        raise ValueError("shifted geometric mean of negative values")
+    return float(np.exp(np.mean(np.log(v + shift))) - shift)
+
+
+def read_summary(path: str) -> pd.DataFrame:
+    """``summary.csv`` with its string columns kept as strings (empty reason stays "")."""
+    text_cols = [
+        "run_id",
+        "scenario",
+        "scheme",
+        "solver",
+        "adapter",
+        "accuracy",
+        "mode",
+        "reference",
+        "status",
+        "outcome",
+        "reason",
+    ]
+    df = pd.read_csv(
+        path,
+        dtype={c: str for c in text_cols},
+        keep_default_na=False,
+        na_values={c: ["", "nan", "NaN"] for c in SUMMARY_COLUMNS if c not in text_cols},
+    )
+    return df
