@@ -1,0 +1,258 @@
+"""Machinery shared by the adapters: fixed-size dense buffers, results, failure handling.
+
+:class:`DenseQP` holds one tick's problem in arrays whose shapes never change during a run
+(``G`` padded to ``max_ineq`` rows, ``A`` to ``n_eq`` rows), which is what the persistent adapters
+hand to their backends. :class:`PersistentAdapter` owns those buffers, grows them when a problem
+outgrows the sizes given to ``setup`` (the backend is then rebuilt), and turns any exception into a
+failed tick.
+"""
+
+from __future__ import annotations
+
+import time
+from abc import abstractmethod
+
+import numpy as np
+import scipy.sparse as spa
+from numba import njit
+from numpy.typing import NDArray
+from qpsolvers import Problem, Solution
+
+from voabench.solvers.base import SolverAdapter, SolveResult
+from voabench.solvers.profiles import sanity_tolerance
+
+EMPTY_1D = np.zeros(0)
+EMPTY_2D = np.zeros((0, 0))
+
+
+def dense(M: object) -> NDArray[np.float64] | None:
+    """A dense float64 array of ``M`` (``None`` stays ``None``; sparse input is densified)."""
+    if M is None:
+        return None
+    if spa.issparse(M):
+        return np.asarray(M.toarray(), dtype=float)  # type: ignore[union-attr]
+    return np.asarray(M, dtype=float)
+
+
+def problem_sizes(problem: Problem) -> tuple[int, int, int]:
+    """``(n, n_eq, k)`` of a problem."""
+    n = int(np.shape(problem.q)[0])
+    n_eq = 0 if problem.A is None else int(problem.A.shape[0])
+    k = 0 if problem.G is None else int(problem.G.shape[0])
+    return n, n_eq, k
+
+
+def failed(problem: Problem, status: str, solve_ns: int = 0, iterations: int = -1,
+           extras: dict | None = None) -> SolveResult:
+    """A failed tick: ``found = False``, no ``x``, the reason in ``status``."""
+    sol = Solution(problem)
+    sol.found = False
+    if extras:
+        sol.extras = dict(extras)
+    return SolveResult(solution=sol, status=status, iterations=iterations, solve_ns=int(solve_ns))
+
+
+def error_result(problem: Problem, exc: BaseException, solve_ns: int = 0) -> SolveResult:
+    """A failed tick for a backend (or adapter) that raised."""
+    msg = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+    text = f"error: {type(exc).__name__}" + (f": {msg}" if msg else "")
+    return failed(problem, text, solve_ns=solve_ns)
+
+
+@njit(cache=True)
+def primal_violation(
+    A: NDArray[np.float64], b: NDArray[np.float64], m: int,
+    G: NDArray[np.float64], h: NDArray[np.float64], k: int,
+    lb: NDArray[np.float64], ub: NDArray[np.float64], x: NDArray[np.float64],
+) -> float:
+    """``max(|A x - b|_inf, [G x - h]^+, [lb - x]^+, [x - ub]^+)`` over the first m / k rows.
+
+    Returns ``inf`` if ``x`` has a non-finite entry.
+    """
+    n = x.shape[0]
+    worst = 0.0
+    for i in range(n):
+        if not np.isfinite(x[i]):
+            return np.inf
+        worst = max(worst, lb[i] - x[i], x[i] - ub[i])
+    for r in range(m):
+        s = -b[r]
+        for j in range(n):
+            s += A[r, j] * x[j]
+        worst = max(worst, abs(s))
+    for r in range(k):
+        s = -h[r]
+        for j in range(n):
+            s += G[r, j] * x[j]
+        worst = max(worst, s)
+    return worst
+
+
+class DenseQP:
+    """One tick's QP in fixed-size dense buffers.
+
+    ``G``/``h`` hold ``max_ineq`` rows of which the first ``k`` are real; ``A``/``b`` hold ``n_eq``
+    rows of which the first ``m`` are real (``m = 0`` for a problem without equality). Rows past
+    ``k`` and ``m`` are zero: each adapter marks them inert in its own way. ``lb``/``ub`` are
+    always full (``-inf``/``+inf`` where the problem has none).
+    """
+
+    def __init__(self, n: int, n_eq: int, max_ineq: int) -> None:
+        self.n, self.n_eq, self.max_ineq = n, n_eq, max_ineq
+        self.P = np.zeros((n, n))
+        self.q = np.zeros(n)
+        self.A = np.zeros((n_eq, n))
+        self.b = np.zeros(n_eq)
+        self.G = np.zeros((max_ineq, n))
+        self.h = np.zeros(max_ineq)
+        self.lb = np.full(n, -np.inf)
+        self.ub = np.full(n, np.inf)
+        self.m = 0
+        self.k = 0
+        self.P_changed = True
+        self.loaded = False
+
+    def fits(self, problem: Problem) -> bool:
+        n, n_eq, k = problem_sizes(problem)
+        return n == self.n and n_eq <= self.n_eq and k <= self.max_ineq
+
+    def load(self, problem: Problem) -> None:
+        """Copy ``problem`` in; sets :attr:`P_changed` when ``P`` differs from the last tick's."""
+        P = dense(problem.P)
+        if self.loaded and np.array_equal(P, self.P):
+            self.P_changed = False
+        else:
+            self.P[:] = P
+            self.P_changed = True
+        self.q[:] = problem.q
+        A, G = problem.A, problem.G
+        m = 0 if A is None else A.shape[0]
+        k = 0 if G is None else G.shape[0]
+        if m:
+            self.A[:m] = dense(A)
+            self.b[:m] = problem.b
+        if m < self.m:
+            self.A[m : self.m] = 0.0
+            self.b[m : self.m] = 0.0
+        if k:
+            self.G[:k] = dense(G)
+            self.h[:k] = problem.h
+        if k < self.k:
+            self.G[k : self.k] = 0.0
+            self.h[k : self.k] = 0.0
+        self.m, self.k = m, k
+        if problem.lb is None:
+            self.lb.fill(-np.inf)
+        else:
+            self.lb[:] = problem.lb
+        if problem.ub is None:
+            self.ub.fill(np.inf)
+        else:
+            self.ub[:] = problem.ub
+        self.loaded = True
+
+    def violation(self, x: NDArray[np.float64]) -> float:
+        return primal_violation(self.A, self.b, self.m, self.G, self.h, self.k, self.lb, self.ub, x)
+
+
+def make_result(
+    problem: Problem,
+    x: NDArray[np.float64],
+    y: NDArray[np.float64],
+    z: NDArray[np.float64],
+    z_box: NDArray[np.float64],
+    status: str,
+    iterations: int,
+    solve_ns: int,
+    obj: float | None = None,
+    extras: dict | None = None,
+) -> SolveResult:
+    """A successful tick; ``y``/``z``/``z_box`` are trimmed to the problem's own rows."""
+    sol = Solution(problem)
+    sol.found = True
+    sol.x = x
+    sol.y = y if problem.A is not None else np.empty(0)
+    sol.z = z if problem.G is not None else np.empty(0)
+    sol.z_box = z_box if (problem.lb is not None or problem.ub is not None) else np.empty(0)
+    sol.obj = obj
+    if extras:
+        sol.extras = extras
+    return SolveResult(
+        solution=sol, status=status, iterations=int(iterations), solve_ns=int(solve_ns)
+    )
+
+
+class PersistentAdapter(SolverAdapter):
+    """Base of the adapters that keep a backend object across ticks.
+
+    Subclasses implement :meth:`_build` (create the backend from the loaded buffers, first tick of
+    a run or after the sizes grew) and :meth:`_solve_loaded` (update the backend in place and
+    solve). :meth:`solve` wraps both so that nothing raises out of it; after any failure the
+    warm-start state is dropped.
+    """
+
+    persistent = True
+
+    def __init__(self, accuracy: str = "default", **options: object) -> None:
+        super().__init__(accuracy, **options)
+        self._buf: DenseQP | None = None
+        self._built = False
+        self._sanity = float(options.pop("sanity_tol", sanity_tolerance(accuracy)))  # type: ignore[arg-type]
+        self.options = dict(options)
+
+    def setup(self, n: int, n_eq: int, max_ineq: int, dt: float = 0.0) -> None:
+        super().setup(n, n_eq, max_ineq, dt)
+        self._buf = DenseQP(n, n_eq, max_ineq)
+        self._built = False
+
+    def _ensure_sizes(self, problem: Problem) -> DenseQP:
+        buf = self._buf
+        if buf is None or not buf.fits(problem):
+            n, n_eq, k = problem_sizes(problem)
+            same_n = buf is not None and buf.n == n
+            self.setup(
+                n,
+                max(n_eq, self.n_eq if same_n else 0),
+                max(k, self.max_ineq if same_n else 0),
+                self.dt,
+            )
+            buf = self._buf
+        assert buf is not None
+        return buf
+
+    def solve(self, problem: Problem, warm_start: bool = True) -> SolveResult:
+        t0 = 0
+        try:
+            buf = self._ensure_sizes(problem)
+            buf.load(problem)
+            if not self._built:
+                self._build(buf)
+                self._built = True
+                warm_start = False
+            t0 = time.perf_counter_ns()
+            result = self._solve_loaded(problem, buf, warm_start)
+        except Exception as exc:  # a backend that raises is a failed tick, never an escape
+            self._built = False
+            self.reset()
+            return error_result(problem, exc, time.perf_counter_ns() - t0 if t0 else 0)
+        if result.found:
+            viol = buf.violation(result.solution.x)
+            if not viol <= self._sanity:
+                self.reset()
+                return failed(
+                    problem,
+                    f"{result.status}: rejected, primal residual {viol:.3g} > {self._sanity:.3g}",
+                    result.solve_ns,
+                    result.iterations,
+                )
+        else:
+            self.reset()
+        return result
+
+    @abstractmethod
+    def _build(self, buf: DenseQP) -> None:
+        """Create the backend object from the loaded buffers."""
+
+    @abstractmethod
+    def _solve_loaded(self, problem: Problem, buf: DenseQP, warm_start: bool) -> SolveResult:
+        """Push the loaded buffers into the backend, solve, and read the result."""

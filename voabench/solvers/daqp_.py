@@ -1,0 +1,163 @@
+"""DAQP (dual active-set, dense), persistent.
+
+One ``daqp.Model`` per run (DAQP's reusable workspace: memory allocated once in ``setup``, no
+allocation in ``solve``): ``setup`` on the first tick, then ``update`` in place with preallocated,
+contiguous buffers. Constraint rows are ``[G padded to max_ineq; A]`` after the ``n`` simple
+bounds; ``sense`` is 0 for bounds and real ``G`` rows, 5 (equality) for real ``A`` rows and 4
+(immutable: never activated) for padded rows and missing equality rows, whose bounds are
+``+-1e30`` (DAQP's infinity; an infinite bound must be passed as ``+-1e30``, as ``inf`` gives NaN).
+
+**Warm start:** yes — DAQP restarts from the previous tick's active set. While the row layout
+(``k`` and the equality count) is unchanged the model's own state is reused; when it changes,
+the previous active set is rebuilt from the multipliers row by row, and a warm solve that fails
+is retried cold once.
+
+Options that matter: the profile's ``primal_tol``/``dual_tol``; any DAQP setting
+(``iter_limit``, ``eps_prox``, ...) may be passed as a keyword option.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import daqp
+import numpy as np
+from qpsolvers import Problem
+
+from voabench.solvers._common import DenseQP, PersistentAdapter, failed, make_result
+from voabench.solvers.base import SolveResult
+from voabench.solvers.profiles import solver_options
+
+DAQP_INF = 1e30
+_INEQ, _ACTIVE, _LOWER, _IMMUTABLE, _EQUALITY = 0, 1, 2, 4, 5
+_EXITFLAGS = {
+    2: "soft optimal",
+    1: "optimal",
+    -1: "infeasible",
+    -2: "cycling",
+    -3: "unbounded",
+    -4: "iteration limit",
+    -5: "nonconvex",
+    -6: "overdetermined initial active set",
+}
+
+
+class DAQPAdapter(PersistentAdapter):
+    """DAQP with one reusable workspace per run, updated in place each tick."""
+
+    name = "daqp"
+    backend = "daqp"
+    supports_warm_start = True
+
+    def __init__(self, accuracy: str = "default", **options: Any) -> None:
+        super().__init__(accuracy, **options)
+        self.settings: dict[str, Any] = {**solver_options("daqp", accuracy), **self.options}
+        self._model: Any = None
+        self._cold = True
+
+    def reset(self) -> None:
+        self._cold = True
+
+    def _fill(self, buf: DenseQP) -> None:
+        n, mi, k, m = buf.n, buf.max_ineq, buf.k, buf.m
+        self._A[:mi] = buf.G
+        self._A[mi:] = buf.A
+        bu, bl = self._bu, self._bl
+        np.clip(buf.ub, -DAQP_INF, DAQP_INF, out=bu[:n])
+        np.clip(buf.lb, -DAQP_INF, DAQP_INF, out=bl[:n])
+        bu[n : n + k] = buf.h[:k]
+        bu[n + k : n + mi] = DAQP_INF
+        bu[n + mi : n + mi + m] = buf.b[:m]
+        bu[n + mi + m :] = DAQP_INF
+        bl[n + mi : n + mi + m] = buf.b[:m]
+        bl[n + mi + m :] = -DAQP_INF
+
+    def _base_sense(self, buf: DenseQP, out: np.ndarray) -> None:
+        n, mi, k, m = buf.n, buf.max_ineq, buf.k, buf.m
+        out[: n + k] = _INEQ
+        out[n + k : n + mi] = _IMMUTABLE
+        out[n + mi : n + mi + m] = _EQUALITY
+        out[n + mi + m :] = _IMMUTABLE
+
+    def _build(self, buf: DenseQP) -> None:
+        n, n_eq, mi = buf.n, buf.n_eq, buf.max_ineq
+        rows = n + mi + n_eq
+        self._H = np.ascontiguousarray(buf.P.copy())
+        self._f = np.zeros(n)
+        self._A = np.zeros((mi + n_eq, n))
+        self._bu = np.zeros(rows)
+        self._bl = np.full(rows, -DAQP_INF)
+        self._sense = np.zeros(rows, dtype=np.int32)
+        self._layout = (-1, -1)
+        self._f[:] = buf.q
+        self._fill(buf)
+        self._base_sense(buf, self._sense)
+        model = daqp.Model()
+        model.settings = dict(self.settings)
+        flag, _ = model.setup(self._H, self._f, self._A, self._bu, self._bl, self._sense)
+        if flag < 0:
+            raise RuntimeError(f"daqp setup failed (exit flag {flag})")
+        self._model = model
+        self._fresh = True
+        self._cold = True
+
+    def _warm_sense(self, buf: DenseQP) -> None:
+        """The previous active set (from its multipliers) on the rows that are still real."""
+        self._base_sense(buf, self._sense)
+        lam = self._lam
+        n, mi, k = buf.n, buf.max_ineq, buf.k
+        for i in np.flatnonzero(lam[: n + k]):
+            self._sense[i] = _ACTIVE | (_LOWER if lam[i] < 0 else 0)
+        del mi
+
+    def _solve_loaded(self, problem: Problem, buf: DenseQP, warm_start: bool) -> SolveResult:
+        model = self._model
+        fresh = self._fresh
+        self._fresh = False
+        layout = (buf.k, buf.m)
+        cold = self._cold or not warm_start
+        same_layout = layout == self._layout
+        if not fresh:
+            self._f[:] = buf.q
+            self._fill(buf)
+            if buf.P_changed:
+                self._H[:] = buf.P
+        if cold:
+            self._base_sense(buf, self._sense)
+        elif not same_layout:
+            self._warm_sense(buf)
+        t0 = time.perf_counter_ns()
+        if not fresh:
+            model.update(
+                H=self._H if buf.P_changed else None,
+                f=self._f, A=self._A, bupper=self._bu, blower=self._bl,
+                sense=self._sense if (cold or not same_layout) else None,
+            )
+        x, fval, flag, info = model.solve()
+        iters = int(info["iterations"])
+        if flag <= 0 and not cold:  # a stale active set can fail where a cold start succeeds
+            self._base_sense(buf, self._sense)
+            model.update(sense=self._sense)
+            x, fval, flag, info = model.solve()
+            iters += int(info["iterations"])
+        solve_ns = time.perf_counter_ns() - t0
+        status = _EXITFLAGS.get(int(flag), f"exit flag {flag}")
+        self._layout = layout
+        if flag <= 0:
+            return failed(problem, status, solve_ns, iters)
+        self._cold = False
+        lam = np.array(info["lam"])
+        self._lam = lam
+        n, mi = buf.n, buf.max_ineq
+        return make_result(
+            problem,
+            x=np.array(x),
+            y=lam[n + mi : n + mi + buf.m],
+            z=lam[n : n + buf.k],
+            z_box=lam[:n],
+            status=status,
+            iterations=iters,
+            solve_ns=solve_ns,
+            obj=float(fval),
+        )

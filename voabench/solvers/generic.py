@@ -1,0 +1,165 @@
+"""``qpsolvers:<name>``: one cold ``qpsolvers.solve_problem`` call per tick.
+
+This is the baseline most users have: qpsolvers builds a fresh solver from the problem on every
+call (converting dense matrices to sparse for sparse-only backends) and returns its solution.
+Nothing persists between ticks.
+
+**Warm start:** no (cold by design; ``warm_start`` is ignored).
+
+Options that matter: the accuracy profile, mapped by :mod:`voabench.solvers.profiles` to the
+backend's own names (``default`` passes none, so each backend runs with its own defaults as
+qpsolvers sets them), and any keyword option, forwarded to ``solve_problem``. Solver output is
+silenced (``verbose=False``), and so are qpsolvers' warnings (dense-to-sparse conversion, "solver
+exited with status ...") and HiGHS's once-per-process banner (C-level stdout is sent to
+``/dev/null`` around the first HiGHS call).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import sys
+import time
+import warnings
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+import qpsolvers
+from qpsolvers import Problem
+
+from voabench.solvers._common import error_result, failed, make_result
+from voabench.solvers.base import SolverAdapter, SolveResult
+from voabench.solvers.profiles import sanity_tolerance, solver_options
+
+#: qpsolvers solver name -> the Python package that provides it (for versions)
+PACKAGES: dict[str, str] = {
+    "clarabel": "clarabel",
+    "cvxopt": "cvxopt",
+    "daqp": "daqp",
+    "ecos": "ecos",
+    "gurobi": "gurobipy",
+    "highs": "highspy",
+    "hpipm": "hpipm_python",
+    "jaxopt_osqp": "jaxopt",
+    "kvxopt": "kvxopt",
+    "mosek": "mosek",
+    "osqp": "osqp",
+    "piqp": "piqp",
+    "proxqp": "proxsuite",
+    "qpalm": "qpalm",
+    "qpax": "qpax",
+    "qpoases": "qpoases",
+    "qpswift": "qpSWIFT",
+    "quadprog": "quadprog",
+    "scs": "scs",
+    "sip": "sip_python",
+}
+
+
+#: backends that print a banner to the C-level stdout the first time they are used in a process
+_BANNER_ONCE = {"highs"}
+_bannered: set[str] = set()
+
+
+@contextlib.contextmanager
+def _quiet_fd_stdout() -> Iterator[None]:
+    """Send file descriptor 1 (C-level stdout) to /dev/null for the duration."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+def qpsolvers_names() -> list[str]:
+    """``qpsolvers.available_solvers`` (the installed backends qpsolvers can call)."""
+    return list(qpsolvers.available_solvers)
+
+
+def _status(sol: qpsolvers.Solution) -> tuple[str, int]:
+    """Best-effort status text and iteration count from a backend's ``extras``."""
+    info = sol.extras.get("info") if isinstance(sol.extras, dict) else None
+    status = getattr(info, "status", None) if info is not None else None
+    if status is None and isinstance(sol.extras, dict):
+        status = sol.extras.get("status")
+    iters = -1
+    for key in ("iter", "iterations", "iter_count", "simplex_iteration_count"):
+        v = getattr(info, key, None) if info is not None else None
+        if isinstance(v, int | np.integer):
+            iters = int(v)
+            break
+    text = str(status) if status is not None else ("found" if sol.found else "not found")
+    return text, iters
+
+
+class GenericAdapter(SolverAdapter):
+    """Cold ``qpsolvers.solve_problem(problem, solver=<name>)`` per tick."""
+
+    name = "qpsolvers:?"
+    backend = "qpsolvers"
+    supports_warm_start = False
+    persistent = False
+    solver = ""
+
+    def __init__(self, accuracy: str = "default", **options: Any) -> None:
+        super().__init__(accuracy, **options)
+        self._sanity = float(self.options.pop("sanity_tol", sanity_tolerance(accuracy)))
+        self.kwargs: dict[str, Any] = {**solver_options(self.solver, accuracy), **self.options}
+
+    def solve(self, problem: Problem, warm_start: bool = True) -> SolveResult:
+        t0 = time.perf_counter_ns()
+        try:
+            quiet = self.solver in _BANNER_ONCE and self.solver not in _bannered
+            fd_quiet = _quiet_fd_stdout() if quiet else contextlib.nullcontext()
+            with warnings.catch_warnings(), fd_quiet:
+                warnings.simplefilter("ignore")
+                sol = qpsolvers.solve_problem(
+                    problem, solver=self.solver, verbose=False, **self.kwargs
+                )
+            _bannered.add(self.solver)
+            solve_ns = time.perf_counter_ns() - t0
+        except Exception as exc:
+            return error_result(problem, exc, time.perf_counter_ns() - t0)
+        status, iters = _status(sol)
+        extras = {"build_time": sol.build_time, "backend_solve_time": sol.solve_time}
+        if not sol.found or sol.x is None:
+            return failed(problem, status, solve_ns, iters, extras)
+        x = np.asarray(sol.x, dtype=float)
+        viol = sol.primal_residual() if np.all(np.isfinite(x)) else np.inf
+        if not viol <= self._sanity:
+            return failed(
+                problem, f"{status}: rejected, primal residual {viol:.3g} > {self._sanity:.3g}",
+                solve_ns, iters, extras,
+            )
+        n = x.shape[0]
+        return make_result(
+            problem,
+            x=x,
+            y=np.asarray(sol.y if sol.y is not None else np.zeros(0), dtype=float),
+            z=np.asarray(sol.z if sol.z is not None else np.zeros(0), dtype=float),
+            z_box=np.asarray(sol.z_box if sol.z_box is not None else np.zeros(n), dtype=float),
+            status=status,
+            iterations=iters,
+            solve_ns=solve_ns,
+            obj=sol.obj,
+            extras=extras,
+        )
+
+
+def generic_adapter(solver: str) -> type[GenericAdapter]:
+    """The adapter class ``qpsolvers:<solver>``."""
+    return type(
+        f"Qpsolvers_{solver}_Adapter",
+        (GenericAdapter,),
+        {
+            "name": f"qpsolvers:{solver}",
+            "backend": PACKAGES.get(solver, solver),
+            "solver": solver,
+            "__doc__": f"Cold qpsolvers.solve_problem(problem, solver={solver!r}) per tick.",
+        },
+    )

@@ -1,0 +1,394 @@
+r"""LVI-PDNN: the paper's linear-variational-inequality primal-dual neural network (eqs. 16-17).
+
+**The LVI.** For ``minimize 1/2 x'Px + q'x  s.t.  A x = b, G x <= h, lb <= x <= ub`` let
+``chi = [x; mu_e; mu_i]`` and
+
+    M = [[P, -A^T, G^T], [A, 0, 0], [-G, 0, 0]],   q_chi = [q; -b; h],
+    Omega = {chi^- <= chi <= chi^+},  chi^- = [lb; -varpi; 0],  chi^+ = [ub; varpi; varpi].
+
+The QP's KKT conditions are the LVI "find chi* in Omega with (chi - chi*)'(M chi* + q_chi) >= 0
+for all chi in Omega", i.e. the piecewise-linear projection equation (PLPE, eq. 16)
+``e(chi) := chi - P_Omega(chi - (M chi + q_chi)) = 0``. In qpsolvers' convention the multipliers
+are ``y = -mu_e``, ``z = mu_i`` and ``z_box = -(P x + q - A^T mu_e + G^T mu_i)``.
+``varpi`` stands in for infinity (option ``varpi``, default 1e10).
+
+**The network (eq. 17):** ``d chi/dt = lambda (I + M^T)(P_Omega(chi - (M chi + q_chi)) - chi)
+= -lambda (I + M^T) e(chi)``.
+
+**Discrete mode (default): a provably convergent step.** M is monotone: ``M + M^T =
+diag(2P, 0, 0)`` is positive semidefinite. Let ``u`` be the iterate, ``u~ = P_Omega(u - F(u))``
+with ``F(u) = M u + q_chi``, ``e = u - u~`` and ``chi*`` any solution.
+
+1. Projection inequality with ``v = chi* in Omega``: ``(chi* - u~)'(u - F(u) - u~) <= 0``, i.e.
+   ``(u~ - chi*)'(e - F(u)) >= 0``.
+2. The LVI at ``chi*`` with ``v = u~ in Omega``: ``(u~ - chi*)' F(chi*) >= 0``.
+3. Adding, with ``F(u) - F(chi*) = M (u - chi*)``: ``(u~ - chi*)'e >= (u~ - chi*)' M (u - chi*)``.
+   Substituting ``u~ - chi* = (u - chi*) - e`` and rearranging,
+   ``(u - chi*)'(I + M^T) e >= ||e||^2 + (u - chi*)' M (u - chi*) >= ||e||^2``
+   (the last term is ``>= 0`` because M is monotone).
+
+So ``d = (I + M^T) e`` makes an acute angle with ``u - chi*``, and the step
+``u+ = u - gamma alpha d`` with ``alpha = ||e||^2 / ||d||^2`` (He's projection-contraction step)
+gives ``||u+ - chi*||^2 <= ||u - chi*||^2 - 2 gamma alpha ||e||^2 + gamma^2 alpha^2 ||d||^2
+= ||u - chi*||^2 - gamma (2 - gamma) alpha ||e||^2``: for ``gamma in (0, 2)`` the distance to every
+solution decreases strictly while ``e != 0``. Since ``alpha >= 1 / ||I + M^T||_2^2`` the sum of
+``||e||^2`` is finite, ``e -> 0``, and the (bounded, Fejer-monotone) iterates converge to a
+solution. A fixed step ``h`` (option ``step``) gives ``||u+ - chi*||^2 <= ||u - chi*||^2
+- h (2 - h ||I + M^T||_2^2) ||e||^2``, so ``h < 2 / ||I + M^T||_2^2`` suffices; a larger ``step``
+is clipped to ``0.99`` times that bound, per tick, and the status says so. Iteration stops at
+``||e||_inf <= tol`` (the returned point is ``P_Omega(u - F(u))``) or after ``max_iter`` updates
+(``found = False``, status ``max_iter``).
+
+**Conditioning (option ``precondition``, default on).** The contraction rate is governed by the
+conditioning of M; the raw QPs of the schemes have ``sigma_min(J_W)^2 / ||I + M||^2 ~ 1e-3``, which
+costs thousands of updates per tick. The iteration is therefore run on an *equivalent* QP (same
+``x``, multipliers mapped back exactly): variables scaled by ``x = T x'`` (``T = diag(P)^-1/2``,
+or ``T = L^-T`` with ``P = L L^T`` when ``P`` is far from diagonal, the bounds then becoming
+inequality rows), equality rows orthonormalized (``A' = Le^-1 A T``, ``Le Le^T = A T T^T A^T``),
+inequality rows scaled to unit norm. ``precondition=False`` iterates on the raw data.
+
+**Newton acceleration (option ``newton``, default on).** Near-degenerate ticks (active rows almost
+dependent, multipliers in the hundreds) still need 1e4-1e6 updates. So, at the first update and
+then every ``newton_every`` (default 25) updates, a semismooth Newton step on the PLPE is tried:
+with ``D = diag(chi^- < u - F(u) < chi^+)`` the generalized Jacobian of ``e`` is ``I - D (I - M)``,
+and the step solves the KKT system of the active pattern ``D`` (exact when ``D`` is the
+solution's). The trial replaces the iterate only if it at least halves the best ``||e||_inf`` seen
+in this solve. Termination at ``||e||_inf <= tol`` is still guaranteed: if infinitely many trials
+were accepted the best residual would go to zero geometrically; otherwise, after the last
+accepted one, the iteration is the projection-contraction method above, which converges. Either
+way the returned point satisfies the same LVI stopping test. ``newton=False`` is the pure
+network iteration. ``iterations`` counts projection updates plus accepted Newton steps;
+``extras`` has both and the Newton trials.
+
+**Warm start:** yes. Each tick starts from the previous converged tick's primal-dual point; the
+inequality multipliers, whose count changes from tick to tick, are carried row by row to the new
+row nearest in coefficients (see :func:`_lvi_kernels.match_rows`); the rest start at 0.
+
+**Continuous mode** (``mode="continuous"``, ``lam=1e4``): the paper-faithful network running in
+real time beside the robot. Per tick, the ODE is integrated over exactly ``dt`` seconds (from
+``setup(..., dt=...)``) with that tick's QP held fixed, from the previous tick's network state,
+on the raw data (no preconditioning, no Newton), and ``x = chi[:n]`` is returned whether or not
+the network has converged: ``found = True`` unless the state is non-finite; the status is
+``converged`` or ``unconverged (||e||_inf = ...)``. In rescaled time ``tau = lambda t`` the span is
+``lambda dt`` (10 time constants at the defaults). Integrators (option ``integrator``): ``dopri5``
+(compiled explicit Dormand-Prince 5(4), adaptive), ``rosenbrock`` (compiled L-stable Rosenbrock
+2(3) of ode23s with the exact piecewise-constant Jacobian ``-(I + M^T)(I - D (I - M))``), ``auto``
+(default: explicit unless ``lambda dt`` times a bound on the Jacobian's spectral radius exceeds
+``stiff_limit``, e.g. a relaxed QP with a heavy task weight) and ``radau`` (scipy's Radau with
+the analytic Jacobian, slow; the check the compiled ones are tested against). Tolerances
+``rtol``/``atol`` (defaults 1e-8 / 1e-10 on the rescaled state).
+
+Options (all keyword): ``mode`` (``"discrete"`` | ``"continuous"``), ``tol`` (stopping / convergence
+test on ``||e||_inf``; from the accuracy profile, 1e-9 for ``default``), ``gamma`` (1.9),
+``step`` (fixed step ``h``; default adaptive), ``max_iter`` (200000), ``precondition`` (True),
+``newton`` (True), ``newton_every`` (25), ``varpi`` (1e10), ``lam`` (1e4), ``integrator``
+(``"auto"``), ``rtol``, ``atol``, ``max_steps`` (100000 per tick), ``stiff_limit`` (400).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from qpsolvers import Problem
+
+from voabench.solvers import _lvi_kernels as K
+from voabench.solvers._common import EMPTY_1D, EMPTY_2D, error_result, failed, make_result
+from voabench.solvers.base import SolverAdapter, SolveResult
+from voabench.solvers.profiles import lvi_tolerance
+
+_MODES = ("discrete", "continuous")
+_INTEGRATORS = {"auto": 0, "dopri5": 1, "rosenbrock": 2, "radau": 3}
+_DEFAULTS: dict[str, Any] = {
+    "mode": "discrete",
+    "gamma": 1.9,
+    "step": None,
+    "max_iter": 200_000,
+    "precondition": True,
+    "newton": True,
+    "newton_every": 25,
+    "varpi": 1e10,
+    "lam": 1e4,
+    "integrator": "auto",
+    "rtol": 1e-8,
+    "atol": 1e-10,
+    "max_steps": 100_000,
+    "stiff_limit": 400.0,
+}
+
+
+def _as_f64(a: object) -> NDArray[np.float64]:
+    arr = np.asarray(a, dtype=np.float64)
+    return arr if arr.flags.c_contiguous else np.ascontiguousarray(arr)
+
+
+class LVIPDNNAdapter(SolverAdapter):
+    """The paper's LVI-PDNN, discrete (compiled projection-contraction iteration) or continuous
+    (the network integrated over each control period)."""
+
+    name = "lvi_pdnn"
+    backend = "numba"
+    supports_warm_start = True
+    persistent = True
+
+    def __init__(self, accuracy: str = "default", **options: Any) -> None:
+        super().__init__(accuracy, **options)
+        unknown = set(self.options) - set(_DEFAULTS) - {"tol"}
+        if unknown:
+            raise ValueError(f"lvi_pdnn: unknown option(s) {sorted(unknown)}; known: "
+                             f"{sorted([*_DEFAULTS, 'tol'])}")
+        opts = {**_DEFAULTS, **self.options}
+        if opts["mode"] not in _MODES:
+            raise ValueError(f"lvi_pdnn: mode must be one of {_MODES}, got {opts['mode']!r}")
+        if opts["integrator"] not in _INTEGRATORS:
+            raise ValueError(f"lvi_pdnn: integrator must be one of {sorted(_INTEGRATORS)}, "
+                             f"got {opts['integrator']!r}")
+        if not 0.0 < float(opts["gamma"]) < 2.0:
+            raise ValueError(f"lvi_pdnn: gamma must be in (0, 2), got {opts['gamma']}")
+        if opts["step"] is not None and not float(opts["step"]) > 0.0:
+            raise ValueError(f"lvi_pdnn: step must be positive, got {opts['step']}")
+        if not float(opts["lam"]) > 0.0:
+            raise ValueError(f"lvi_pdnn: lam must be positive, got {opts['lam']}")
+        self.mode: str = opts["mode"]
+        self.tol = float(opts.get("tol", lvi_tolerance(accuracy)))
+        self.gamma = float(opts["gamma"])
+        self.step = None if opts["step"] is None else float(opts["step"])
+        self.max_iter = int(opts["max_iter"])
+        self.precondition = bool(opts["precondition"])
+        self.newton_every = int(opts["newton_every"]) if opts["newton"] else 0
+        self.varpi = float(opts["varpi"])
+        self.lam = float(opts["lam"])
+        self.integrator: str = opts["integrator"]
+        self.rtol, self.atol = float(opts["rtol"]), float(opts["atol"])
+        self.max_steps = int(opts["max_steps"])
+        self.stiff_limit = float(opts["stiff_limit"])
+        self._cap = (-1, -1, -1)
+
+    # -- state --------------------------------------------------------------------------------
+    def setup(self, n: int, n_eq: int, max_ineq: int, dt: float = 0.0) -> None:
+        if self.mode == "continuous" and not dt > 0.0:
+            raise ValueError(
+                "lvi_pdnn continuous mode needs the control period: setup(..., dt > 0)"
+            )
+        super().setup(n, n_eq, max_ineq, dt)
+        self._allocate(n, n_eq, max_ineq)
+
+    def _allocate(self, n: int, m: int, k: int) -> None:
+        kk = k + 2 * n  # inequality rows plus the bound rows of the Cholesky change of variables
+        N = n + m + kk
+        self._cap = (n, m, k)
+        self._st_x = np.zeros(n)
+        self._st_y = np.zeros(max(m, 1))
+        self._st_z = np.zeros(max(kk, 1))
+        self._st_zb = np.zeros(n)
+        self._st_G = np.zeros((max(k, 1), n))
+        self._istate = np.zeros(3, dtype=np.int64)
+        self._hstate = np.zeros(2)
+        self._P2 = np.zeros((n, n))
+        self._q2 = np.zeros(n)
+        self._A2 = np.zeros((max(m, 1), n))
+        self._b2 = np.zeros(max(m, 1))
+        self._G2 = np.zeros((max(kk, 1), n))
+        self._h2 = np.zeros(max(kk, 1))
+        self._lbx = np.zeros(n)
+        self._ubx = np.zeros(n)
+        self._T = np.zeros((n, n))
+        self._Lp = np.zeros((n, n))
+        self._Le = np.zeros((max(m, 1), max(m, 1)))
+        self._rs = np.ones(max(kk, 1))
+        self._S = np.zeros((max(n, m, 1), max(n, m, 1)))
+        self._chi = np.zeros(N)
+        self._lo = np.zeros(N)
+        self._hi = np.zeros(N)
+        self._work = np.zeros((10, N))
+        self._W = np.zeros((N, N))
+        self._piv = np.zeros(N, dtype=np.int64)
+        self._used = np.zeros(max(k, 1), dtype=np.bool_)
+        self._ztmp = np.zeros(max(kk, m, 1))
+        self._Mat = np.zeros((N, N))
+        self._B = np.zeros((N, N))
+        self._Jac = np.zeros((N, N))
+        self._ninf = np.full(n, -np.inf)
+        self._pinf = np.full(n, np.inf)
+
+    def reset(self) -> None:
+        if hasattr(self, "_istate"):
+            self._istate[:] = 0
+            self._hstate[:] = 0.0
+
+    def _fit(self, n: int, m: int, k: int) -> None:
+        cn, cm, ck = self._cap
+        if n != cn or m > cm or k > ck:
+            old = (self._st_x, self._st_y, self._st_z, self._st_zb, self._st_G, self._istate,
+                   self._hstate) if n == cn else None
+            self._allocate(n, max(m, cm if n == cn else 0), max(k, ck if n == cn else 0))
+            if old is not None:  # keep the warm-start state across a growth
+                x, y, z, zb, G, ist, hst = old
+                self._st_x[:] = x
+                self._st_y[: y.shape[0]] = y
+                self._st_z[: z.shape[0]] = z
+                self._st_zb[:] = zb
+                self._st_G[: G.shape[0]] = G
+                self._istate[:] = ist
+                self._hstate[:] = hst
+
+    # -- solve ----------------------------------------------------------------------------------
+    def solve(self, problem: Problem, warm_start: bool = True) -> SolveResult:
+        try:
+            P = _as_f64(problem.P)
+            q = _as_f64(problem.q)
+            n = q.shape[0]
+            if problem.A is not None:
+                A, b = _as_f64(problem.A), _as_f64(problem.b)
+                m = A.shape[0]
+            else:
+                A, b, m = EMPTY_2D, EMPTY_1D, 0
+            if problem.G is not None and problem.G.shape[0] > 0:
+                G, h = _as_f64(problem.G), _as_f64(problem.h)
+                k = G.shape[0]
+            else:
+                G, h, k = EMPTY_2D, EMPTY_1D, 0
+            self._fit(n, m, k)
+            lb = self._ninf if problem.lb is None else _as_f64(problem.lb)
+            ub = self._pinf if problem.ub is None else _as_f64(problem.ub)
+            if self.mode == "discrete":
+                return self._solve_discrete(problem, P, q, A, b, m, G, h, k, lb, ub, warm_start)
+            return self._solve_continuous(problem, P, q, A, b, m, G, h, k, lb, ub, warm_start)
+        except Exception as exc:
+            self.reset()
+            return error_result(problem, exc)
+
+    def _step_for(self, P, A, m, G, k) -> tuple[float, str]:  # noqa: ANN001
+        """The fixed step, clipped to 0.99 * 2 / ||I + M^T||^2 for this tick's (transformed) M."""
+        assert self.step is not None
+        n = P.shape[0]
+        N = n + m + k
+        M = np.zeros((N, N))
+        K.fill_M(P, A, m, G, k, M)
+        bound = 2.0 / np.linalg.norm(np.eye(N) + M.T, 2) ** 2
+        if self.step < bound:
+            return self.step, ""
+        return 0.99 * bound, f"; step {self.step:g} clipped to {0.99 * bound:.4g} (< 2/||I+M^T||^2)"
+
+    def _solve_discrete(self, problem, P, q, A, b, m, G, h, k, lb, ub, warm):  # noqa: ANN001
+        n = q.shape[0]
+        out_x, out_y, out_z, out_zb = np.empty(n), np.empty(m), np.empty(k), np.empty(n)
+        step, note = 0.0, ""
+        if self.step is not None:
+            _, k2, _ = K.precondition(
+                P, q, A, b, m, G, h, k, lb, ub, self.precondition, self._P2, self._q2, self._A2,
+                self._b2, self._G2, self._h2, self._lbx, self._ubx, self._T, self._Lp, self._Le,
+                self._rs, self._S,
+            )
+            step, note = self._step_for(self._P2, self._A2, m, self._G2, k2)
+        t0 = time.perf_counter_ns()
+        it, emax, code, trials, acc, pmode = K.solve_discrete(
+            P, q, A, b, m, G, h, k, lb, ub, bool(warm), self.precondition, self.gamma, step,
+            self.tol, self.max_iter, self.newton_every, self.varpi,
+            self._st_x, self._st_y, self._st_z, self._st_zb, self._st_G, self._istate,
+            self._P2, self._q2, self._A2, self._b2, self._G2, self._h2, self._lbx, self._ubx,
+            self._T, self._Lp, self._Le, self._rs, self._S, self._chi, self._lo, self._hi,
+            self._work, self._W, self._piv, self._used, self._ztmp,
+            out_x, out_y, out_z, out_zb,
+        )
+        solve_ns = time.perf_counter_ns() - t0
+        extras = {"residual": emax, "updates": it, "newton_trials": trials,
+                  "newton_accepted": acc, "precondition_mode": int(pmode)}
+        iterations = it + acc
+        if code == K.MAX_ITER:
+            return failed(problem, f"max_iter ({it} updates, ||e||_inf = {emax:.3g}){note}",
+                          solve_ns, iterations, extras)
+        if code != K.CONVERGED:
+            return failed(problem, f"non-finite state{note}", solve_ns, iterations, extras)
+        return make_result(problem, out_x, out_y, out_z, out_zb, f"converged{note}", iterations,
+                           solve_ns, extras=extras)
+
+    def _solve_continuous(self, problem, P, q, A, b, m, G, h, k, lb, ub, warm):  # noqa: ANN001
+        if not self.dt > 0.0:
+            return failed(problem, "error: continuous mode needs setup(..., dt > 0)")
+        n = q.shape[0]
+        span = self.lam * self.dt
+        out_x, out_y, out_z, out_zb = np.empty(n), np.empty(m), np.empty(k), np.empty(n)
+        if self.integrator == "radau":
+            return self._solve_radau(problem, P, q, A, b, m, G, h, k, lb, ub, warm, span)
+        t0 = time.perf_counter_ns()
+        acc, rej, emax, code, which = K.solve_continuous(
+            P, q, A, b, m, G, h, k, lb, ub, bool(warm), self.varpi, span, self.rtol, self.atol,
+            self.max_steps, _INTEGRATORS[self.integrator], self.stiff_limit,
+            self._st_x, self._st_y, self._st_z, self._st_zb, self._st_G, self._istate,
+            self._hstate, self._P2, self._q2, self._A2, self._b2, self._G2, self._h2, self._lbx,
+            self._ubx, self._T, self._Lp, self._Le, self._rs, self._S, self._chi, self._lo,
+            self._hi, self._work, self._W, self._piv, self._used, self._ztmp, self._Mat,
+            self._B, self._Jac, out_x, out_y, out_z, out_zb,
+        )
+        solve_ns = time.perf_counter_ns() - t0
+        used = "dopri5" if which == 1 else "rosenbrock"
+        extras = {"residual": emax, "rejected_steps": rej, "integrator": used}
+        return self._continuous_result(problem, code, emax, acc, solve_ns, extras,
+                                       out_x, out_y, out_z, out_zb)
+
+    def _continuous_result(self, problem, code, emax, steps, solve_ns, extras,  # noqa: ANN001
+                           x, y, z, zb) -> SolveResult:
+        if code == K.NOT_FINITE:
+            return failed(problem, "non-finite network state", solve_ns, steps, extras)
+        status = "converged" if emax <= self.tol else f"unconverged (||e||_inf = {emax:.3g})"
+        if code == K.MAX_ITER:
+            status += f"; integration stopped after {self.max_steps} steps"
+        return make_result(problem, x, y, z, zb, status, steps, solve_ns, extras=extras)
+
+    def _solve_radau(self, problem, P, q, A, b, m, G, h, k, lb, ub, warm, span):  # noqa: ANN001
+        """The same tick with scipy's Radau (analytic Jacobian): slow, a reference for tests."""
+        from scipy.integrate import solve_ivp
+
+        n = q.shape[0]
+        K.precondition(P, q, A, b, m, G, h, k, lb, ub, False, self._P2, self._q2, self._A2,
+                       self._b2, self._G2, self._h2, self._lbx, self._ubx, self._T, self._Lp,
+                       self._Le, self._rs, self._S)
+        N = n + m + k
+        chi = np.zeros(N)
+        if warm and self._istate[0] == 1:
+            K.match_rows(G, k, self._st_G, int(self._istate[2]), self._st_z, self._used,
+                         self._ztmp)
+            K.to_chi(0, n, m, k, self._T, self._Lp, self._Le, False, self._rs, ub, lb,
+                     self._st_x, self._st_y, int(self._istate[1]) == m, self._ztmp, self._st_zb,
+                     chi)
+        lo, hi = np.empty(N), np.empty(N)
+        K.box_bounds(lb, ub, n, m, k, self.varpi, lo, hi)
+        M = np.zeros((N, N))
+        K.fill_M(P, A, m, G, k, M)
+        qc = np.concatenate([q, -b[:m], h[:k]])
+        IMt = np.eye(N) + M.T
+
+        def rhs(_t: float, c: NDArray[np.float64]) -> NDArray[np.float64]:
+            return -IMt @ (c - np.clip(c - (M @ c + qc), lo, hi))
+
+        def jac(_t: float, c: NDArray[np.float64]) -> NDArray[np.float64]:
+            v = c - (M @ c + qc)
+            free = (lo < v) & (v < hi)
+            B = np.where(free[:, None], M, np.eye(N))
+            return -IMt @ B
+
+        t0 = time.perf_counter_ns()
+        sol = solve_ivp(rhs, (0.0, span), chi, method="Radau", jac=jac, rtol=self.rtol,
+                        atol=self.atol)
+        solve_ns = time.perf_counter_ns() - t0
+        chi = sol.y[:, -1].copy()
+        r, e = np.empty(N), np.empty(N)
+        emax, _ = K.residual_map(P, q, A, b, m, G, h, k, chi, lo, hi, r, e)
+        x, y, z, zb = np.empty(n), np.empty(m), np.empty(k), np.empty(n)
+        K.from_chi(0, n, m, k, self._T, self._Le, False, self._rs, ub, lb, self._P2, self._q2,
+                   self._A2, self._G2, k, chi, x, y, z, zb, self._ztmp)
+        code = K.NOT_FINITE if not np.all(np.isfinite(chi)) else K.CONVERGED
+        if code == K.CONVERGED:
+            self._st_x[:] = x
+            self._st_y[:m] = y
+            self._st_z[:k] = z
+            self._st_zb[:] = zb
+            if k:
+                self._st_G[:k] = G
+            self._istate[:] = (1, m, k)
+        extras = {"residual": emax, "integrator": "radau", "nfev": sol.nfev}
+        return self._continuous_result(problem, code, emax, int(sol.t.size - 1), solve_ns,
+                                       extras, x, y, z, zb)

@@ -1,0 +1,140 @@
+"""Accuracy profiles mapped to each solver's own option names.
+
+A profile (``default``, ``low``, ``mid``, ``high``; see
+:data:`voabench.solvers.base.ACCURACY_PROFILES`) is one absolute tolerance ``eps`` on the primal
+residual, the dual residual and the duality gap, as in qpbenchmark's solver settings. ``default``
+leaves each solver's own tolerances alone. Relative tolerances are set to zero under a numbered
+profile so that ``eps`` means the same thing for every solver. Names follow each backend's Python
+API: the same keys work for the native adapter and for ``qpsolvers.solve_problem(...,
+solver=name)``. The LVI-PDNN and the reference adapter have their own entries below.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from voabench.solvers.base import ACCURACY_PROFILES
+
+
+def tolerance(accuracy: str) -> float | None:
+    """The profile's absolute tolerance (``None`` for ``default``); ValueError if unknown."""
+    if accuracy not in ACCURACY_PROFILES:
+        raise ValueError(f"accuracy must be one of {sorted(ACCURACY_PROFILES)}, got {accuracy!r}")
+    return ACCURACY_PROFILES[accuracy]
+
+
+def _osqp(eps: float) -> dict[str, Any]:
+    # ADMM converges linearly: a tight eps needs many more iterations than the 4000 default
+    return {"eps_abs": eps, "eps_rel": 0.0, "max_iter": 4000 if eps >= 1e-6 else 100_000}
+
+
+def _clarabel(eps: float) -> dict[str, Any]:
+    return {"tol_feas": eps, "tol_gap_abs": eps, "tol_gap_rel": 0.0, "tol_ktratio": min(1e-6, eps)}
+
+
+def _piqp(eps: float) -> dict[str, Any]:
+    return {
+        "eps_abs": eps,
+        "eps_rel": 0.0,
+        "eps_duality_gap_abs": eps,
+        "eps_duality_gap_rel": 0.0,
+        "check_duality_gap": True,
+    }
+
+
+def _proxqp(eps: float) -> dict[str, Any]:
+    return {
+        "eps_abs": eps,
+        "eps_rel": 0.0,
+        "eps_duality_gap_abs": eps,
+        "eps_duality_gap_rel": 0.0,
+        "check_duality_gap": True,
+    }
+
+
+def _daqp(eps: float) -> dict[str, Any]:
+    return {"primal_tol": eps, "dual_tol": eps}
+
+
+def _highs(eps: float) -> dict[str, Any]:
+    return {"primal_feasibility_tolerance": eps, "dual_feasibility_tolerance": eps}
+
+
+def _scs(eps: float) -> dict[str, Any]:
+    return {"eps_abs": eps, "eps_rel": 0.0}
+
+
+def _cvxopt(eps: float) -> dict[str, Any]:
+    return {"feastol": eps}
+
+
+def _ecos(eps: float) -> dict[str, Any]:
+    return {"feastol": eps}
+
+
+def _qpalm(eps: float) -> dict[str, Any]:
+    return {"eps_abs": eps, "eps_rel": 0.0}
+
+
+def _hpipm(eps: float) -> dict[str, Any]:
+    return {"tol_dual_gap": eps, "tol_eq": eps, "tol_ineq": eps, "tol_stat": eps}
+
+
+#: solver name -> function of ``eps`` giving its keyword options
+SOLVER_TOLERANCE_OPTIONS: dict[str, Callable[[float], dict[str, Any]]] = {
+    "osqp": _osqp,
+    "clarabel": _clarabel,
+    "piqp": _piqp,
+    "proxqp": _proxqp,
+    "daqp": _daqp,
+    "highs": _highs,
+    "scs": _scs,
+    "cvxopt": _cvxopt,
+    "kvxopt": _cvxopt,
+    "ecos": _ecos,
+    "qpalm": _qpalm,
+    "hpipm": _hpipm,
+}
+
+
+def solver_options(solver: str, accuracy: str) -> dict[str, Any]:
+    """Keyword options for ``solver`` under ``accuracy`` (``{}`` for ``default``).
+
+    Solvers without a mapping (quadprog, an exact active-set method, among them) get ``{}`` under
+    every profile.
+    """
+    eps = tolerance(accuracy)
+    if eps is None or solver not in SOLVER_TOLERANCE_OPTIONS:
+        return {}
+    return SOLVER_TOLERANCE_OPTIONS[solver](eps)
+
+
+#: lvi_pdnn stopping tolerance on ``||e||_inf`` when no profile is given; chosen so the default
+#: adapter agrees with the reference to better than 1e-6 in x on the snapshot set
+LVI_DEFAULT_TOL = 1e-9
+
+#: reference adapter (CVXPY + Clarabel) tolerances: tighter than the ``high`` profile
+REFERENCE_CLARABEL = {
+    "tol_feas": 1e-12,
+    "tol_gap_abs": 1e-12,
+    "tol_gap_rel": 1e-12,
+    "tol_ktratio": 1e-10,
+    "max_iter": 500,
+}
+
+
+def lvi_tolerance(accuracy: str) -> float:
+    """Stopping tolerance of the discrete LVI-PDNN on ``||e||_inf`` for a profile."""
+    eps = tolerance(accuracy)
+    return LVI_DEFAULT_TOL if eps is None else eps
+
+
+def sanity_tolerance(accuracy: str) -> float:
+    """Largest primal residual an adapter accepts before it calls a reported success a failure.
+
+    This is a guard against a wrong ``x`` behind an ambiguous status, not an accuracy test: ten
+    times the profile tolerance (1e-3 for ``default``), never below 1e-6.
+    """
+    eps = tolerance(accuracy)
+    return max(1e-6, 10.0 * (1e-3 if eps is None else eps))

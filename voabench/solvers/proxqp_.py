@@ -1,0 +1,114 @@
+"""ProxQP (proximal augmented Lagrangian, ProxSuite), dense backend, persistent.
+
+One ``proxsuite.proxqp.dense.QP(n, n_eq, max_ineq, box_constraints=True)`` per run: ``init`` on the
+first tick, then ``update`` in place (``H`` only when ``P`` changed; the preconditioner computed at
+``init`` is kept). Padded ``G`` rows are ``0 x <= +inf``; missing equality rows are ``0 x = 0``.
+
+**Warm start:** yes — ``InitialGuess.WARM_START_WITH_PREVIOUS_RESULT`` after the first tick;
+``warm_start=False`` (or a failed previous tick) uses the equality-constrained initial guess for
+that solve, and a warm solve that fails is retried cold once.
+
+Options that matter: the profile's ``eps_abs``/``eps_rel`` and duality-gap tolerances
+(ProxQP's own defaults are ``eps_abs = 1e-5``, no gap check); any ``proxqp`` setting
+(``max_iter``, ``rho``, ...) may be passed as a keyword option.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+from proxsuite import proxqp
+from qpsolvers import Problem
+
+from voabench.solvers._common import DenseQP, PersistentAdapter, failed, make_result
+from voabench.solvers.base import SolveResult
+from voabench.solvers.profiles import solver_options
+
+_SOLVED = proxqp.QPSolverOutput.PROXQP_SOLVED
+
+
+class ProxQPAdapter(PersistentAdapter):
+    """ProxQP dense with one solver object per run, updated in place each tick."""
+
+    name = "proxqp"
+    backend = "proxsuite"
+    supports_warm_start = True
+
+    def __init__(self, accuracy: str = "default", **options: Any) -> None:
+        super().__init__(accuracy, **options)
+        self.settings: dict[str, Any] = {**solver_options("proxqp", accuracy), **self.options}
+        self._qp: Any = None
+        self._cold = True
+
+    def reset(self) -> None:
+        self._cold = True
+
+    def _fill(self, buf: DenseQP) -> None:
+        k, mi = buf.k, buf.max_ineq
+        self._u[:k] = buf.h[:k]
+        self._u[k:mi] = np.inf
+
+    def _build(self, buf: DenseQP) -> None:
+        n, n_eq, mi = buf.n, buf.n_eq, buf.max_ineq
+        qp = proxqp.dense.QP(n, n_eq, mi, True)
+        qp.settings.verbose = False
+        for key, value in self.settings.items():
+            if not hasattr(qp.settings, key):
+                raise ValueError(f"proxqp has no setting {key!r}")
+            setattr(qp.settings, key, value)
+        self._l = np.full(mi, -np.inf)
+        self._u = np.empty(mi)
+        self._fill(buf)
+        qp.init(buf.P, buf.q, buf.A, buf.b, buf.G, self._l, self._u, buf.lb, buf.ub)
+        self._qp = qp
+        self._fresh = True
+        self._cold = True
+
+    def _solve_loaded(self, problem: Problem, buf: DenseQP, warm_start: bool) -> SolveResult:
+        qp = self._qp
+        fresh = self._fresh
+        self._fresh = False
+        if not fresh:
+            self._fill(buf)
+        cold = self._cold or not warm_start
+        qp.settings.initial_guess = (
+            proxqp.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
+            if cold
+            else proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        )
+        t0 = time.perf_counter_ns()
+        if not fresh:
+            qp.update(
+                H=buf.P if buf.P_changed else None,
+                g=buf.q, A=buf.A, b=buf.b, C=buf.G, l=self._l, u=self._u,
+                l_box=buf.lb, u_box=buf.ub,
+            )
+        qp.solve()
+        iters = int(qp.results.info.iter)
+        if qp.results.info.status != _SOLVED and not cold:
+            # a warm start from a very different previous tick can end in a false
+            # infeasibility verdict where a cold start solves: retry once, cold
+            qp.settings.initial_guess = proxqp.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
+            qp.solve()
+            iters += int(qp.results.info.iter)
+        solve_ns = time.perf_counter_ns() - t0
+        info = qp.results.info
+        status = str(info.status).rsplit(".", 1)[-1]
+        if info.status != _SOLVED:
+            return failed(problem, status, solve_ns, iters)
+        self._cold = False
+        res = qp.results
+        z = np.array(res.z)
+        return make_result(
+            problem,
+            x=np.array(res.x),
+            y=np.array(res.y)[: buf.m],
+            z=z[: buf.k],
+            z_box=z[buf.max_ineq :],
+            status=status,
+            iterations=iters,
+            solve_ns=solve_ns,
+            obj=float(info.objValue),
+        )
