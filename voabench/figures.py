@@ -80,7 +80,7 @@ def _path3d(path: Path, scenario: Any, runs: pd.DataFrame, ticks: pd.DataFrame) 
 
     robot = build_robot(scenario)
     schemes = _ordered(runs["scheme"])
-    fig = Figure(figsize=(4.6 * len(schemes), 4.6), layout="constrained")
+    fig = Figure(figsize=(4.0 * len(schemes), 4.4), layout="constrained")
     obstacles = np.array([o.position for o in scenario.obstacles]).reshape(-1, 3)
     theta_cols = [f"theta_{i}" for i in range(1, robot.n_arm + 1)]
     for k, scheme in enumerate(schemes):
@@ -91,8 +91,15 @@ def _path3d(path: Path, scenario: Any, runs: pd.DataFrame, ticks: pd.DataFrame) 
         colors = np.linspace(0.75, 0.15, idx.size)
         th = t[theta_cols].to_numpy()
         pose = t[["x_o", "y_o", "heading"]].to_numpy()
+        drawn = [
+            obstacles,
+            np.column_stack([pose[:, :2], np.zeros(len(pose))]),
+            t[["r_x", "r_y", "r_z"]].to_numpy(),
+            t[["rd_x", "rd_y", "rd_z"]].to_numpy(),
+        ]
         for c, i in zip(colors, idx, strict=True):
             pts = robot.link_points(th[i], pose[i])
+            drawn.append(pts)
             ax.plot(pts[:, 0], pts[:, 1], pts[:, 2], color=str(c), lw=1.2)
         ax.plot(t["rd_x"], t["rd_y"], t["rd_z"], "k--", lw=0.8, label="desired")
         ax.plot(t["r_x"], t["r_y"], t["r_z"], color="tab:blue", lw=1.2, label="end effector")
@@ -118,15 +125,15 @@ def _path3d(path: Path, scenario: Any, runs: pd.DataFrame, ticks: pd.DataFrame) 
                     lw=0.3,
                     alpha=0.5,
                 )
-        allpts = np.vstack(
-            [
-                t[["r_x", "r_y", "r_z"]].to_numpy(),
-                obstacles,
-                np.column_stack([pose[:, :2], np.zeros(len(pose))]),
-            ]
-        )
-        span = np.ptp(allpts, axis=0)
-        ax.set_box_aspect(np.maximum(span, 0.05 * span.max() + 1e-9))
+        allpts = np.vstack(drawn)
+        lo, hi = allpts.min(axis=0), allpts.max(axis=0)
+        pad = 0.05 * float((hi - lo).max()) + 1e-3
+        lo, hi = lo - pad, hi + pad
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
+        ax.set_zlim(lo[2], hi[2])
+        ax.set_box_aspect(hi - lo)
+        ax.locator_params(nbins=4)
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
         ax.set_zlabel("z [m]")
@@ -135,6 +142,15 @@ def _path3d(path: Path, scenario: Any, runs: pd.DataFrame, ticks: pd.DataFrame) 
             ax.legend(loc="upper left", fontsize=7)
     fig.suptitle(f"{scenario.name}: robot links over time")
     fig.savefig(path, dpi=110)
+
+
+def _log_floor(values: pd.Series) -> float | None:
+    """A lower limit for a log axis that ignores the first ticks' near-zero values."""
+    v = values.to_numpy(dtype=float)
+    v = v[np.isfinite(v) & (v > 0)]
+    if not v.size:
+        return None
+    return float(10.0 ** np.floor(np.log10(np.percentile(v, 1))))
 
 
 def _per_solver(
@@ -161,6 +177,9 @@ def _per_solver(
             ax.axhline(value, ls=style, color="0.3", lw=0.8, label=label)
         if log:
             ax.set_yscale("log")
+            floor = _log_floor(ticks[ticks["run_id"].isin(set(runs["run_id"]))][column])
+            if floor is not None:
+                ax.set_ylim(bottom=floor)
         ax.set_xlabel("t [s]")
         ax.set_title(solver)
         ax.grid(alpha=0.3)

@@ -153,6 +153,7 @@ def _settings(manifest: dict[str, Any]) -> str:
             "Warm start",
         ],
         rows,
+        list("llrrrrrrlll") + ["l"],
     )
 
 
@@ -277,6 +278,7 @@ def _by_solver(summary: pd.DataFrame, ticks: pd.DataFrame) -> str:
                 "Tick p95 [µs]",
             ],
             rows,
+            list("lll") + ["r"] * 13,
         )
     )
 
@@ -320,7 +322,7 @@ def _runs(summary: pd.DataFrame) -> str:
         if replay:
             row.append(err(r.max_dev_ref))
         rows.append(row)
-    out = "## Runs\n\n" + table(header, rows)
+    out = "## Runs\n\n" + table(header, rows, ["l", "l"] + ["r"] * (len(header) - 2))
     failed = summary[summary["reason"].astype(str) != ""]
     if len(failed):
         out += "\n### Failures\n\n" + "".join(

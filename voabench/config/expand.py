@@ -81,7 +81,7 @@ def set_dotted(data: dict[str, Any], key: str, value: Any) -> None:
         nxt = parts[i + 1]
         if isinstance(part, int):
             if not isinstance(node, list) or part >= len(node):
-                raise ConfigError(f"{key}: no entry {part} to set")
+                raise ConfigError(f"{key}: no entry {part} to set (give the whole list)")
             node = node[part]
             continue
         if not isinstance(node.get(part), dict | list):
@@ -92,7 +92,7 @@ def set_dotted(data: dict[str, Any], key: str, value: Any) -> None:
     last = parts[-1]
     if isinstance(last, int):
         if not isinstance(node, list) or last >= len(node):
-            raise ConfigError(f"{key}: no entry {last} to set")
+            raise ConfigError(f"{key}: no entry {last} to set (give the whole list)")
         node[last] = value
     elif isinstance(node, dict):
         _assign(node, parts[-2] if len(parts) > 1 else None, last, value)

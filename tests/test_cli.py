@@ -1,0 +1,250 @@
+"""The voabench command line: commands, --help, exit codes, bad input, qpbenchmark export."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import types
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import yaml
+
+from voabench.cli import main
+from voabench.solvers import available_adapters
+
+DAQP = "daqp" if "daqp" in available_adapters() else "qpsolvers:daqp"
+VOABENCH = [sys.executable, "-m", "voabench.cli"]
+
+
+def write(tmp_path: Path, text: str, name: str = "cfg.yaml") -> str:
+    path = tmp_path / name
+    path.write_text(text, encoding="utf-8")
+    return str(path)
+
+
+def one_line_error(capsys: pytest.CaptureFixture[str]) -> str:
+    captured = capsys.readouterr()
+    lines = [ln for ln in captured.err.splitlines() if ln.strip()]
+    assert len(lines) == 1, captured.err
+    assert "Traceback" not in captured.err and "Traceback" not in captured.out
+    return lines[0]
+
+
+@pytest.mark.parametrize("command", ["run", "report", "solvers", "validate", "export-qps"])
+def test_help_on_every_command(command: str, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main([command, "--help"]) == 0
+    assert "usage: voabench " + command in capsys.readouterr().out
+
+
+def test_top_level_help_lists_the_commands(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["--help"]) == 0
+    out = capsys.readouterr().out
+    for command in ("run", "report", "solvers", "validate", "export-qps", "bench"):
+        assert command in out
+
+
+GOOD = f"task: {{duration: 0.05}}\nschemes: [voa]\nsolvers: [{DAQP}]\n"
+SHORT = "task: {duration: 0.05}\n"
+VOA = f"schemes: [voa]\nsolvers: [{DAQP}]\n"
+
+BAD_CONFIGS = {
+    "yaml syntax": ("task: {duration: 0.05\nschemes: [voa]\n", "YAML error at line"),
+    "unknown key": (GOOD + "robot: {wheel_raduis: 0.1}\n", "unknown key 'robot.wheel_raduis'"),
+    "wrong type": (
+        GOOD + "avoidance: {d1: near}\n",
+        "avoidance.d1: input should be a valid number",
+    ),
+    "unknown scheme": (
+        SHORT + f"solvers: [{DAQP}]\nschemes: [voa, zoa]\n",
+        "schemes: unknown scheme 'zoa'",
+    ),
+    "unknown solver": (
+        SHORT + "solvers: [nosuchsolver]\n",
+        "solvers: solver 'nosuchsolver' is unknown",
+    ),
+    "not installed": (
+        SHORT + "solvers: ['qpsolvers:gurobi']\n",
+        "solvers: solver 'qpsolvers:gurobi' is not installed",
+    ),
+    "d1 >= d2": (
+        GOOD + "avoidance: {d1: 0.2, d2: 0.1}\n",
+        "avoidance.d1 must be below avoidance.d2 (0.2 >= 0.1)",
+    ),
+    "dt <= 0": (GOOD + "control: {dt: 0}\n", "control.dt: input should be greater than 0"),
+    "duration <= 0": (
+        VOA + "task: {duration: -2}\n",
+        "task.duration: input should be greater than 0",
+    ),
+    "nan in a vector": (
+        GOOD + "obstacles: [[0.4, .nan, 0.8]]\n",
+        "obstacles[0].position: must be finite",
+    ),
+    "wrong length": (
+        GOOD + "initial: {theta_pi: [1, 2, 3]}\n",
+        "initial.theta_pi: must have 6 entries",
+    ),
+    "short vector": (
+        VOA + "task: {center: [0, 0.7], duration: 0.05}\n",
+        "task.center: must have 3 entries, got 2",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_CONFIGS))
+def test_bad_config_exits_2_with_one_line_and_writes_nothing(
+    case: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    text, expected = BAD_CONFIGS[case]
+    cfg = write(tmp_path, text)
+    out = tmp_path / "out"
+    for command in (
+        ["run", cfg, "--out", str(out), "--quiet"],
+        ["validate", cfg],
+        ["export-qps", cfg, "--out", str(out)],
+    ):
+        assert main(command) == 2
+        line = one_line_error(capsys)
+        assert line.startswith("config error: ") and expected in line, line
+        assert not out.exists()
+
+
+def test_missing_file_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "out"
+    assert main(["run", str(tmp_path / "nope.yaml"), "--out", str(out)]) == 2
+    line = one_line_error(capsys)
+    assert "nope.yaml: no such file" in line and "embedded: " in line
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("args", "expected"),
+    [
+        (["run", "quick", "--jobs", "0"], "--jobs: must be at least 1"),
+        (["run", "quick", "--duration", "-1"], "--duration: must be a positive number"),
+        (["run", "quick", "--duration", "nan"], "--duration: must be a positive number"),
+        (["run", "quick", "--colour", "red"], "unrecognized arguments: --colour red"),
+        (["run"], "the following arguments are required: CONFIG"),
+        (
+            ["run", "quick", "--schemes", "voa,zoa", "--solvers", DAQP],
+            "schemes: unknown scheme 'zoa'",
+        ),
+        (["run", "quick", "--solvers", "gurobi"], "solvers: solver 'gurobi' is unknown"),
+        (["frobnicate"], "invalid choice: 'frobnicate'"),
+        (["export-qps", "quick"], "the following arguments are required: --out"),
+    ],
+)
+def test_bad_arguments_exit_2(
+    args: list[str],
+    expected: str,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert main(args) == 2
+    line = one_line_error(capsys)
+    assert expected in line, line
+    assert not (tmp_path / "results").exists()
+
+
+def test_report_on_a_missing_directory_exits_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["report", str(tmp_path / "none")]) == 2
+    assert "no such directory" in one_line_error(capsys)
+    assert main(["report", str(tmp_path)]) == 2
+    assert "no summary.csv" in one_line_error(capsys)
+
+
+def test_exit_codes_in_a_real_process(tmp_path: Path) -> None:
+    cfg = write(tmp_path, "task: {duration: 0.05\n")
+    res = subprocess.run(
+        [*VOABENCH, "run", cfg, "--out", str(tmp_path / "o")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert res.returncode == 2
+    assert res.stderr.count("\n") == 1 and "Traceback" not in res.stderr
+    assert res.stderr.startswith(f"config error: {cfg}: YAML error at line")
+    assert not (tmp_path / "o").exists()
+
+
+def test_solvers_lists_backends(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["solvers"]) == 0
+    out = capsys.readouterr().out
+    header = out.splitlines()[0].split()
+    assert header[:3] == ["name", "backend", "version"] and "installed" in header
+    for name in ("lvi_pdnn", "osqp", "clarabel", "piqp", "proxqp", "daqp", "reference"):
+        assert any(line.split()[0] == name for line in out.splitlines()[1:] if line.strip())
+    assert "accuracy profiles:" in out
+
+
+def test_validate_shows_the_matrix_and_dumps_yaml(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    cfg = write(tmp_path, GOOD + "sweep: {avoidance.d2: [0.08, 0.1]}\n")
+    assert main(["validate", cfg, "--schemes", "woa", "voa", "--dump"]) == 0
+    out = capsys.readouterr().out
+    assert "4 run(s)" in out and "scenario 'avoidance.d2=0.08'" in out
+    dumped = yaml.safe_load(out[out.index("name:") :])
+    assert [s["schemes"] for s in dumped["scenarios"]] == [["woa", "voa"]] * 2
+
+
+def test_bench_forwards_its_arguments(monkeypatch: pytest.MonkeyPatch) -> None:
+    seen: list[list[str]] = []
+    fake = types.ModuleType("voabench.bench")
+    fake.main = lambda argv: seen.append(argv) or 0  # type: ignore[attr-defined]
+    monkeypatch.setitem(sys.modules, "voabench.bench", fake)
+    assert main(["bench", "cfg.yaml", "--out", "x", "--help"]) == 0
+    assert seen == [["cfg.yaml", "--out", "x", "--help"]]
+
+
+def test_bench_without_the_module_exits_1(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setitem(sys.modules, "voabench.bench", None)
+    assert main(["bench"]) == 1
+    assert "voabench.bench is not available" in one_line_error(capsys)
+
+
+def test_export_qps_writes_a_test_set_that_qpbenchmark_runs(tmp_path: Path) -> None:
+    cfg = write(
+        tmp_path,
+        f"name: tiny\ntask: {{duration: 0.03}}\nschemes: [woa, voa]\nsolvers: [{DAQP}]\n"
+        "obstacles: [[0.641, -0.062, 0.297]]\n",
+    )
+    out = tmp_path / "qps"
+    assert main(["export-qps", cfg, "--out", str(out)]) == 0
+    parquet, test_set = out / "qps_tiny.parquet", out / "qps_tiny.py"
+    assert parquet.is_file() and test_set.is_file()
+    from voabench.qpset import read_problem_list
+
+    problems = read_problem_list(parquet)
+    assert len(problems) == 60
+    assert problems[0][0] == "base-woa-000000" and problems[-1][0] == "base-voa-000029"
+    assert problems[0][1].A.shape == (3, 8) and problems[0][1].lb.shape == (8,)
+    frame = pd.read_parquet(parquet)
+    assert list(frame["tick"][:3]) == [0, 1, 2] and set(frame["scheme"]) == {"woa", "voa"}
+    qpb = Path(sys.executable).with_name("qpbenchmark")
+    cmd = [str(qpb)] if qpb.exists() else [sys.executable, "-m", "qpbenchmark.benchmark"]
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    res = subprocess.run(
+        [*cmd, str(test_set), "run", "--solver", "daqp"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=tmp_path,
+        env=env,
+        stdin=subprocess.DEVNULL,
+    )
+    assert res.returncode == 0, res.stderr[-2000:]
+    results = pd.read_csv(out / "results" / "qps_tiny.csv")
+    assert len(results) == 60 * 4 and results["found"].all()
+    assert set(results["solver"]) == {"daqp"} and set(results["problem"]) == {
+        n for n, _ in problems
+    }
+    assert (out / "results" / "qps_tiny.md").is_file()

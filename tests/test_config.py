@@ -1,0 +1,260 @@
+"""Config schema, loading, scenarios and sweeps (voabench.config)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from pydantic import BaseModel
+
+from voabench.config import (
+    ConfigError,
+    Scenario,
+    embedded_names,
+    expand,
+    load_experiment,
+    merge,
+    parse_yaml,
+    set_dotted,
+)
+from voabench.config.schema import PAPER_OBSTACLE, PAPER_THETA0_PI, section_models
+from voabench.solvers import available_adapters
+
+DAQP = "daqp" if "daqp" in available_adapters() else "qpsolvers:daqp"
+OSQP = "osqp" if "osqp" in available_adapters() else "qpsolvers:osqp"
+
+
+def ok(raw: dict, **overrides: object) -> list[Scenario]:
+    return list(expand(raw, "t", overrides={"solvers": [DAQP], **overrides}).scenarios)
+
+
+def error(raw: dict, **overrides: object) -> str:
+    with pytest.raises(ConfigError) as info:
+        expand(raw, "t", overrides=overrides or None)
+    text = str(info.value)
+    assert "\n" not in text
+    return text
+
+
+def test_defaults_are_the_papers_circle_experiment() -> None:
+    (s,) = ok({})
+    assert s.task.path == "circle" and s.task.radius == 0.5 and s.task.center[2] == 0.7
+    assert s.task.duration == 10.0 and s.task.start_angle == 5.6 and s.task.direction == 1
+    np.testing.assert_allclose(s.initial.theta_rad(), np.pi * np.array(PAPER_THETA0_PI))
+    assert s.initial.heading == 5.4
+    assert [o.position for o in s.obstacles] == [list(PAPER_OBSTACLE)]
+    assert (s.avoidance.d1, s.avoidance.d2, s.avoidance.nu_mode) == (0.05, 0.10, "previous")
+    assert (s.control.dt, s.control.feedback_gain, s.limits.p) == (0.001, 5.0, 2.0)
+    assert s.schemes == ["woa", "toa", "voa"] and s.links == "all"
+    assert s.infeasible == "relax" and s.mode == "closed_loop" and s.success_tolerance == 1e-3
+    assert s.n_ticks == 10_000
+
+
+def test_every_field_has_a_description() -> None:
+    for model in section_models():
+        assert issubclass(model, BaseModel)
+        for name, field in model.model_fields.items():
+            if name == "path":
+                continue
+            assert field.description, f"{model.__name__}.{name} has no description"
+
+
+def test_embedded_configs_load() -> None:
+    assert {"quick", "paper"} <= set(embedded_names())
+    exp = load_experiment("quick", {"solvers": [DAQP]})
+    assert exp.name == "quick" and exp.source == "embedded:quick"
+    (s,) = exp.scenarios
+    assert s.duration == 2.0 and s.schemes == ["woa", "toa", "voa"]
+    assert exp.n_runs == 3
+
+
+def test_paper_example_of_design_section_9_validates() -> None:
+    exp = load_experiment("paper", {"solvers": [DAQP]})
+    (s,) = exp.scenarios
+    assert s.robot.mount == [0.15, 0.0, "auto"] and s.robot.rate_limits == [1, 1, 1, 1, 1, 1, 5, 5]
+    assert s.initial.place_base == "on_path_start"
+
+
+def test_solver_forms_variants_and_options() -> None:
+    (s,) = ok({}, solvers=[DAQP])
+    assert [(x.name, x.solver) for x in s.solvers] == [(DAQP, DAQP)]
+    raw = {"solvers": [DAQP, {"tight": {"solver": OSQP, "accuracy": "high"}}]}
+    (s,) = list(expand(raw, "t").scenarios)
+    assert [(x.name, x.solver, x.accuracy) for x in s.solvers] == [
+        (DAQP, DAQP, None),
+        ("tight", OSQP, "high"),
+    ]
+    assert (
+        s.solver_accuracy(s.solvers[1]) == "high" and s.solver_accuracy(s.solvers[0]) == "default"
+    )
+    (s,) = list(expand({"solvers": {DAQP: None, "loose": {"solver": OSQP}}}, "t").scenarios)
+    assert [x.name for x in s.solvers] == [DAQP, "loose"]
+    # the --solvers override keeps a variant defined in the config
+    (s,) = list(expand(raw, "t", overrides={"solvers": ["tight"]}).scenarios)
+    assert [(x.name, x.solver, x.accuracy) for x in s.solvers] == [("tight", OSQP, "high")]
+
+
+def test_sweep_is_a_cartesian_product_of_dotted_keys() -> None:
+    raw = {"sweep": {"obstacles": [[[0.4, 0, 0.8]], [[0.5, 0, 0.8]]], "avoidance.d2": [0.08, 0.1]}}
+    scen = ok(raw)
+    assert [s.name for s in scen] == [
+        "obstacles=#0,avoidance.d2=0.08",
+        "obstacles=#0,avoidance.d2=0.1",
+        "obstacles=#1,avoidance.d2=0.08",
+        "obstacles=#1,avoidance.d2=0.1",
+    ]
+    assert [s.obstacles[0].position[0] for s in scen] == [0.4, 0.4, 0.5, 0.5]
+    assert [s.avoidance.d2 for s in scen] == [0.08, 0.1, 0.08, 0.1]
+
+
+def test_scenarios_override_the_base_and_combine_with_a_sweep() -> None:
+    raw = {
+        "avoidance": {"d1": 0.04},
+        "robot": {"mount": [0.15, 0.0, 0.42]},
+        "initial": {"theta_pi": list(PAPER_THETA0_PI)},
+        "scenarios": [
+            {"name": "near", "obstacles": [[0.45, -0.05, 0.80]]},
+            {
+                "name": "line",
+                "task": {"path": "line", "start": [0, 0, 0.7], "end": [0.1, 0, 0.7]},
+                "initial": {"theta": [0.1] * 6},
+            },
+        ],
+        "sweep": {"robot.mount.2": [0.4, "auto"]},
+    }
+    scen = ok(raw)
+    assert [s.name for s in scen] == [
+        "near:robot.mount.2=0.4",
+        "near:robot.mount.2=auto",
+        "line:robot.mount.2=0.4",
+        "line:robot.mount.2=auto",
+    ]
+    near, line = scen[0], scen[2]
+    assert near.avoidance.d1 == 0.04 and near.obstacles[0].position[2] == 0.80
+    assert near.task.path == "circle" and line.task.path == "line"
+    assert line.initial.theta == [0.1] * 6 and line.initial.theta_pi is None
+    assert near.robot.mount == [0.15, 0.0, 0.4] and scen[1].robot.mount == [0.15, 0.0, "auto"]
+
+
+def test_merge_and_set_dotted_rules() -> None:
+    base = {
+        "initial": {"theta_pi": [1] * 6, "place_base": "on_path_start"},
+        "task": {"radius": 0.4},
+    }
+    out = merge(base, {"initial": {"base": [0, 0]}, "task": {"path": "line", "start": [0, 0, 0]}})
+    assert out["initial"] == {"theta_pi": [1] * 6, "base": [0, 0]}
+    assert out["task"] == {"path": "line", "start": [0, 0, 0]}
+    with pytest.raises(ConfigError, match="robot.mount.2: no entry 2"):
+        set_dotted({}, "robot.mount.2", 0.4)
+    data: dict = {"robot": {"mount": [0.1, 0.0, 0.4]}}
+    set_dotted(data, "robot.mount.2", "auto")
+    set_dotted(data, "avoidance.d2", 0.2)
+    set_dotted(data, "initial.theta", [0] * 6)
+    assert data == {
+        "robot": {"mount": [0.1, 0.0, "auto"]},
+        "avoidance": {"d2": 0.2},
+        "initial": {"theta": [0] * 6},
+    }
+
+
+def test_cli_duration_override_wins_over_both_duration_keys() -> None:
+    (s,) = ok({"control": {"duration": 3.0}}, **{"task.duration": 0.5, "control.duration": None})
+    assert s.duration == 0.5 and s.n_ticks == 500
+
+
+def test_hash_is_stable_and_tracks_content() -> None:
+    a = expand({"avoidance": {"d2": 0.1}}, "t", overrides={"solvers": [DAQP]})
+    b = expand({}, "t", overrides={"solvers": [DAQP]})
+    c = expand({"avoidance": {"d2": 0.12}}, "t", overrides={"solvers": [DAQP]})
+    assert a.hash == b.hash != c.hash
+
+
+@pytest.mark.parametrize(
+    ("raw", "overrides", "expected"),
+    [
+        (
+            {"robot": {"wheel_raduis": 0.1}},
+            {},
+            "unknown key 'robot.wheel_raduis' (did you mean 'wheel_radius'?)",
+        ),
+        ({"avoidance": {"d1": "near"}}, {}, "avoidance.d1: input should be a valid number"),
+        (
+            {"avoidance": {"d1": 0.2, "d2": 0.1}},
+            {},
+            "avoidance.d1 must be below avoidance.d2 (0.2 >= 0.1)",
+        ),
+        ({"control": {"dt": 0}}, {}, "control.dt: input should be greater than 0"),
+        ({"task": {"duration": -1}}, {}, "task.duration: input should be greater than 0"),
+        ({"task": {"center": [0, math.nan, 0.7]}}, {}, "task.center: must be finite numbers"),
+        ({"task": {"center": [0, 0.7]}}, {}, "task.center: must have 3 entries, got 2"),
+        ({"initial": {"theta_pi": [1, 2]}}, {}, "initial.theta_pi: must have 6 entries"),
+        ({"robot": {"rate_limits": [1] * 6}}, {}, "robot.rate_limits: must have 8 entries"),
+        (
+            {"obstacles": [[0.4, math.nan, 0.8]]},
+            {},
+            "obstacles[0].position: must be finite numbers",
+        ),
+        ({"schemes": ["voa", "zoa"]}, {}, "schemes: unknown scheme 'zoa'"),
+        ({"solvers": ["gurobi"]}, None, "solvers: solver 'gurobi' is unknown; available:"),
+        (
+            {"solvers": ["qpsolvers:gurobi"]},
+            None,
+            "solvers: solver 'qpsolvers:gurobi' is not installed",
+        ),
+        ({"task": {"path": "spiral"}}, {}, "task.path: unknown value 'spiral'"),
+        ({"task": {"path": "line", "end": [0, 0, 0]}}, {}, "task.start: required key is missing"),
+        ({"robot": {"mount": ["auto", 0, 0.4]}}, {}, "robot.mount: only the height"),
+        (
+            {"initial": {"theta": [0] * 6, "theta_pi": [0] * 6}},
+            {},
+            "give initial.theta or initial.theta_pi",
+        ),
+        ({"links": [0, 7]}, {}, "links: must be 1-based link numbers in 1..6"),
+        (
+            {"control": {"dt": 0.5}, "task": {"duration": 0.1}},
+            {},
+            "control.dt must not exceed the duration",
+        ),
+        (
+            {"sweep": {"avoidance.d3": [0.1]}},
+            {},
+            "scenario 'avoidance.d3=0.1': unknown key 'avoidance.d3'",
+        ),
+        ({"sweep": {"colour": [1]}}, {}, "sweep: unknown key 'colour'"),
+        (
+            {"scenarios": [{"name": "a", "avoidance": {"d2": 0.01}}]},
+            {},
+            "scenario 'a': avoidance.d1 must be below",
+        ),
+        ({"scenarios": [{"name": "a"}, {"name": "a"}]}, {}, "scenarios: duplicate name 'a'"),
+        (
+            {"mode": "replay", "reference": "qpsolvers:gurobi"},
+            {},
+            "reference: solver 'qpsolvers:gurobi' is not",
+        ),
+    ],
+)
+def test_bad_values_name_their_key(raw: dict, overrides: dict | None, expected: str) -> None:
+    ov = {"solvers": [DAQP]} if overrides == {} else None
+    assert expected in error(raw, **(ov or {}))
+
+
+def test_duplicate_solver_label_asks_for_a_variant_name() -> None:
+    assert "listed twice" in error({"solvers": [DAQP, DAQP]})
+
+
+def test_yaml_reading_is_strict() -> None:
+    assert parse_yaml("control: {dt: 1e-3}\n", "x")["control"]["dt"] == 0.001
+    with pytest.raises(ConfigError, match="x: YAML error at line 3"):
+        parse_yaml("a: 1\nb: [1, 2\nc: 3\n", "x")
+    with pytest.raises(ConfigError, match="key 'a' given twice"):
+        parse_yaml("a: 1\na: 2\n", "x")
+    with pytest.raises(ConfigError, match="top level must be a mapping"):
+        parse_yaml("- 1\n- 2\n", "x")
+    assert parse_yaml("", "x") == {}
+
+
+def test_missing_file_names_the_file() -> None:
+    with pytest.raises(ConfigError, match="nope.yaml: no such file, and no embedded config"):
+        load_experiment("nope.yaml")
