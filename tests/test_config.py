@@ -61,7 +61,7 @@ def test_every_field_has_a_description() -> None:
 
 
 def test_embedded_configs_load() -> None:
-    assert {"quick", "paper"} <= set(embedded_names())
+    assert "quick" in embedded_names()
     exp = load_experiment("quick", {"solvers": [DAQP]})
     assert exp.name == "quick" and exp.source == "embedded:quick"
     (s,) = exp.scenarios
@@ -69,11 +69,53 @@ def test_embedded_configs_load() -> None:
     assert exp.n_runs == 3
 
 
-def test_paper_example_of_design_section_9_validates() -> None:
-    exp = load_experiment("paper", {"solvers": [DAQP]})
-    (s,) = exp.scenarios
+DESIGN_EXAMPLE = """
+name: paper-circle
+robot:
+  preset: jaco2_wheelchair
+  wheel_radius: 0.10
+  half_track: 0.25
+  mount: [0.15, 0.0, auto]        # auto: height that puts the end effector on the path at t = 0
+  rate_limits: [1, 1, 1, 1, 1, 1, 5, 5]
+initial:
+  theta_pi: [-1.46, 1.44, 0.48, 1.27, 0.58, 0.77]   # or theta: [...] in rad
+  heading: 5.4
+  place_base: on_path_start       # or base: [x, y] of P_o
+task: {path: circle, center: [0, 0, 0.7], radius: 0.5, start_angle: 5.6, duration: 10.0}
+obstacles: [[0.45, -0.05, 0.85]]
+links: all
+avoidance: {d1: 0.05, d2: 0.10, nu_mode: previous, extended_line: false}
+limits: {p: 2.0}
+control: {dt: 0.001, feedback_gain: 5.0}
+schemes: [woa, toa, voa]
+solvers: [lvi_pdnn, osqp, clarabel, piqp, proxqp, daqp]
+accuracy: default                 # low | mid | high | default
+infeasible: relax                 # relax | hold | fail
+mode: closed_loop                 # or replay
+reference: reference              # replay mode: the adapter that drives the robot
+"""
+
+
+def test_the_example_config_of_design_section_9_validates() -> None:
+    raw = parse_yaml(DESIGN_EXAMPLE, "design")
+    (s,) = expand(raw, "x", overrides={"solvers": [DAQP]}).scenarios
     assert s.robot.mount == [0.15, 0.0, "auto"] and s.robot.rate_limits == [1, 1, 1, 1, 1, 1, 5, 5]
-    assert s.initial.place_base == "on_path_start"
+    assert s.initial.place_base == "on_path_start" and s.reference.solver == "reference"
+    if {"lvi_pdnn", "clarabel", "piqp", "proxqp"} <= set(available_adapters()):
+        exp = expand(raw, "x")
+        assert [x.name for x in exp.scenarios[0].solvers][:2] == ["lvi_pdnn", "osqp"]
+
+
+def test_named_variant_resolves_to_its_adapter_and_options() -> None:
+    if "lvi_pdnn" not in available_adapters():
+        pytest.skip("lvi_pdnn is not installed")
+    (s,) = expand({"solvers": ["lvi_pdnn", {"lvi_pdnn_continuous": {"lam": 1e4}}]}, "t").scenarios
+    cont = s.solvers[1]
+    assert (cont.name, cont.solver, cont.options) == (
+        "lvi_pdnn_continuous",
+        "lvi_pdnn",
+        {"mode": "continuous", "lam": 1e4},
+    )
 
 
 def test_solver_forms_variants_and_options() -> None:

@@ -9,7 +9,7 @@
                         [--every K] [--name NAME]
     voabench bench [ARGS ...]
 
-CONFIG is a YAML file or the name of an embedded config (``quick``, ``paper``). Exit status:
+CONFIG is a YAML file or the name of an embedded config (``quick``, ``paper_circle``, ...). Exit:
 0 on success, 2 on a bad config or bad arguments (one line on stderr naming the key, no
 traceback, nothing written), 1 for anything else.
 """
@@ -250,6 +250,9 @@ def cmd_bench(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from voabench.config import embedded_names
+
+    config_help = f"YAML file, or an embedded config: {', '.join(embedded_names())}"
     parser = _Parser(
         prog="voabench",
         description=(
@@ -271,9 +274,7 @@ def build_parser() -> argparse.ArgumentParser:
         "and write summary.csv, ticks.parquet, report.md, manifest.json "
         "and figures/ into DIR.",
     )
-    p.add_argument(
-        "config", metavar="CONFIG", help="YAML file or embedded config name (quick, paper)"
-    )
+    p.add_argument("config", metavar="CONFIG", help=config_help)
     p.add_argument("--out", metavar="DIR", help="output directory (default results/<config name>)")
     p.add_argument(
         "--jobs", type=_count, default=1, metavar="N", help="parallel worker processes (default 1)"
@@ -306,7 +307,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="check a config and show what it would run",
         description="Validate CONFIG (and the overrides) without running anything.",
     )
-    p.add_argument("config", metavar="CONFIG")
+    p.add_argument("config", metavar="CONFIG", help=config_help)
     _add_matrix_options(p)
     p.add_argument("--dump", action="store_true", help="print every resolved scenario as YAML")
     p.set_defaults(func=cmd_validate)
@@ -318,7 +319,7 @@ def build_parser() -> argparse.ArgumentParser:
         "every tick's QP and write DIR/<name>.parquet (qpbenchmark's "
         "problem list) and DIR/<name>.py (a qpbenchmark test set).",
     )
-    p.add_argument("config", metavar="CONFIG")
+    p.add_argument("config", metavar="CONFIG", help=config_help)
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.add_argument(
         "--solver",

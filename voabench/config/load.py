@@ -1,9 +1,10 @@
 """Reading a config: a YAML file, or the name of a config embedded in the package.
 
 ``CONFIG`` on the command line is a path to a YAML file or the name of one of the configs
-shipped in ``voabench/configs/`` (``quick``, ``paper``), so ``voabench run quick`` works without
-a checkout. The YAML is read with two strictnesses beyond PyYAML's safe loader: a key given twice
-in one mapping is an error, and ``1e-3`` (exponent without a dot) is a number, not a string.
+shipped in ``voabench/configs/`` (``quick``, ``paper_circle``, ...), so ``voabench run quick``
+works without a checkout. The YAML is read with two strictnesses beyond PyYAML's safe loader:
+a key given twice in one mapping is an error, and ``1e-3`` (exponent without a dot) is a
+number, not a string.
 """
 
 from __future__ import annotations
