@@ -66,6 +66,12 @@ def figure_files(summary: pd.DataFrame) -> list[str]:
     return names
 
 
+def _grid(n: int, max_cols: int = 3) -> tuple[int, int]:
+    """Rows and columns of a panel grid for ``n`` panels."""
+    cols = min(n, max_cols)
+    return -(-n // cols), cols
+
+
 def _scenario_config(manifest: dict[str, Any], name: str) -> Any:
     from voabench.config import Scenario
 
@@ -80,13 +86,14 @@ def _path3d(path: Path, scenario: Any, runs: pd.DataFrame, ticks: pd.DataFrame) 
 
     robot = build_robot(scenario)
     schemes = _ordered(runs["scheme"])
-    fig = Figure(figsize=(4.0 * len(schemes), 4.4), layout="constrained")
+    rows, cols = _grid(len(schemes))
+    fig = Figure(figsize=(4.0 * cols, 4.4 * rows), layout="constrained")
     obstacles = np.array([o.position for o in scenario.obstacles]).reshape(-1, 3)
     theta_cols = [f"theta_{i}" for i in range(1, robot.n_arm + 1)]
     for k, scheme in enumerate(schemes):
         run = runs[runs["scheme"] == scheme].iloc[0]
         t = ticks[ticks["run_id"] == run["run_id"]]
-        ax = fig.add_subplot(1, len(schemes), k + 1, projection="3d")
+        ax = fig.add_subplot(rows, cols, k + 1, projection="3d")
         idx = np.unique(np.linspace(0, len(t) - 1, SNAPSHOTS).round().astype(int))
         colors = np.linspace(0.75, 0.15, idx.size)
         th = t[theta_cols].to_numpy()
@@ -164,9 +171,13 @@ def _per_solver(
     lines: list[tuple[float, str, str]],
 ) -> None:
     solvers = _ordered(runs["solver"])
-    fig = Figure(figsize=(5.2 * len(solvers), 3.6), layout="constrained")
-    axes = fig.subplots(1, len(solvers), squeeze=False, sharey=True)[0]
-    for ax, solver in zip(axes, solvers, strict=True):
+    rows, cols = _grid(len(solvers))
+    fig = Figure(figsize=(5.2 * cols, 3.6 * rows), layout="constrained")
+    grid = fig.subplots(rows, cols, squeeze=False, sharey=True)
+    axes = list(grid.ravel())
+    for ax in axes[len(solvers) :]:
+        ax.set_visible(False)
+    for ax, solver in zip(axes, solvers, strict=False):
         for r in runs[runs["solver"] == solver].itertuples():
             t = ticks[ticks["run_id"] == r.run_id]
             y = t[column].to_numpy(dtype=float)
@@ -183,7 +194,8 @@ def _per_solver(
         ax.set_xlabel("t [s]")
         ax.set_title(solver)
         ax.grid(alpha=0.3)
-    axes[0].set_ylabel(ylabel)
+    for row in grid:
+        row[0].set_ylabel(ylabel)
     axes[0].legend(fontsize=7)
     fig.suptitle(title)
     fig.savefig(path, dpi=110)

@@ -51,7 +51,7 @@ class RunSummary:
         iterations_median: median solver iterations (-1 when the backend does not report them).
         solve_us_*: solver-call time per tick [µs]; build_us_median: QP build time;
             tick_us_*: the whole tick.
-        wall_s: wall time of the run [s].
+        wall_s: wall time of the control loop [s] (replay: the solver's total solve time).
         max_dev_ref: replay only, max over ticks of ``|x - x_ref|_inf``; max_primal_residual,
             max_dual_residual, max_duality_gap: replay only, qpsolvers' KKT residuals.
         success_tolerance, agreement_tolerance: the thresholds the outcome used.

@@ -19,6 +19,7 @@ import signal
 from collections.abc import Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
+from multiprocessing.managers import SyncManager
 from pathlib import Path
 from typing import Any
 
@@ -113,7 +114,10 @@ def _stop(executor: ProcessPoolExecutor) -> None:
 def _run_pool(todo: list[Job], out: Path, n_workers: int, bars: _Bars) -> list[Job]:
     """Run ``todo`` in a pool; return the jobs left unfinished by a broken pool."""
     ctx = mp.get_context("spawn")
-    manager = ctx.Manager() if bars.enabled else None
+    manager = None
+    if bars.enabled:
+        manager = SyncManager(ctx=ctx)
+        manager.start(_ignore_sigint)
     progress_queue = manager.Queue() if manager is not None else None
     executor = ProcessPoolExecutor(
         max_workers=n_workers, mp_context=ctx, initializer=_ignore_sigint
