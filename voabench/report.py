@@ -137,24 +137,44 @@ def _settings(manifest: dict[str, Any]) -> str:
                 "yes" if s["warm_start"] else "no",
             )
         )
-    return "## Settings\n\n" + table(
-        [
-            "Scenario",
-            "Task",
-            "Duration [s]",
-            "dt [ms]",
-            "k_p [1/s]",
-            "p",
-            "d1 [m]",
-            "d2 [m]",
-            "Obstacles [m]",
-            "Infeasible",
-            "Accuracy",
-            "Warm start",
-        ],
-        rows,
-        list("llrrrrrrlll") + ["l"],
+    return (
+        "## Settings\n\n"
+        + table(
+            [
+                "Scenario",
+                "Task",
+                "Duration [s]",
+                "dt [ms]",
+                "k_p [1/s]",
+                "p",
+                "d1 [m]",
+                "d2 [m]",
+                "Obstacles [m]",
+                "Infeasible",
+                "Accuracy",
+                "Warm start",
+            ],
+            rows,
+            list("llrrrrrrlll") + ["l"],
+        )
+        + "\n"
+        + _solver_settings(manifest)
     )
+
+
+def _solver_settings(manifest: dict[str, Any]) -> str:
+    """One row per solver label: its adapter, accuracy profile and options."""
+    rows: dict[str, tuple[str, ...]] = {}
+    for s in manifest["config"]["resolved"]["scenarios"]:
+        specs = list(s["solvers"]) + ([s["reference"]] if s["mode"] == "replay" else [])
+        for spec in specs:
+            options = ", ".join(f"{k}={v}" for k, v in sorted(spec["options"].items())) or "-"
+            role = "reference" if s["mode"] == "replay" and spec is s["reference"] else "solver"
+            rows.setdefault(
+                spec["name"],
+                (spec["name"], role, spec["solver"], spec["accuracy"] or s["accuracy"], options),
+            )
+    return table(["Solver", "Role", "Adapter", "Accuracy", "Options"], rows.values(), ["l"] * 5)
 
 
 def _count(df: pd.DataFrame, outcome: str) -> int:

@@ -70,11 +70,8 @@ def build_robot(s: Scenario, path: Path | None = None) -> WMRRM:
 
 
 def build_obstacles(s: Scenario) -> Obstacles:
-    return (
-        Obstacles.from_points([o.position for o in s.obstacles], [o.radius for o in s.obstacles])
-        if s.obstacles
-        else Obstacles.from_points(np.zeros((0, 3)))
-    )
+    positions = np.array([o.position for o in s.obstacles], dtype=float).reshape(-1, 3)
+    return Obstacles.from_points(positions, [o.radius for o in s.obstacles])
 
 
 def build_builder(s: Scenario, robot: WMRRM, scheme: str) -> ProblemBuilder:
