@@ -300,3 +300,34 @@ def test_yaml_reading_is_strict() -> None:
 def test_missing_file_names_the_file() -> None:
     with pytest.raises(ConfigError, match="nope.yaml: no such file, and no embedded config"):
         load_experiment("nope.yaml")
+
+
+def test_include_runs_the_scenarios_of_the_listed_configs(tmp_path) -> None:
+    from voabench.config.load import load_experiment
+
+    paper = load_experiment("paper", {"schemes": ["voa"]})
+    assert [s.name for s in paper.scenarios] == ["paper_circle", "paper_lissajous"]
+    assert all(s.schemes == ["voa"] for s in paper.scenarios)
+    circle = load_experiment("paper_circle").scenarios[0]
+    assert paper.scenarios[0].model_dump(exclude={"name", "schemes"}) == circle.model_dump(
+        exclude={"name", "schemes"}
+    )
+    assert paper.scenarios[1].task.path == "lissajous"
+
+    (tmp_path / "a.yaml").write_text("name: a\nschemes: [woa]\nsolvers: [daqp]\n")
+    (tmp_path / "b.yaml").write_text(
+        "name: b\nsolvers: [daqp]\nscenarios: [{name: x}, {name: y, schemes: [voa]}]\n"
+    )
+    (tmp_path / "both.yaml").write_text("name: both\ninclude: [a.yaml, b.yaml]\n")
+    both = load_experiment(str(tmp_path / "both.yaml"))
+    assert [s.name for s in both.scenarios] == ["a", "b:x", "b:y"]
+
+    (tmp_path / "bad.yaml").write_text("include: [a.yaml]\nschemes: [voa]\n")
+    with pytest.raises(ConfigError, match="takes no other key, got 'schemes'"):
+        load_experiment(str(tmp_path / "bad.yaml"))
+    (tmp_path / "missing.yaml").write_text("include: [nope.yaml]\n")
+    with pytest.raises(ConfigError, match="include nope.yaml"):
+        load_experiment(str(tmp_path / "missing.yaml"))
+    (tmp_path / "self.yaml").write_text("include: [self.yaml]\n")
+    with pytest.raises(ConfigError, match="includes itself"):
+        load_experiment(str(tmp_path / "self.yaml"))

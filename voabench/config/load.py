@@ -99,7 +99,58 @@ def parse_yaml(text: str, source: str) -> dict[str, Any]:
     return data
 
 
-def load_experiment(config: str, overrides: Mapping[str, Any] | None = None) -> Experiment:
-    """Read, validate and expand ``config`` (a path or an embedded name)."""
+#: keys a config that includes others may have
+INCLUDE_KEYS = ("name", "description", "include")
+
+
+def load_experiment(
+    config: str, overrides: Mapping[str, Any] | None = None, _seen: tuple[str, ...] = ()
+) -> Experiment:
+    """Read, validate and expand ``config`` (a path or an embedded name).
+
+    A config with an ``include:`` list (paths relative to it, or embedded names) runs the
+    scenarios of every listed config, each renamed ``<config name>`` (or
+    ``<config name>:<scenario>`` where the included config has several); ``overrides`` apply
+    to all of them.
+    """
     text, source, stem = read_text(config)
-    return expand(parse_yaml(text, source), stem, source, overrides)
+    raw = parse_yaml(text, source)
+    if "include" not in raw:
+        return expand(raw, stem, source, overrides)
+    extra = sorted(set(raw) - set(INCLUDE_KEYS))
+    if extra:
+        raise ConfigError(f"{source}: a config with include: takes no other key, got '{extra[0]}'")
+    items = raw["include"]
+    if not isinstance(items, list) or not items or not all(isinstance(i, str) for i in items):
+        raise ConfigError(f"{source}: include: must be a non-empty list of config names or paths")
+    name = raw.get("name", stem)
+    description = raw.get("description", "")
+    if not isinstance(name, str) or not name.strip() or "/" in name:
+        raise ConfigError(f"name: must be a non-empty string without '/', got {name!r}")
+    here = Path(source).parent if not source.startswith("embedded:") else None
+    scenarios = []
+    included = {}
+    for item in items:
+        target = str(here / item) if here is not None and (here / item).is_file() else item
+        if target in _seen or target == config:
+            raise ConfigError(f"{source}: include: {item} includes itself")
+        try:
+            sub = load_experiment(target, overrides, (*_seen, config))
+        except ConfigError as exc:
+            raise ConfigError(f"{source}: include {item}: {exc}") from None
+        included[sub.name] = sub.raw
+        for scen in sub.scenarios:
+            label = sub.name if len(sub.scenarios) == 1 else f"{sub.name}:{scen.name}"
+            scenarios.append(scen.model_copy(update={"name": label}))
+    names = [s.name for s in scenarios]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise ConfigError(f"{source}: include: two scenarios named {dup[0]!r}")
+    return Experiment(
+        name,
+        description,
+        source,
+        {**raw, "included": included},
+        tuple(scenarios),
+        dict(overrides or {}),
+    )
