@@ -215,7 +215,9 @@ def test_a_crash_or_a_nonfinite_state_fails_only_its_run(misbehaving: None, tmp_
     for scheme in ("woa", "voa"):
         crash, nan, ok = (s.loc[f"base/{scheme}/{n}"] for n in ("test_crash", "test_nan", DAQP))
         assert crash["status"] == "failed" and crash["outcome"] == "failed"
-        assert "solver crashed: RuntimeError: backend exploded" in crash["reason"]
+        assert "solver crashed at tick 50" in crash["reason"]
+        assert "RuntimeError: backend exploded" in crash["reason"]
+        assert crash["ticks"] == 51
         assert nan["status"] == "failed" and "non-finite state after tick 50" in nan["reason"]
         assert nan["ticks"] == 51
         assert ok["status"] == "ok" and ok["outcome"] == "success" and ok["ticks"] == 200

@@ -146,3 +146,56 @@ def test_bad_control_settings():
         ControlSettings(duration=-1.0)
     with pytest.raises(ValueError, match="infeasible"):
         ControlSettings(infeasible="panic")
+
+
+def test_adapter_that_raises_fails_the_run_and_keeps_its_ticks():
+    from voabench.solvers.base import SolverAdapter, SolveResult
+
+    class Exploding(SolverAdapter):
+        name = backend = "exploding"
+        supports_warm_start = persistent = False
+
+        def solve(self, problem, warm_start=True):
+            self.k = getattr(self, "k", 0) + 1
+            if self.k > 20:
+                raise RuntimeError("boom")
+            return SolveResult(daqp(problem), "ok", -1, 0)
+
+    _, builder, init = setup()
+    run = run_closed_loop(builder, PATH, Exploding(), init, ControlSettings(duration=0.05))
+    assert run.status == "failed"
+    assert run.reason.startswith("solver crashed at tick 20") and "RuntimeError: boom" in run.reason
+    assert len(run.ticks) == 21 and (run.ticks.status[:20] == "solved").all()
+    assert run.ticks.status.iloc[20] == "failed"
+
+
+def test_replay_violations_belong_to_each_solver():
+    from voabench.sim import qp_violations
+
+    _, builder, init = setup("voa")
+
+    def off_by_a_bit(problem):
+        sol = daqp(problem)
+        sol.x = sol.x + 1e-3
+        return sol
+
+    out = run_replay(
+        builder,
+        PATH,
+        daqp,
+        {"exact": daqp, "off": off_by_a_bit},
+        init,
+        ControlSettings(duration=0.1),
+    )
+    exact, off = out["exact"].ticks, out["off"].ticks
+    assert exact.eq_residual.max() < 1e-9
+    assert off.eq_residual.min() > 1e-5
+    assert off.dev_ref.min() == pytest.approx(1e-3, rel=1e-9)
+    # the compiled loop's residuals agree with the numpy ones on the recorded QPs
+    ref = run_closed_loop(builder, PATH, daqp, init, ControlSettings(duration=0.1), record_qps=True)
+    xs = ref.ticks[[f"theta_dot_{i}" for i in range(1, 9)]].to_numpy()
+    for k in range(0, 100, 7):
+        v = qp_violations(ref.qps[k], xs[k])
+        assert ref.ticks.eq_residual[k] == pytest.approx(v["eq_residual"], abs=1e-15)
+        assert ref.ticks.objective[k] == pytest.approx(v["objective"], rel=1e-12)
+        assert ref.ticks.bound_violation[k] == pytest.approx(v["bound_violation"], abs=1e-15)

@@ -137,6 +137,10 @@ class _CallableAdapter(SolverAdapter):
         return SolveResult(sol, status, -1, t1 - t0)
 
 
+def _failed_result(problem: Problem, exc: BaseException) -> SolveResult:
+    return SolveResult(Solution(problem, found=False), f"error: {type(exc).__name__}: {exc}", -1, 0)
+
+
 def as_adapter(solver: SolverAdapter | Callable[[Problem], Solution]) -> SolverAdapter:
     return solver if isinstance(solver, SolverAdapter) else _CallableAdapter(solver)
 
@@ -335,14 +339,21 @@ def run_closed_loop(
         n_rows = build(traj, k)
         t1 = perf()
         problem = problem_of()
-        res = solve(problem, warm)
+        try:
+            res = solve(problem, warm)
+        except Exception as exc:  # adapters report backend failures; one that raises is broken
+            res = _failed_result(problem, exc)
+            status = "failed"
+            reason = f"solver crashed at tick {k} (t={times[k]:.4f} s): {res.status[7:]}"
         solve_ns = res.solve_ns
         if res.found:
             x = res.solution.x
             code = SOLVED
         else:
             solver_status[k] = res.status
-            if policy == "fail":
+            if status == "failed":
+                x, code = zero, FAILED
+            elif policy == "fail":
                 x, code = zero, FAILED
                 status = "failed"
                 reason = f"infeasible QP at tick {k} (t={times[k]:.4f} s): {res.status}"
@@ -411,6 +422,19 @@ def _tick_table(
     return df
 
 
+def qp_violations(problem: Problem, x: NDArray[np.float64]) -> dict[str, float]:
+    """Equality residual, inequality and bound violations and objective of ``x`` (NaN: none)."""
+    if not np.all(np.isfinite(x)):
+        return {
+            k: np.nan for k in ("eq_residual", "ineq_violation", "bound_violation", "objective")
+        }
+    eq = 0.0 if problem.A is None else float(np.max(np.abs(problem.A @ x - problem.b)))
+    ineq = 0.0 if problem.G is None else float(max(np.max(problem.G @ x - problem.h), 0.0))
+    bound = float(max(np.max(problem.lb - x), np.max(x - problem.ub), 0.0))
+    obj = float(0.5 * x @ problem.P @ x + problem.q @ x)
+    return {"eq_residual": eq, "ineq_violation": ineq, "bound_violation": bound, "objective": obj}
+
+
 def solution_agreement(
     result: SolveResult, ref_x: NDArray[np.float64], problem: Problem
 ) -> dict[str, float]:
@@ -461,16 +485,21 @@ def run_replay(
         adapter.setup(builder.n, builder.n_eq, builder.max_rows, control.dt)
         rows = []
         for k, problem in enumerate(ref_run.qps):
-            res = adapter.solve(problem, control.warm_start)
+            try:
+                res = adapter.solve(problem, control.warm_start)
+            except Exception as exc:
+                res = _failed_result(problem, exc)
             agree = solution_agreement(res, x_ref[k], problem)
             x = res.solution.x if res.found else np.full(builder.n, np.nan)
             rows.append(
                 {
                     "found": res.found,
+                    "status": STATUS_NAMES[SOLVED] if res.found else STATUS_NAMES[FAILED],
                     "solver_status": res.status,
                     "iterations": res.iterations,
                     "solve_us": res.solve_ns / 1e3,
                     "x": x,
+                    **qp_violations(problem, x),
                     **agree,
                 }
             )
@@ -482,6 +511,7 @@ def run_replay(
         for col in sub.columns:
             ticks[col] = sub[col].to_numpy()
         ticks["solver_status"] = ticks["solver_status"].astype("string")
+        ticks["status"] = pd.Categorical(ticks["status"], categories=list(STATUS_NAMES))
         ticks["build_us"] = ref_run.ticks["build_us"]
         ticks["tick_us"] = ticks["build_us"] + ticks["solve_us"]
         status = ref_run.status
