@@ -63,7 +63,7 @@ def test_report_command_reproduces_report_md_byte_for_byte(run_dir: Path, tmp_pa
             for kind in ("path3d", "min_distance", "pos_error")
             for s in ("near", "far")
         ]
-        + ["solve_time.png"]
+        + ["solve_time.png", "obstacle_map.png"]  # near and far place the obstacle apart
     )
     for name in names:
         assert (copy / "figures" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

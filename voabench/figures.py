@@ -10,9 +10,13 @@ Per scenario, the paper's figure kinds:
   d2 lines (Fig. 9); one panel per solver, one line per scheme.
 - ``pos_error_<scenario>.png``: position error against time, log scale (Fig. 10).
 
-And ``solve_time.png``: the distribution of per-tick solve times of each solver.
-Each scenario's figures show its first seed and repetition. Matplotlib draws through its Agg
-canvas, without pyplot, so no display or global backend is touched.
+And ``solve_time.png``: the distribution of per-tick solve times of each solver; and, when the
+scenarios place the first obstacle at several positions (a sweep), ``obstacle_map.png``: each
+position coloured by the run's outcome, one panel per (solver, scheme), over the desired path.
+Each scenario's figures show its first seed and repetition; a sweep draws the per-scenario
+figures of its first :data:`MAX_SCENARIO_FIGURES` scenarios only (the map covers them all).
+Matplotlib draws through its Agg canvas, without pyplot, so no display or global backend is
+touched.
 """
 
 from __future__ import annotations
@@ -26,6 +30,15 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 SNAPSHOTS = 12
+#: per-scenario figures are drawn for this many scenarios at most (a sweep has hundreds)
+MAX_SCENARIO_FIGURES = 4
+OUTCOME_COLOURS = {
+    "success": "tab:green",
+    "collided": "tab:red",
+    "lost_path": "tab:orange",
+    "disagrees": "tab:purple",
+    "failed": "tab:gray",
+}
 
 
 def _ordered(values: Any) -> list[str]:
@@ -55,15 +68,83 @@ def _shown(summary: pd.DataFrame, scenario: str) -> pd.DataFrame:
     return df[(df["seed"] == df["seed"].iloc[0]) & (df["repeat"] == df["repeat"].min())]
 
 
-def figure_files(summary: pd.DataFrame) -> list[str]:
+def figure_scenarios(summary: pd.DataFrame) -> dict[str, str]:
+    """Scenario -> slug of the scenarios that get per-scenario figures."""
+    slugs = scenario_slugs(summary)
+    return dict(list(slugs.items())[:MAX_SCENARIO_FIGURES])
+
+
+def obstacle_positions(manifest: dict[str, Any]) -> dict[str, tuple[float, float, float]]:
+    """Scenario -> position of its first obstacle (scenarios without obstacles left out)."""
+    out = {}
+    for s in manifest["config"]["resolved"]["scenarios"]:
+        if s.get("obstacles"):
+            out[s["name"]] = tuple(float(v) for v in s["obstacles"][0]["position"])
+    return out
+
+
+def has_obstacle_map(summary: pd.DataFrame, manifest: dict[str, Any]) -> bool:
+    pos = obstacle_positions(manifest)
+    shown = {s for s in summary["scenario"] if s in pos} if len(summary) else set()
+    return len({pos[s] for s in shown}) > 1
+
+
+def figure_files(summary: pd.DataFrame, manifest: dict[str, Any] | None = None) -> list[str]:
     """The figure file names :func:`write_figures` writes for this summary, in order."""
     names: list[str] = []
-    for scenario, slug in scenario_slugs(summary).items():
+    for scenario, slug in figure_scenarios(summary).items():
         if len(_shown(summary, scenario)):
             names += [f"path3d_{slug}.png", f"min_distance_{slug}.png", f"pos_error_{slug}.png"]
     if (summary["ticks"] > 0).any() if len(summary) else False:
         names.append("solve_time.png")
+    if manifest is not None and has_obstacle_map(summary, manifest):
+        names.append("obstacle_map.png")
     return names
+
+
+def _obstacle_map(path: Path, summary: pd.DataFrame, manifest: dict[str, Any]) -> None:
+    """Outcome of every run at its obstacle's (x, y), one panel per (solver, scheme)."""
+    pos = obstacle_positions(manifest)
+    df = summary[summary["scenario"].isin(list(pos))].copy()
+    df = df[(df["seed"] == df["seed"].iloc[0]) & (df["repeat"] == df["repeat"].min())]
+    schemes, solvers = _ordered(df["scheme"]), _ordered(df["solver"])
+    fig = Figure(figsize=(4.2 * len(schemes), 4.0 * len(solvers) + 0.6), layout="constrained")
+    axes = fig.subplots(len(solvers), len(schemes), squeeze=False, sharex=True, sharey=True)
+    first = _scenario_config(manifest, df["scenario"].iloc[0])
+    from voabench.harness.scene import build_path
+
+    desired = build_path(first).position(np.linspace(0.0, first.duration, 400))
+    xy = np.array([pos[s][:2] for s in df["scenario"]])
+    for i, solver in enumerate(solvers):
+        for j, scheme in enumerate(schemes):
+            ax = axes[i, j]
+            sel = ((df["solver"] == solver) & (df["scheme"] == scheme)).to_numpy()
+            ax.plot(desired[:, 0], desired[:, 1], color="0.6", lw=1.0, label="desired path")
+            sub = df[sel]
+            for outcome, colour in OUTCOME_COLOURS.items():
+                m = (sub["outcome"] == outcome).to_numpy()
+                if m.any():
+                    pts = xy[sel][m]
+                    ax.scatter(pts[:, 0], pts[:, 1], s=28, color=colour, label=outcome)
+            rate = float((sub["outcome"] == "success").mean()) if len(sub) else float("nan")
+            ax.set_title(
+                f"{scheme} / {solver}: {100 * rate:.0f}% success ({len(sub)})", fontsize=10
+            )
+            ax.set_aspect("equal")
+            ax.grid(alpha=0.3)
+            if i == len(solvers) - 1:
+                ax.set_xlabel("obstacle x [m]")
+            if j == 0:
+                ax.set_ylabel("obstacle y [m]")
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    for ax in axes.flat:
+        for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
+            if lab not in labels:
+                handles.append(h)
+                labels.append(lab)
+    fig.legend(handles, labels, loc="outside lower center", ncols=len(labels), fontsize=9)
+    fig.suptitle("Outcome by obstacle position")
+    fig.savefig(path, dpi=110)
 
 
 def _grid(n: int, max_cols: int = 3) -> tuple[int, int]:
@@ -245,7 +326,7 @@ def write_figures(out: Path) -> list[Path]:
     for old in fig_dir.glob("*.png"):
         old.unlink()
     written: list[Path] = []
-    for scenario, slug in scenario_slugs(summary).items():
+    for scenario, slug in figure_scenarios(summary).items():
         runs = _shown(summary, scenario)
         if not len(runs):
             continue
@@ -280,4 +361,8 @@ def write_figures(out: Path) -> list[Path]:
         s = fig_dir / "solve_time.png"
         _solve_times(s, summary, ticks)
         written.append(s)
+    if has_obstacle_map(summary, manifest):
+        m = fig_dir / "obstacle_map.png"
+        _obstacle_map(m, summary, manifest)
+        written.append(m)
     return written

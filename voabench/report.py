@@ -190,6 +190,7 @@ def _by_scheme(summary: pd.DataFrame) -> str:
                 scheme,
                 len(df),
                 _count(df, "success"),
+                f"{100 * _count(df, 'success') / len(df):.0f}%",
                 _count(df, "collided"),
                 _count(df, "lost_path"),
                 _count(df, "failed"),
@@ -208,6 +209,7 @@ def _by_scheme(summary: pd.DataFrame) -> str:
                 "Scheme",
                 "Runs",
                 "Success",
+                "Success rate",
                 "Collided",
                 "Lost path",
                 "Failed",
@@ -385,7 +387,7 @@ def render(summary: pd.DataFrame, ticks: pd.DataFrame, manifest: dict[str, Any])
     parts = [_header(summary, manifest), _settings(manifest)]
     if len(summary):
         parts += [_by_scheme(summary), _by_solver(summary, ticks), _runs(summary)]
-    parts += [_versions(manifest), _figures(figure_files(summary))]
+    parts += [_versions(manifest), _figures(figure_files(summary, manifest))]
     return "\n".join(p for p in parts if p).rstrip("\n") + "\n"
 
 
