@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 
 import pandas as pd
@@ -41,8 +42,31 @@ def _adapter(spec: RunSpec) -> SolverAdapter:
     return make_adapter(spec.solver.solver, spec.coords.accuracy, **spec.solver.options)
 
 
+#: (scheme, adapter, options) already run once in this process: compiled and cached
+_WARM: set[tuple[str, str, str]] = set()
+#: ticks of the untimed warm-up run before a process's first run of a (scheme, solver)
+WARMUP_TICKS = 20
+
+
+def _warm_up(spec: RunSpec, scene: Scene) -> None:
+    """Run a few untimed ticks so a run's wall time excludes compilation and first calls."""
+    key = (spec.coords.scheme, spec.solver.solver, repr(sorted(spec.solver.options.items())))
+    if key in _WARM:
+        return
+    _WARM.add(key)
+    control = replace(scene.control, duration=WARMUP_TICKS * scene.control.dt)
+    try:
+        run_closed_loop(scene.builder, scene.path, _adapter(spec), scene.initial, control)
+    except Exception:  # the timed run meets and records the same problem
+        pass
+
+
 def closed_loop(spec: RunSpec, progress: Progress | None = None) -> tuple[RunSummary, pd.DataFrame]:
-    """One closed-loop run: the run's solver drives its own robot."""
+    """One closed-loop run: the run's solver drives its own robot.
+
+    A process's first run of each (scheme, solver) is preceded by a short untimed warm-up, so
+    ``wall_s`` and the tick times measure the control loop, not numba's compilation.
+    """
     t0 = time.perf_counter()
     try:
         scene: Scene = build_scene(spec.scenario, spec.coords.scheme, spec.coords.seed)
@@ -52,6 +76,7 @@ def closed_loop(spec: RunSpec, progress: Progress | None = None) -> tuple[RunSum
         adapter = _adapter(spec)
     except Exception as exc:
         return _failed(spec, f"solver setup: {describe(exc)}", time.perf_counter() - t0)
+    _warm_up(spec, scene)
     report = None if progress is None else (lambda done: progress(spec.index, done))
     if report is not None:
         report(0)
