@@ -133,3 +133,16 @@ def test_render_is_a_pure_function_of_the_tables(run_dir: Path) -> None:
 
 def test_markdown_table_escapes_pipes() -> None:
     assert table(["a", "b"], [("x|y", 1)]) == "| a | b |\n|:--|--:|\n| x\\|y | 1 |\n"
+
+
+def test_repetitions_give_the_table_i_wall_time_section(tmp_path: Path) -> None:
+    out = tmp_path / "rep"
+    argv = ["run", "quick", "--duration", "0.2", "--schemes", "voa", "--repeat", "3"]
+    assert main([*argv, "--out", str(out), "--quiet"]) == 0
+    summary = read_summary(str(out / "summary.csv"))
+    assert sorted(summary["repeat"]) == [0, 1, 2]
+    text = (out / "report.md").read_text()
+    assert "## Wall time over repetitions" in text
+    w = summary["wall_s"].to_numpy(dtype=float)
+    row = f"| base | voa | {summary['solver'].iloc[0]} | 3 | {w.mean():.4f} | {w.std(ddof=1):.4f} |"
+    assert row in text

@@ -79,6 +79,8 @@ def _overrides(args: argparse.Namespace) -> dict[str, Any]:
     if getattr(args, "duration", None) is not None:
         out["task.duration"] = args.duration
         out["control.duration"] = None
+    if getattr(args, "repeat", None) is not None:
+        out["repeat"] = args.repeat
     return out
 
 
@@ -101,6 +103,9 @@ def _add_matrix_options(p: argparse.ArgumentParser, solvers: bool = True) -> Non
         )
     p.add_argument(
         "--duration", type=_seconds, metavar="S", help="run length [s] instead of task.duration"
+    )
+    p.add_argument(
+        "--repeat", type=_count, metavar="N", help="timing repetitions of every run (key repeat)"
     )
 
 

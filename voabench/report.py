@@ -223,6 +223,35 @@ def _by_scheme(summary: pd.DataFrame) -> str:
     )
 
 
+def _repetitions(summary: pd.DataFrame) -> str:
+    """Wall time of each experiment over its repetitions (the paper's Table I), if repeated."""
+    if "repeat" not in summary.columns or summary["repeat"].max() < 1:
+        return ""
+    rows = []
+    keys = ["scenario", "scheme", "solver"]
+    for key, df in summary[summary["ticks"] > 0].groupby(keys, sort=False):
+        w = df["wall_s"].to_numpy(dtype=float)
+        rows.append(
+            (
+                *key,
+                len(w),
+                f"{w.mean():.4f}",
+                f"{w.std(ddof=1) if len(w) > 1 else 0.0:.4f}",
+                f"{w.min():.4f}",
+                f"{w.max():.4f}",
+            )
+        )
+    return (
+        "## Wall time over repetitions\n\n"
+        "Wall time of the whole experiment (the control loop, excluding table writing) over "
+        "its repetitions: mean, sample standard deviation, fastest and slowest [s].\n\n"
+        + table(
+            ["Scenario", "Scheme", "Solver", "Runs", "Mean [s]", "Std [s]", "Min [s]", "Max [s]"],
+            rows,
+        )
+    )
+
+
 def _times(ticks: pd.DataFrame, run_ids: Iterable[str], column: str) -> np.ndarray:
     if column not in ticks.columns:
         return np.zeros(0)
@@ -386,7 +415,8 @@ def render(summary: pd.DataFrame, ticks: pd.DataFrame, manifest: dict[str, Any])
     """The report's text."""
     parts = [_header(summary, manifest), _settings(manifest)]
     if len(summary):
-        parts += [_by_scheme(summary), _by_solver(summary, ticks), _runs(summary)]
+        parts += [_by_scheme(summary), _by_solver(summary, ticks), _repetitions(summary)]
+        parts += [_runs(summary)]
     parts += [_versions(manifest), _figures(figure_files(summary, manifest))]
     return "\n".join(p for p in parts if p).rstrip("\n") + "\n"
 
