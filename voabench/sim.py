@@ -25,6 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 from qpsolvers import Problem, Solution
 
 from voabench._validate import finite_vector, positive
+from voabench.robot.kernels import integrate_state
 from voabench.schemes.builder import (
     F_BOUNDS,
     F_EQ,
@@ -152,9 +153,6 @@ def _fresh_like(adapter: SolverAdapter) -> SolverAdapter:
 
 
 # record columns (float table)
-_STATE_COLS = ["t", *[f"theta_{i}" for i in range(1, 7)], "x_o", "y_o", "heading"]
-
-
 def _float_columns(n_arm: int, n: int) -> list[str]:
     return [
         "t",
@@ -263,17 +261,7 @@ def finish_tick(
         bnd = max(bnd, bounds[0, j] - x[j], x[j] - bounds[1, j])
         obj += 0.5 * x[j] * x[j]
     row[c], row[c + 1], row[c + 2], row[c + 3] = eq_res, ineq, bnd, obj
-    # explicit Euler step of arm angles, wheel angles and pose (eq. 3)
-    for i in range(n_arm):
-        theta[i] += dt * x[i]
-    wl, wr = x[n_arm], x[n_arm + 1]
-    wheels[0] += dt * wl
-    wheels[1] += dt * wr
-    v = 0.5 * geom[6] * (wl + wr)
-    heading = pose[2]
-    pose[0] += dt * v * np.cos(heading)
-    pose[1] += dt * v * np.sin(heading)
-    pose[2] += dt * geom[6] / (2.0 * geom[7]) * (wr - wl)
+    integrate_state(theta, wheels, pose, x, geom[6], geom[7], dt)
     ok = True
     for i in range(n_arm):
         ok = ok and np.isfinite(theta[i])
