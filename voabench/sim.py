@@ -53,6 +53,8 @@ InfeasiblePolicy = Literal["relax", "hold", "fail"]
 #: Per-tick status codes and their names in the tick table.
 SOLVED, RELAXED, HOLD, FAILED = 0, 1, 2, 3
 STATUS_NAMES = ("solved", "relaxed", "hold", "failed")
+#: integer columns of a tick record: active rows, status, iterations, build, solve, tick ns
+_N_INT_COLS = 6
 
 
 @dataclass(frozen=True)
@@ -181,13 +183,10 @@ def finish_tick(
     fbuf: np.ndarray,
     flay: np.ndarray,
     k: int,
-    t: float,
     x: np.ndarray,
     n_rows: int,
     dt: float,
     rec: np.ndarray,
-    rec_pairs: np.ndarray,
-    rec_i: np.ndarray,
     code: int,
     iterations: int,
     build_ns: int,
@@ -195,14 +194,11 @@ def finish_tick(
 ) -> bool:
     """Record tick ``k`` (state before the step, QP residuals of ``x``), then Euler-step.
 
-    ``x`` also becomes the builder's reference rate for the next tick. Returns False if the
-    new state is not finite.
+    Row ``k`` of ``rec`` receives the float columns of :func:`_float_columns`, then the
+    integer columns (active rows, status code, iterations, build ns, solve ns; the tick ns
+    slot after them is the caller's), then every pair's distance. ``x`` also becomes the
+    builder's reference rate for the next tick. Returns False if the new state is not finite.
     """
-    rec_i[k, 0] = n_rows
-    rec_i[k, 1] = code
-    rec_i[k, 2] = iterations
-    rec_i[k, 3] = build_ns
-    rec_i[k, 4] = solve_ns
     theta = view1(fbuf, flay, F_THETA)
     pose = view1(fbuf, flay, F_POSE)
     wheels = view1(fbuf, flay, F_WHEELS)
@@ -219,7 +215,7 @@ def finish_tick(
     ee = pts.shape[0] - 1
     row = rec[k]
     c = 0
-    row[c] = t
+    row[c] = k * dt
     c += 1
     for i in range(n_arm):
         row[c + i] = theta[i]
@@ -235,7 +231,6 @@ def finish_tick(
     row[c] = np.sqrt(err)
     dmin = np.inf
     for p in range(pair_f.shape[0]):
-        rec_pairs[k, p] = pair_f[p, 0]
         dmin = min(dmin, pair_f[p, 0])
     row[c + 1] = dmin
     c += 2
@@ -261,6 +256,17 @@ def finish_tick(
         bnd = max(bnd, bounds[0, j] - x[j], x[j] - bounds[1, j])
         obj += 0.5 * x[j] * x[j]
     row[c], row[c + 1], row[c + 2], row[c + 3] = eq_res, ineq, bnd, obj
+    c += 4
+    row[c], row[c + 1], row[c + 2], row[c + 3], row[c + 4] = (
+        n_rows,
+        code,
+        iterations,
+        build_ns,
+        solve_ns,
+    )
+    c += _N_INT_COLS
+    for p in range(pair_f.shape[0]):
+        row[c + p] = pair_f[p, 0]
     integrate_state(theta, wheels, pose, x, geom[6], geom[7], dt)
     ok = True
     for i in range(n_arm):
@@ -307,9 +313,9 @@ def run_closed_loop(
     adapter.setup(n, builder.n_eq, builder.max_rows, dt)
     relax_adapter: SolverAdapter | None = None
     cols = _float_columns(n_arm, n)
-    rec = np.full((n_ticks, len(cols)), np.nan)
-    rec_pairs = np.full((n_ticks, builder.n_pairs), np.nan)
-    rec_i = np.zeros((n_ticks, _N_INT_COLS), dtype=np.int64)
+    n_float = len(cols)
+    tick_col = n_float + _N_INT_COLS - 1
+    rec = np.full((n_ticks, n_float + _N_INT_COLS + builder.n_pairs), np.nan)
     solver_status: dict[int, str] = {}
     qps: list[Problem] | None = [] if record_qps else None
 
@@ -359,23 +365,8 @@ def run_closed_loop(
                 x, code = zero, HOLD
         if qps is not None:
             qps.append(copy_problem(problem))
-        ok = finish_tick(
-            fbuf,
-            flay,
-            k,
-            times[k],
-            x,
-            n_rows,
-            dt,
-            rec,
-            rec_pairs,
-            rec_i,
-            code,
-            res.iterations,
-            t1 - t0,
-            solve_ns,
-        )
-        rec_i[k, 5] = perf() - t0
+        ok = finish_tick(fbuf, flay, k, x, n_rows, dt, rec, code, res.iterations, t1 - t0, solve_ns)
+        rec[k, tick_col] = perf() - t0
         done = k + 1
         if code == FAILED:
             break
@@ -385,28 +376,26 @@ def run_closed_loop(
         if progress is not None and done % 500 == 0:
             progress(done)
     wall = time.perf_counter() - wall0
-    ticks = _tick_table(cols, rec[:done], rec_i[:done])
+    ticks = _tick_table(cols, rec[:done])
     ticks["solver_status"] = pd.Series(
         [solver_status.get(k, "") for k in range(done)], dtype="string"
     )
-    return RunResult(status, reason, ticks, rec_pairs[:done], _pair_labels(builder), qps, wall)
+    pair_distances = rec[:done, n_float + _N_INT_COLS :]
+    return RunResult(status, reason, ticks, pair_distances, _pair_labels(builder), qps, wall)
 
 
-_N_INT_COLS = 6  # active_rows, status, iterations, build_ns, solve_ns, tick_ns
-
-
-def _tick_table(
-    cols: list[str], rec: NDArray[np.float64], rec_i: NDArray[np.int64]
-) -> pd.DataFrame:
-    df = pd.DataFrame(rec, columns=cols)
+def _tick_table(cols: list[str], rec: NDArray[np.float64]) -> pd.DataFrame:
+    n_float = len(cols)
+    df = pd.DataFrame(rec[:, :n_float], columns=cols)
+    ints = rec[:, n_float : n_float + _N_INT_COLS].astype(np.int64)
     df.insert(0, "tick", np.arange(len(df), dtype=np.int64))
-    df["active_rows"] = rec_i[:, 0]
-    df["status"] = pd.Categorical.from_codes(rec_i[:, 1], categories=list(STATUS_NAMES))
-    df["iterations"] = rec_i[:, 2]
-    df["found"] = rec_i[:, 1] == SOLVED
-    df["build_us"] = rec_i[:, 3] / 1e3
-    df["solve_us"] = rec_i[:, 4] / 1e3
-    df["tick_us"] = rec_i[:, 5] / 1e3
+    df["active_rows"] = ints[:, 0]
+    df["status"] = pd.Categorical.from_codes(ints[:, 1], categories=list(STATUS_NAMES))
+    df["iterations"] = ints[:, 2]
+    df["found"] = ints[:, 1] == SOLVED
+    df["build_us"] = ints[:, 3] / 1e3
+    df["solve_us"] = ints[:, 4] / 1e3
+    df["tick_us"] = ints[:, 5] / 1e3
     return df
 
 

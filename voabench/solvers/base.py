@@ -31,9 +31,9 @@ ACCURACY_PROFILES: dict[str, float | None] = {
 }
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class SolveResult:
-    """One tick's outcome.
+    """One tick's outcome (a plain slotted dataclass: it is built once per tick).
 
     Attributes:
         solution: qpsolvers ``Solution`` (x, y, z, z_box, found, obj).
