@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from qpsolvers import Problem, Solution
 
 from voabench.solvers.base import SolverAdapter, SolveResult
-from voabench.solvers.profiles import sanity_tolerance
+from voabench.solvers.profiles import gap_sanity_tolerance, sanity_tolerance
 
 EMPTY_1D = np.zeros(0)
 EMPTY_2D = np.zeros((0, 0))
@@ -88,6 +88,43 @@ def primal_violation(
     return worst
 
 
+@njit(cache=True)
+def relative_gap(
+    P: NDArray[np.float64], q: NDArray[np.float64],
+    b: NDArray[np.float64], m: int, h: NDArray[np.float64], k: int,
+    lb: NDArray[np.float64], ub: NDArray[np.float64],
+    x: NDArray[np.float64], y: NDArray[np.float64], z: NDArray[np.float64],
+    z_box: NDArray[np.float64],
+) -> float:
+    """qpsolvers' duality gap ``|x'Px + q'x + b'y + h'z + lb'z_box^- + ub'z_box^+|`` divided by
+    ``1 +`` the largest of those terms' magnitudes (infinite bounds contribute nothing)."""
+    n = x.shape[0]
+    xpx = 0.0
+    for i in range(n):
+        s = 0.0
+        for j in range(n):
+            s += P[i, j] * x[j]
+        xpx += x[i] * s
+    qx = 0.0
+    for i in range(n):
+        qx += q[i] * x[i]
+    by = 0.0
+    for a in range(m):
+        by += b[a] * y[a]
+    hz = 0.0
+    for g in range(k):
+        hz += h[g] * z[g]
+    lz = 0.0
+    uz = 0.0
+    for i in range(n):
+        if z_box[i] < 0.0 and np.isfinite(lb[i]):
+            lz += lb[i] * z_box[i]
+        elif z_box[i] > 0.0 and np.isfinite(ub[i]):
+            uz += ub[i] * z_box[i]
+    scale = max(abs(xpx), abs(qx), abs(by), abs(hz), abs(lz), abs(uz))
+    return abs(xpx + qx + by + hz + lz + uz) / (1.0 + scale)
+
+
 class DenseQP:
     """One tick's QP in fixed-size dense buffers.
 
@@ -154,6 +191,15 @@ class DenseQP:
     def violation(self, x: NDArray[np.float64]) -> float:
         return primal_violation(self.A, self.b, self.m, self.G, self.h, self.k, self.lb, self.ub, x)
 
+    def gap(self, x: NDArray[np.float64], y: NDArray[np.float64], z: NDArray[np.float64],
+            z_box: NDArray[np.float64]) -> float:
+        return relative_gap(self.P, self.q, self.b, self.m, self.h, self.k, self.lb, self.ub,
+                            x, _f64(y), _f64(z), _f64(z_box))
+
+
+def _f64(a: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.ascontiguousarray(a, dtype=np.float64)
+
 
 def make_result(
     problem: Problem,
@@ -198,6 +244,7 @@ class PersistentAdapter(SolverAdapter):
         self._buf: DenseQP | None = None
         self._built = False
         self._sanity = float(options.pop("sanity_tol", sanity_tolerance(accuracy)))  # type: ignore[arg-type]
+        self._gap_sanity = float(options.pop("gap_sanity_tol", gap_sanity_tolerance(accuracy)))  # type: ignore[arg-type]
         self.options = dict(options)
 
     def setup(self, n: int, n_eq: int, max_ineq: int, dt: float = 0.0) -> None:
@@ -236,13 +283,23 @@ class PersistentAdapter(SolverAdapter):
             self.reset()
             return error_result(problem, exc, time.perf_counter_ns() - t0 if t0 else 0)
         if result.found:
-            viol = buf.violation(result.solution.x)
+            sol = result.solution
+            viol = buf.violation(sol.x)
+            why = ""
             if not viol <= self._sanity:
+                why = f"primal residual {viol:.3g} > {self._sanity:.3g}"
+            else:
+                n = buf.n
+                y = sol.y if sol.y is not None and sol.y.size == buf.m else np.zeros(buf.m)
+                z = sol.z if sol.z is not None and sol.z.size == buf.k else np.zeros(buf.k)
+                zb = sol.z_box if sol.z_box is not None and sol.z_box.size == n else np.zeros(n)
+                gap = buf.gap(sol.x, y, z, zb)
+                if not gap <= self._gap_sanity:
+                    why = f"relative duality gap {gap:.3g} > {self._gap_sanity:.3g}"
+            if why:
                 self.reset()
                 return failed(
-                    problem,
-                    f"{result.status}: rejected, primal residual {viol:.3g} > {self._sanity:.3g}",
-                    result.solve_ns,
+                    problem, f"{result.status}: rejected, {why}", result.solve_ns,
                     result.iterations,
                 )
         else:

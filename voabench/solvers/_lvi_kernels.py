@@ -17,6 +17,10 @@ from numpy.typing import NDArray
 CONVERGED = 0
 MAX_ITER = 1
 NOT_FINITE = 2
+INFEASIBLE = 3
+
+#: updates between two infeasibility checks of :func:`projection_contraction`
+FARKAS_EVERY = 50
 
 #: Newton steps chained in one trial of :func:`projection_contraction`
 NEWTON_CHAIN = 4
@@ -280,6 +284,62 @@ def newton_trial(
 
 
 @njit(cache=True)
+def farkas_certificate(
+    n: int, A: NDArray[np.float64], b: NDArray[np.float64], m: int,
+    G: NDArray[np.float64], h: NDArray[np.float64], k: int,
+    lo: NDArray[np.float64], hi: NDArray[np.float64],
+    chi: NDArray[np.float64], saved: NDArray[np.float64], w: NDArray[np.float64],
+) -> bool:
+    """Whether the growth of the multipliers between ``saved`` and ``chi`` proves infeasibility.
+
+    With ``y = -(mu_e - mu_e_saved)``, ``z = max(mu_i - mu_i_saved, 0)`` and the box multipliers
+    ``u - l = w = -(A^T y + G^T z)`` (``u, l >= 0``), Farkas' lemma: if
+    ``b^T y + h^T z + ub^T u - lb^T l < 0`` no ``x`` satisfies ``A x = b, G x <= h,
+    lb <= x <= ub`` (for such an ``x``, ``0 = (A^T y + G^T z + u - l)^T x`` would be at most
+    that sum). The certificate is exact by construction except where a bound is infinite and
+    ``w`` must vanish; a margin covers rounding. On an infeasible QP the network's multipliers
+    diverge along such a direction.
+    """
+    scale = 0.0
+    for a in range(m):
+        scale = max(scale, abs(chi[n + a] - saved[n + a]))
+    for g in range(k):
+        scale = max(scale, chi[n + m + g] - saved[n + m + g])
+    if not scale > 0.0:
+        return False
+    for j in range(n):
+        w[j] = 0.0
+    c = 0.0
+    mag = 0.0
+    for a in range(m):
+        y = -(chi[n + a] - saved[n + a])
+        c += b[a] * y
+        mag += abs(b[a] * y)
+        for j in range(n):
+            w[j] -= A[a, j] * y
+    for g in range(k):
+        z = chi[n + m + g] - saved[n + m + g]
+        if z <= 0.0:
+            continue
+        c += h[g] * z
+        mag += abs(h[g] * z)
+        for j in range(n):
+            w[j] -= G[g, j] * z
+    for j in range(n):
+        if w[j] > 1e-12 * scale:
+            if not np.isfinite(hi[j]):
+                return False
+            c += hi[j] * w[j]
+            mag += abs(hi[j] * w[j])
+        elif w[j] < -1e-12 * scale:
+            if not np.isfinite(lo[j]):
+                return False
+            c += lo[j] * w[j]
+            mag += abs(lo[j] * w[j])
+    return c < -1e-9 * mag and c < 0.0
+
+
+@njit(cache=True)
 def projection_contraction(
     P: NDArray[np.float64], q: NDArray[np.float64],
     A: NDArray[np.float64], b: NDArray[np.float64], m: int,
@@ -293,10 +353,12 @@ def projection_contraction(
     ``alpha = gamma ||e||^2 / ||(I + M^T) e||^2`` when ``step <= 0``, else the fixed ``step``.
     If ``newton_every > 0`` a Newton trial (:func:`newton_trial`) is made at the first update and
     then every ``newton_every`` updates; it replaces the iterate only if it at least halves the
-    best ``||e||_inf`` seen so far. ``work`` is a (6, >= N) scratch array, ``W`` (>= N, >= N).
+    best ``||e||_inf`` seen so far. Every ``FARKAS_EVERY`` updates the multipliers' growth is
+    tested as an infeasibility certificate (:func:`farkas_certificate`). ``work`` is a
+    (8, >= N) scratch array, ``W`` (>= N, >= N).
     On convergence ``chi`` is replaced by ``P_Omega(chi - r)``, a point of ``Omega`` within
     ``tol`` of the iterate. Returns ``(projection updates, ||e||_inf, code, Newton trials,
-    accepted Newton steps)``.
+    accepted Newton steps)``; ``code`` is CONVERGED, MAX_ITER, NOT_FINITE or INFEASIBLE.
     """
     N = q.shape[0] + m + k
     r = work[0]
@@ -305,6 +367,9 @@ def projection_contraction(
     r2 = work[3]
     e2 = work[4]
     y2 = work[5]
+    saved = work[6]
+    wbox = work[7]
+    have_saved = False
     trial = d
     emax = np.inf
     best = np.inf
@@ -355,6 +420,13 @@ def projection_contraction(
             chi[i] -= alpha * d[i]
         updates += 1
         since += 1
+        if updates % FARKAS_EVERY == 0:
+            n = q.shape[0]
+            if have_saved and farkas_certificate(n, A, b, m, G, h, k, lo, hi, chi, saved, wbox):
+                return updates, emax, INFEASIBLE, trials, accepted
+            for i in range(N):
+                saved[i] = chi[i]
+            have_saved = True
         emax, ee = residual_map(P, q, A, b, m, G, h, k, chi, lo, hi, r, e)
 
 
@@ -955,10 +1027,11 @@ def solve_discrete(
         P, q, A, b, m, G, h, k, lb, ub, precond, P2, q2, A2, b2, G2, h2, lbx, ubx, T, Lp, Le, rs, S
     )
     N = n + m + k2
-    if warm and istate[0] == 1:
+    # a tick with another equality count is another kind of problem (the relaxed one of the
+    # infeasibility policy, say): its multipliers are no guide, start cold
+    if warm and istate[0] == 1 and istate[1] == m:
         match_rows(G, k, st_G, istate[2], st_z, used, ztmp)
-        to_chi(mode, n, m, k, T, Lp, Le, eq_ok, rs, ub, lb, st_x, st_y, istate[1] == m, ztmp,
-               st_zb, chi)
+        to_chi(mode, n, m, k, T, Lp, Le, eq_ok, rs, ub, lb, st_x, st_y, True, ztmp, st_zb, chi)
     else:
         for i in range(N):
             chi[i] = 0.0

@@ -131,7 +131,8 @@ class DAQPAdapter(PersistentAdapter):
         if not fresh:
             model.update(
                 H=self._H if buf.P_changed else None,
-                f=self._f, A=self._A, bupper=self._bu, blower=self._bl,
+                f=self._f, A=self._A if self._A.shape[0] else None,  # DAQP rejects 0 rows
+                bupper=self._bu, blower=self._bl,
                 sense=self._sense if (cold or not same_layout) else None,
             )
         x, fval, flag, info = model.solve()

@@ -6,9 +6,12 @@ Nothing persists between ticks.
 
 **Warm start:** no (cold by design; ``warm_start`` is ignored).
 
-Options that matter: the accuracy profile, mapped by :mod:`voabench.solvers.profiles` to the
-backend's own names (``default`` passes none, so each backend runs with its own defaults as
-qpsolvers sets them), and any keyword option, forwarded to ``solve_problem``. Solver output is
+A reported success is checked like the native adapters' (primal residual and relative duality
+gap against the profile's sanity limits, :mod:`voabench.solvers.profiles`) and turned into a
+failed tick if it does not hold. Options that matter: the accuracy profile, mapped by
+:mod:`voabench.solvers.profiles` to the backend's own names (``default`` passes none, so each
+backend runs with its own defaults as qpsolvers sets them), and any keyword option, forwarded to
+``solve_problem``. Solver output is
 silenced (``verbose=False``), and so are qpsolvers' warnings (dense-to-sparse conversion, "solver
 exited with status ...") and HiGHS's once-per-process banner (C-level stdout is sent to
 ``/dev/null`` around the first HiGHS call).
@@ -30,7 +33,7 @@ from qpsolvers import Problem
 
 from voabench.solvers._common import error_result, failed, make_result
 from voabench.solvers.base import SolverAdapter, SolveResult
-from voabench.solvers.profiles import sanity_tolerance, solver_options
+from voabench.solvers.profiles import gap_sanity_tolerance, sanity_tolerance, solver_options
 
 #: qpsolvers solver name -> the Python package that provides it (for versions)
 PACKAGES: dict[str, str] = {
@@ -97,6 +100,22 @@ def _status(sol: qpsolvers.Solution) -> tuple[str, int]:
     return text, iters
 
 
+def _relative_gap(sol: qpsolvers.Solution) -> float:
+    """qpsolvers' duality gap over ``1 +`` its largest term; 0 where the duals are missing."""
+    p = sol.problem
+    x = sol.x
+    try:
+        gap = sol.duality_gap()
+    except Exception:  # a backend without duals: nothing to check
+        return 0.0
+    terms = [abs(x @ (p.P @ x)), abs(p.q @ x)]
+    if p.b is not None and sol.y is not None and sol.y.size:
+        terms.append(abs(p.b @ sol.y))
+    if p.h is not None and sol.z is not None and sol.z.size:
+        terms.append(abs(p.h @ sol.z))
+    return float(gap) / (1.0 + max(terms))
+
+
 class GenericAdapter(SolverAdapter):
     """Cold ``qpsolvers.solve_problem(problem, solver=<name>)`` per tick."""
 
@@ -109,6 +128,7 @@ class GenericAdapter(SolverAdapter):
     def __init__(self, accuracy: str = "default", **options: Any) -> None:
         super().__init__(accuracy, **options)
         self._sanity = float(self.options.pop("sanity_tol", sanity_tolerance(accuracy)))
+        self._gap_sanity = float(self.options.pop("gap_sanity_tol", gap_sanity_tolerance(accuracy)))
         self.kwargs: dict[str, Any] = {**solver_options(self.solver, accuracy), **self.options}
 
     def solve(self, problem: Problem, warm_start: bool = True) -> SolveResult:
@@ -125,29 +145,36 @@ class GenericAdapter(SolverAdapter):
             solve_ns = time.perf_counter_ns() - t0
         except Exception as exc:
             return error_result(problem, exc, time.perf_counter_ns() - t0)
+        try:
+            return self._result(problem, sol, solve_ns)
+        except Exception as exc:  # a malformed solution is a failed tick too
+            return error_result(problem, exc, solve_ns)
+
+    def _result(self, problem: Problem, sol: qpsolvers.Solution, solve_ns: int) -> SolveResult:
         status, iters = _status(sol)
         extras = {"build_time": sol.build_time, "backend_solve_time": sol.solve_time}
         if not sol.found or sol.x is None:
             return failed(problem, status, solve_ns, iters, extras)
-        x = np.asarray(sol.x, dtype=float)
+        n = np.shape(problem.q)[0]
+        sol.x = np.asarray(sol.x, dtype=float)
+        sol.y = np.asarray(sol.y if sol.y is not None else np.zeros(0), dtype=float).reshape(-1)
+        sol.z = np.asarray(sol.z if sol.z is not None else np.zeros(0), dtype=float).reshape(-1)
+        sol.z_box = np.asarray(sol.z_box if sol.z_box is not None else np.zeros(n),
+                               dtype=float).reshape(-1)
+        x = sol.x
         viol = sol.primal_residual() if np.all(np.isfinite(x)) else np.inf
+        why = ""
         if not viol <= self._sanity:
-            return failed(
-                problem, f"{status}: rejected, primal residual {viol:.3g} > {self._sanity:.3g}",
-                solve_ns, iters, extras,
-            )
-        n = x.shape[0]
+            why = f"primal residual {viol:.3g} > {self._sanity:.3g}"
+        else:
+            gap = _relative_gap(sol)
+            if not gap <= self._gap_sanity:
+                why = f"relative duality gap {gap:.3g} > {self._gap_sanity:.3g}"
+        if why:
+            return failed(problem, f"{status}: rejected, {why}", solve_ns, iters, extras)
         return make_result(
-            problem,
-            x=x,
-            y=np.asarray(sol.y if sol.y is not None else np.zeros(0), dtype=float),
-            z=np.asarray(sol.z if sol.z is not None else np.zeros(0), dtype=float),
-            z_box=np.asarray(sol.z_box if sol.z_box is not None else np.zeros(n), dtype=float),
-            status=status,
-            iterations=iters,
-            solve_ns=solve_ns,
-            obj=sol.obj,
-            extras=extras,
+            problem, x=x, y=sol.y, z=sol.z, z_box=sol.z_box, status=status, iterations=iters,
+            solve_ns=solve_ns, obj=sol.obj, extras=extras,
         )
 
 

@@ -37,7 +37,10 @@ solution. A fixed step ``h`` (option ``step``) gives ``||u+ - chi*||^2 <= ||u - 
 - h (2 - h ||I + M^T||_2^2) ||e||^2``, so ``h < 2 / ||I + M^T||_2^2`` suffices; a larger ``step``
 is clipped to ``0.99`` times that bound, per tick, and the status says so. Iteration stops at
 ``||e||_inf <= tol`` (the returned point is ``P_Omega(u - F(u))``) or after ``max_iter`` updates
-(``found = False``, status ``max_iter``).
+(``found = False``, status ``max_iter``). On an infeasible QP the multipliers diverge; every 50
+updates their growth is tested as a Farkas certificate of infeasibility (exact by construction,
+see :func:`_lvi_kernels.farkas_certificate`), which ends the solve with ``found = False``, status
+``primal infeasible``.
 
 **Conditioning (option ``precondition``, default on).** The contraction rate is governed by the
 conditioning of M; the raw QPs of the schemes have ``sigma_min(J_W)^2 / ||I + M||^2 ~ 1e-3``, which
@@ -80,7 +83,7 @@ the analytic Jacobian, slow; the check the compiled ones are tested against). To
 
 Options (all keyword): ``mode`` (``"discrete"`` | ``"continuous"``), ``tol`` (stopping / convergence
 test on ``||e||_inf``; from the accuracy profile, 1e-9 for ``default``), ``gamma`` (1.9),
-``step`` (fixed step ``h``; default adaptive), ``max_iter`` (200000), ``precondition`` (True),
+``step`` (fixed step ``h``; default adaptive), ``max_iter`` (100000), ``precondition`` (True),
 ``newton`` (True), ``newton_every`` (25), ``varpi`` (1e10), ``lam`` (1e4), ``integrator``
 (``"auto"``), ``rtol``, ``atol``, ``max_steps`` (100000 per tick), ``stiff_limit`` (400).
 """
@@ -105,7 +108,7 @@ _DEFAULTS: dict[str, Any] = {
     "mode": "discrete",
     "gamma": 1.9,
     "step": None,
-    "max_iter": 200_000,
+    "max_iter": 100_000,
     "precondition": True,
     "newton": True,
     "newton_every": 25,
@@ -300,6 +303,9 @@ class LVIPDNNAdapter(SolverAdapter):
         if code == K.MAX_ITER:
             return failed(problem, f"max_iter ({it} updates, ||e||_inf = {emax:.3g}){note}",
                           solve_ns, iterations, extras)
+        if code == K.INFEASIBLE:
+            return failed(problem, f"primal infeasible (Farkas certificate after {it} updates)"
+                          f"{note}", solve_ns, iterations, extras)
         if code != K.CONVERGED:
             return failed(problem, f"non-finite state{note}", solve_ns, iterations, extras)
         return make_result(problem, out_x, out_y, out_z, out_zb, f"converged{note}", iterations,

@@ -130,6 +130,14 @@ def lvi_tolerance(accuracy: str) -> float:
     return LVI_DEFAULT_TOL if eps is None else eps
 
 
+def gap_sanity_tolerance(accuracy: str) -> float:
+    """Largest relative duality gap (qpsolvers' gap over ``1 +`` its largest term) an adapter
+    accepts behind a success status: ten times the profile tolerance (1e-2 for ``default``), never
+    below 1e-6. A solver that stops on residuals alone can report success with a wrong ``x``."""
+    eps = tolerance(accuracy)
+    return max(1e-6, 10.0 * (1e-2 if eps is None else eps))
+
+
 def sanity_tolerance(accuracy: str) -> float:
     """Largest primal residual an adapter accepts before it calls a reported success a failure.
 

@@ -6,11 +6,19 @@ first tick, then ``update`` in place (``H`` only when ``P`` changed; the precond
 
 **Warm start:** yes — ``InitialGuess.WARM_START_WITH_PREVIOUS_RESULT`` after the first tick;
 ``warm_start=False`` (or a failed previous tick) uses the equality-constrained initial guess for
-that solve, and a warm solve that fails is retried cold once.
+that solve. A solve after ``update`` is capped at ``warm_max_iter`` / ``warm_max_iter_in``
+(100 / 100) iterations and, if it fails, solved again from a fresh ``init`` with the full limits:
+after updates (its proximal parameters carried over) ProxQP can find no certificate on an
+infeasible tick and run its whole budget (millions of inner iterations, tens of seconds), where a
+freshly initialized solver reports infeasibility in a few iterations.
 
 Options that matter: the profile's ``eps_abs``/``eps_rel`` and duality-gap tolerances
-(ProxQP's own defaults are ``eps_abs = 1e-5``, no gap check); any ``proxqp`` setting
-(``max_iter``, ``rho``, ...) may be passed as a keyword option.
+(ProxQP's own defaults are ``eps_abs = 1e-5`` and no gap check; this adapter turns
+``check_duality_gap`` on under every profile, with ProxQP's default gap tolerance 1e-4 under
+``default``: without it a warm-started ProxQP reported "solved" with a duality gap of 6 and ``x``
+off by 0.9 on a recorded TOA tick); ``update_preconditioner`` (False:
+the equilibration computed at ``init`` is kept); any ``proxqp`` setting (``max_iter``, ``rho``,
+...) may be passed as a keyword option.
 """
 
 from __future__ import annotations
@@ -38,7 +46,17 @@ class ProxQPAdapter(PersistentAdapter):
 
     def __init__(self, accuracy: str = "default", **options: Any) -> None:
         super().__init__(accuracy, **options)
-        self.settings: dict[str, Any] = {**solver_options("proxqp", accuracy), **self.options}
+        opts = dict(self.options)
+        self._update_precond = bool(opts.pop("update_preconditioner", False))
+        self._warm_caps = (
+            int(opts.pop("warm_max_iter", 100)),
+            int(opts.pop("warm_max_iter_in", 100)),
+        )
+        self.settings: dict[str, Any] = {
+            "check_duality_gap": True,
+            **solver_options("proxqp", accuracy),
+            **opts,
+        }
         self._qp: Any = None
         self._cold = True
 
@@ -58,6 +76,7 @@ class ProxQPAdapter(PersistentAdapter):
             if not hasattr(qp.settings, key):
                 raise ValueError(f"proxqp has no setting {key!r}")
             setattr(qp.settings, key, value)
+        self._caps = (int(qp.settings.max_iter), int(qp.settings.max_iter_in))
         self._l = np.full(mi, -np.inf)
         self._u = np.empty(mi)
         self._fill(buf)
@@ -73,24 +92,32 @@ class ProxQPAdapter(PersistentAdapter):
         if not fresh:
             self._fill(buf)
         cold = self._cold or not warm_start
-        qp.settings.initial_guess = (
-            proxqp.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
-            if cold
-            else proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-        )
+        st = qp.settings
+        if cold:
+            st.initial_guess = proxqp.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
+            st.max_iter = min(self._caps[0], self._warm_caps[0])
+            st.max_iter_in = min(self._caps[1], self._warm_caps[1])
+        else:
+            st.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            st.max_iter = min(self._caps[0], self._warm_caps[0])
+            st.max_iter_in = min(self._caps[1], self._warm_caps[1])
         t0 = time.perf_counter_ns()
         if not fresh:
             qp.update(
                 H=buf.P if buf.P_changed else None,
                 g=buf.q, A=buf.A, b=buf.b, C=buf.G, l=self._l, u=self._u,
-                l_box=buf.lb, u_box=buf.ub,
+                l_box=buf.lb, u_box=buf.ub, update_preconditioner=self._update_precond,
             )
         qp.solve()
         iters = int(qp.results.info.iter)
-        if qp.results.info.status != _SOLVED and not cold:
-            # a warm start from a very different previous tick can end in a false
-            # infeasibility verdict where a cold start solves: retry once, cold
-            qp.settings.initial_guess = proxqp.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
+        if qp.results.info.status != _SOLVED and not fresh:
+            # after updates ProxQP can miss an infeasible tick (no certificate, millions of
+            # inner iterations, its proximal parameters carried over) or give a false verdict:
+            # the updated attempt is capped when warm, and a failed one is solved again from a
+            # fresh init, as on the first tick
+            self._build(buf)
+            self._fresh = False
+            qp = self._qp
             qp.solve()
             iters += int(qp.results.info.iter)
         solve_ns = time.perf_counter_ns() - t0

@@ -5,12 +5,13 @@ The ground truth for agreement tests and replay mode. Each tick builds a fresh C
 solves it with Clarabel at ``tol_feas = tol_gap_abs = tol_gap_rel = 1e-12``. An interior point's
 ``x`` can still be off by about the square root of its gap where a constraint is weakly active,
 so the result is then polished: the constraints active at Clarabel's point (slack below
-``polish_slack``) are solved as equalities from the KKT system (least squares, so dependent rows
-are fine), a constraint whose multiplier comes out negative is dropped and the system solved
-again, and the polished point is kept only if its KKT residuals (primal, dual, complementarity)
-are below ``polish_tol`` and no worse than Clarabel's own; otherwise Clarabel's point is returned.
-The status says which (``optimal (polished)`` or ``optimal``). Duals are mapped to qpsolvers'
-convention.
+``polish_slack``) are solved as equalities from the KKT system (least squares with iterative
+refinement, so dependent rows and a badly scaled ``P`` are fine), a constraint whose multiplier
+comes out negative is dropped, a violated one is added, the system is solved again (a few
+active-set steps from Clarabel's guess), and the polished point is kept only if its KKT residuals
+(primal, dual, complementarity: :func:`kkt_residuals`) are below ``polish_tol`` or no worse than
+Clarabel's own; otherwise Clarabel's point is returned. The status says which (``optimal
+(polished)`` or ``optimal``). Duals are mapped to qpsolvers' convention.
 
 **Warm start:** no (and none wanted: every tick is solved from scratch, independently of the last).
 
@@ -41,7 +42,9 @@ def kkt_residuals(
 ) -> tuple[float, float, float]:
     """``(primal, dual, complementarity)`` inf-norm residuals of a point in qpsolvers' convention.
 
-    Complementarity also counts a multiplier of the wrong sign.
+    Complementarity is the natural residual ``|min(multiplier, slack)|`` of every inequality and
+    bound (scale-free where a large multiplier meets a rounding-level slack; a multiplier of the
+    wrong sign counts too).
     """
     prim = max(0.0, float(np.max(lb - x)), float(np.max(x - ub)))
     grad = P @ x + q + z_box
@@ -53,12 +56,13 @@ def kkt_residuals(
         s = h - G @ x
         prim = max(prim, float(np.max(-s)))
         grad = grad + G.T @ z
-        comp = max(comp, float(np.max(np.abs(z * s))), float(np.max(-z)))
+        comp = max(comp, float(np.max(np.abs(np.minimum(z, s)))))
     up, lo = np.maximum(z_box, 0.0), np.maximum(-z_box, 0.0)
-    with np.errstate(invalid="ignore"):
-        cu = np.where(np.isfinite(ub), up * (ub - x), np.where(up > 0, np.inf, 0.0))
-        cl = np.where(np.isfinite(lb), lo * (x - lb), np.where(lo > 0, np.inf, 0.0))
-    comp = max(comp, float(np.max(np.abs(cu))), float(np.max(np.abs(cl))))
+    comp = max(
+        comp,
+        float(np.max(np.abs(np.minimum(up, ub - x)))),
+        float(np.max(np.abs(np.minimum(lo, x - lb)))),
+    )
     return prim, float(np.max(np.abs(grad))), comp
 
 
@@ -156,7 +160,7 @@ class ReferenceAdapter(SolverAdapter):
         act_g = [] if G is None else list(np.flatnonzero(h - G @ x <= tol * (1 + np.abs(h))))
         act_u = list(np.flatnonzero(np.isfinite(ub) & (ub - x <= tol * (1 + np.abs(ub)))))
         act_l = list(np.flatnonzero(np.isfinite(lb) & (x - lb <= tol * (1 + np.abs(lb)))))
-        for _ in range(n + k + 1):
+        for _ in range(2 * (n + k) + 2):
             rows = []
             rhs = []
             if m:
@@ -176,7 +180,10 @@ class ReferenceAdapter(SolverAdapter):
             d = np.concatenate(rhs) if rhs else np.zeros(0)
             nc = C.shape[0]
             K = np.block([[P, C.T], [C, np.zeros((nc, nc))]])
-            sol = np.linalg.lstsq(K, np.concatenate([-q, d]), rcond=None)[0]
+            rhs_k = np.concatenate([-q, d])
+            sol = np.linalg.lstsq(K, rhs_k, rcond=None)[0]
+            for _ in range(2):  # iterative refinement: P may be badly scaled (relaxed QPs)
+                sol += np.linalg.lstsq(K, rhs_k - K @ sol, rcond=None)[0]
             xp, lam = sol[:n], sol[n:]
             lam_g = lam[m : m + len(act_g)]
             lam_u = lam[m + len(act_g) : m + len(act_g) + len(act_u)]
@@ -186,6 +193,20 @@ class ReferenceAdapter(SolverAdapter):
                 if vals.size and vals.min() < worst:
                     worst, which = float(vals.min()), (group, int(np.argmin(vals)))
             if which is None or worst >= -self.polish_tol:
+                # all multipliers signed right: add the most violated constraint, if any
+                viol, add = self.polish_tol, None
+                if G is not None:
+                    for i in np.flatnonzero(G @ xp - h > viol):
+                        if i not in act_g and G[i] @ xp - h[i] > viol:
+                            viol, add = float(G[i] @ xp - h[i]), ("g", int(i))
+                for i in range(n):
+                    if i not in act_u and xp[i] - ub[i] > viol:
+                        viol, add = float(xp[i] - ub[i]), ("u", i)
+                    if i not in act_l and lb[i] - xp[i] > viol:
+                        viol, add = float(lb[i] - xp[i]), ("l", i)
+                if add is not None:
+                    {"g": act_g, "u": act_u, "l": act_l}[add[0]].append(add[1])
+                    continue
                 y = lam[:m]
                 zp = np.zeros(k)
                 if act_g:
