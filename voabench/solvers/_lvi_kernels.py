@@ -23,7 +23,11 @@ INFEASIBLE = 3
 FARKAS_EVERY = 50
 
 #: Newton steps chained in one trial of :func:`projection_contraction`
-NEWTON_CHAIN = 4
+NEWTON_CHAIN = 8
+#: a trial replaces the iterate if its residual is below this factor times the best so far
+NEWTON_GAIN = 0.5
+#: step halvings tried per Newton step of a chain
+NEWTON_BACKTRACK = 4
 #: dual regularization of a singular Newton system
 NEWTON_REG = 1e-9
 
@@ -355,7 +359,7 @@ def projection_contraction(
     then every ``newton_every`` updates; it replaces the iterate only if it at least halves the
     best ``||e||_inf`` seen so far. Every ``FARKAS_EVERY`` updates the multipliers' growth is
     tested as an infeasibility certificate (:func:`farkas_certificate`). ``work`` is a
-    (8, >= N) scratch array, ``W`` (>= N, >= N).
+    (10, >= N) scratch array, ``W`` (>= N, >= N).
     On convergence ``chi`` is replaced by ``P_Omega(chi - r)``, a point of ``Omega`` within
     ``tol`` of the iterate. Returns ``(projection updates, ||e||_inf, code, Newton trials,
     accepted Newton steps)``; ``code`` is CONVERGED, MAX_ITER, NOT_FINITE or INFEASIBLE.
@@ -369,6 +373,8 @@ def projection_contraction(
     y2 = work[5]
     saved = work[6]
     wbox = work[7]
+    y3 = work[8]
+    y4 = work[9]
     have_saved = False
     trial = d
     emax = np.inf
@@ -392,27 +398,49 @@ def projection_contraction(
         if newton_every > 0 and (trials == 0 or since >= newton_every):
             since = 0
             trials += 1
-            # a short chain of Newton steps (each from the last trial point, whose pattern
-            # may be closer to the solution's); the first to halve the best residual is taken
-            ok = newton_trial(P, A, m, G, k, chi, r, e, lo, hi, W, piv, trial)
-            taken = False
-            for _ in range(NEWTON_CHAIN):
-                if not ok:
-                    break
-                em2, ee2 = residual_map(P, q, A, b, m, G, h, k, trial, lo, hi, r2, e2)
-                if em2 <= 0.5 * best:
-                    taken = True
+            # chains of Newton steps, each step from the last point (whose pattern is usually
+            # closer to the solution's): first with full steps, then, if that did not gain
+            # enough, with each step halved until it lowers the residual (up to
+            # NEWTON_BACKTRACK times); the best point of the chains is taken if it beats the
+            # best residual seen so far by the factor NEWTON_GAIN
+            chain_best = np.inf
+            for damped in range(2):
+                if damped == 1 and chain_best <= NEWTON_GAIN * best:
                     break
                 for i in range(N):
-                    y2[i] = trial[i]
-                ok = newton_trial(P, A, m, G, k, y2, r2, e2, lo, hi, W, piv, trial)
-            if taken:
+                    y2[i] = chi[i]
+                    r2[i] = r[i]
+                    e2[i] = e[i]
+                em_cur = emax
+                for _ in range(NEWTON_CHAIN):
+                    if not newton_trial(P, A, m, G, k, y2, r2, e2, lo, hi, W, piv, trial):
+                        break
+                    t = 1.0
+                    em2 = np.inf
+                    for _bt in range(NEWTON_BACKTRACK + 1 if damped else 1):
+                        for i in range(N):
+                            y4[i] = y2[i] + t * (trial[i] - y2[i])
+                        em2, _ = residual_map(P, q, A, b, m, G, h, k, y4, lo, hi, r2, e2)
+                        if em2 < em_cur:
+                            break
+                        t *= 0.5
+                    if damped and not em2 < em_cur:
+                        break
+                    em_cur = em2
+                    for i in range(N):
+                        y2[i] = y4[i]
+                    if em2 < chain_best:
+                        chain_best = em2
+                        for i in range(N):
+                            y3[i] = y4[i]
+                    if em2 <= tol:
+                        break
+            if chain_best <= NEWTON_GAIN * best:
                 accepted += 1
                 for i in range(N):
-                    chi[i] = trial[i]
-                    r[i] = r2[i]
-                    e[i] = e2[i]
-                emax, ee = em2, ee2
+                    chi[i] = y3[i]
+                emax, ee = residual_map(P, q, A, b, m, G, h, k, chi, lo, hi, r, e)
+                since = newton_every  # progress: try again from there at once
                 continue
         dd = direction(P, A, m, G, k, e, d)
         alpha = step if step > 0.0 else gamma * ee / dd
