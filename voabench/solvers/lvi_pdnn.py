@@ -51,17 +51,20 @@ inequality rows), equality rows orthonormalized (``A' = Le^-1 A T``, ``Le Le^T =
 inequality rows scaled to unit norm. ``precondition=False`` iterates on the raw data.
 
 **Newton acceleration (option ``newton``, default on).** Near-degenerate ticks (active rows almost
-dependent, multipliers in the hundreds) still need 1e4-1e6 updates. So, at the first update and
-then every ``newton_every`` (default 25) updates, a semismooth Newton step on the PLPE is tried:
+dependent, multipliers in the thousands) still need 1e4-1e6 updates. So, at the first update and
+then every ``newton_every`` (default 25) updates, semismooth Newton steps on the PLPE are tried:
 with ``D = diag(chi^- < u - F(u) < chi^+)`` the generalized Jacobian of ``e`` is ``I - D (I - M)``,
-and the step solves the KKT system of the active pattern ``D`` (exact when ``D`` is the
-solution's). The trial replaces the iterate only if it at least halves the best ``||e||_inf`` seen
-in this solve. Termination at ``||e||_inf <= tol`` is still guaranteed: if infinitely many trials
-were accepted the best residual would go to zero geometrically; otherwise, after the last
-accepted one, the iteration is the projection-contraction method above, which converges. Either
-way the returned point satisfies the same LVI stopping test. ``newton=False`` is the pure
-network iteration. ``iterations`` counts projection updates plus accepted Newton steps;
-``extras`` has both and the Newton trials.
+and a step solves the KKT system of the active pattern ``D`` (exact when ``D`` is the solution's;
+a singular system gets a 1e-9 dual regularization). A trial is a chain of up to 8 such steps,
+each from the last point, with full steps and then, if that gained too little, with each step
+halved until it lowers the residual; the chain's best point replaces the iterate only if it at
+least halves the best ``||e||_inf`` seen in this solve (then a new trial follows at once).
+Termination at ``||e||_inf <= tol`` is still guaranteed: if infinitely many trials were accepted
+the best residual would go to zero geometrically; otherwise, after the last accepted one, the
+iteration is the projection-contraction method above, which converges. Either way the returned
+point satisfies the same LVI stopping test. ``newton=False`` is the pure network iteration.
+``iterations`` counts projection updates plus accepted trials; ``extras`` has both
+(``updates``, ``newton_accepted``), the trials (``newton_trials``) and the final residual.
 
 **Warm start:** yes. Each tick starts from the previous converged tick's primal-dual point; the
 inequality multipliers, whose count changes from tick to tick, are carried row by row to the new
