@@ -22,6 +22,8 @@ from voabench.solvers.base import SolverAdapter, SolveResult
 from voabench.solvers.profiles import gap_sanity_tolerance, sanity_tolerance
 
 EMPTY_1D = np.zeros(0)
+#: options every checked adapter takes for itself rather than for its backend
+ADAPTER_KEYS = frozenset({"sanity_tol", "gap_sanity_tol"})
 EMPTY_2D = np.zeros((0, 0))
 
 
@@ -40,6 +42,15 @@ def problem_sizes(problem: Problem) -> tuple[int, int, int]:
     n_eq = 0 if problem.A is None else int(problem.A.shape[0])
     k = 0 if problem.G is None else int(problem.G.shape[0])
     return n, n_eq, k
+
+
+def sanity_limits(accuracy: str, options: dict) -> tuple[float, float]:
+    """``(largest primal residual, largest relative duality gap)`` accepted behind a success:
+    the options ``sanity_tol``/``gap_sanity_tol`` or the profile's defaults."""
+    return (
+        float(options.get("sanity_tol", sanity_tolerance(accuracy))),
+        float(options.get("gap_sanity_tol", gap_sanity_tolerance(accuracy))),
+    )
 
 
 def failed(problem: Problem, status: str, solve_ns: int = 0, iterations: int = -1,
@@ -243,9 +254,9 @@ class PersistentAdapter(SolverAdapter):
         super().__init__(accuracy, **options)
         self._buf: DenseQP | None = None
         self._built = False
-        self._sanity = float(options.pop("sanity_tol", sanity_tolerance(accuracy)))  # type: ignore[arg-type]
-        self._gap_sanity = float(options.pop("gap_sanity_tol", gap_sanity_tolerance(accuracy)))  # type: ignore[arg-type]
-        self.options = dict(options)
+        self._sanity, self._gap_sanity = sanity_limits(accuracy, self.options)
+        #: the options meant for the backend (``self.options`` keeps them all, for copies)
+        self.backend_options = {k: v for k, v in self.options.items() if k not in ADAPTER_KEYS}
 
     def setup(self, n: int, n_eq: int, max_ineq: int, dt: float = 0.0) -> None:
         super().setup(n, n_eq, max_ineq, dt)

@@ -47,7 +47,7 @@ class ClarabelAdapter(PersistentAdapter):
             "presolve_enable": False,
             "input_sparse_dropzeros": False,
             **solver_options("clarabel", accuracy),
-            **self.options,
+            **self.backend_options,
         }
         self._solver: Any = None
         self.rebuilds_per_tick = False

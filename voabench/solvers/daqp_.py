@@ -52,7 +52,7 @@ class DAQPAdapter(PersistentAdapter):
 
     def __init__(self, accuracy: str = "default", **options: Any) -> None:
         super().__init__(accuracy, **options)
-        self.settings: dict[str, Any] = {**solver_options("daqp", accuracy), **self.options}
+        self.settings: dict[str, Any] = {**solver_options("daqp", accuracy), **self.backend_options}
         self._model: Any = None
         self._cold = True
 

@@ -31,9 +31,15 @@ import numpy as np
 import qpsolvers
 from qpsolvers import Problem
 
-from voabench.solvers._common import error_result, failed, make_result
+from voabench.solvers._common import (
+    ADAPTER_KEYS,
+    error_result,
+    failed,
+    make_result,
+    sanity_limits,
+)
 from voabench.solvers.base import SolverAdapter, SolveResult
-from voabench.solvers.profiles import gap_sanity_tolerance, sanity_tolerance, solver_options
+from voabench.solvers.profiles import solver_options
 
 #: qpsolvers solver name -> the Python package that provides it (for versions)
 PACKAGES: dict[str, str] = {
@@ -127,9 +133,9 @@ class GenericAdapter(SolverAdapter):
 
     def __init__(self, accuracy: str = "default", **options: Any) -> None:
         super().__init__(accuracy, **options)
-        self._sanity = float(self.options.pop("sanity_tol", sanity_tolerance(accuracy)))
-        self._gap_sanity = float(self.options.pop("gap_sanity_tol", gap_sanity_tolerance(accuracy)))
-        self.kwargs: dict[str, Any] = {**solver_options(self.solver, accuracy), **self.options}
+        self._sanity, self._gap_sanity = sanity_limits(accuracy, self.options)
+        backend = {k: v for k, v in self.options.items() if k not in ADAPTER_KEYS}
+        self.kwargs: dict[str, Any] = {**solver_options(self.solver, accuracy), **backend}
 
     def solve(self, problem: Problem, warm_start: bool = True) -> SolveResult:
         t0 = time.perf_counter_ns()

@@ -45,7 +45,7 @@ class OSQPAdapter(PersistentAdapter):
             "polishing": True,
             "warm_starting": True,
             **solver_options("osqp", accuracy),
-            **self.options,
+            **self.backend_options,
         }
         self._solver: osqp.OSQP | None = None
         self._cold = True

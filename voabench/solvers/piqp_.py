@@ -36,7 +36,7 @@ class PIQPAdapter(PersistentAdapter):
 
     def __init__(self, accuracy: str = "default", **options: Any) -> None:
         super().__init__(accuracy, **options)
-        self.settings: dict[str, Any] = {**solver_options("piqp", accuracy), **self.options}
+        self.settings: dict[str, Any] = {**solver_options("piqp", accuracy), **self.backend_options}
         self._solver: Any = None
 
     def _fill(self, buf: DenseQP) -> None:

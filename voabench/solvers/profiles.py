@@ -26,7 +26,7 @@ def tolerance(accuracy: str) -> float | None:
 
 def _osqp(eps: float) -> dict[str, Any]:
     # ADMM converges linearly: a tight eps needs many more iterations than the 4000 default
-    return {"eps_abs": eps, "eps_rel": 0.0, "max_iter": 4000 if eps >= 1e-6 else 100_000}
+    return {"eps_abs": eps, "eps_rel": 0.0, "max_iter": 4000 if eps >= 1e-3 else 100_000}
 
 
 def _clarabel(eps: float) -> dict[str, Any]:

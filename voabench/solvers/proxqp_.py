@@ -46,7 +46,7 @@ class ProxQPAdapter(PersistentAdapter):
 
     def __init__(self, accuracy: str = "default", **options: Any) -> None:
         super().__init__(accuracy, **options)
-        opts = dict(self.options)
+        opts = dict(self.backend_options)
         self._update_precond = bool(opts.pop("update_preconditioner", False))
         self._warm_caps = (
             int(opts.pop("warm_max_iter", 100)),
