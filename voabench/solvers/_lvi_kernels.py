@@ -351,13 +351,15 @@ def projection_contraction(
     chi: NDArray[np.float64], lo: NDArray[np.float64], hi: NDArray[np.float64],
     work: NDArray[np.float64], W: NDArray[np.float64], piv: NDArray[np.int64],
     gamma: float, step: float, tol: float, max_iter: int, newton_every: int,
+    from_origin: bool = False,
 ) -> tuple[int, float, int, int, int]:
     """Discrete LVI-PDNN: ``chi <- chi - alpha (I + M^T) e(chi)`` until ``||e||_inf <= tol``.
 
     ``alpha = gamma ||e||^2 / ||(I + M^T) e||^2`` when ``step <= 0``, else the fixed ``step``.
     If ``newton_every > 0`` a Newton trial (:func:`newton_trial`) is made at the first update and
     then every ``newton_every`` updates; it replaces the iterate only if it at least halves the
-    best ``||e||_inf`` seen so far. Every ``FARKAS_EVERY`` updates the multipliers' growth is
+    best ``||e||_inf`` seen so far; with ``from_origin`` the first trial's chains also start from
+    ``chi = 0``. Every ``FARKAS_EVERY`` updates the multipliers' growth is
     tested as an infeasibility certificate (:func:`farkas_certificate`). ``work`` is a
     (10, >= N) scratch array, ``W`` (>= N, >= N).
     On convergence ``chi`` is replaced by ``P_Omega(chi - r)``, a point of ``Omega`` within
@@ -404,14 +406,24 @@ def projection_contraction(
             # NEWTON_BACKTRACK times); the best point of the chains is taken if it beats the
             # best residual seen so far by the factor NEWTON_GAIN
             chain_best = np.inf
-            for damped in range(2):
-                if damped == 1 and chain_best <= NEWTON_GAIN * best:
+            # on the first trial the chains may also start from the origin: a warm start from
+            # a tick whose active set differs can be a worse start than none
+            for phase in range(4 if (trials == 1 and from_origin) else 2):
+                if chain_best <= min(tol, NEWTON_GAIN * best) or (
+                    phase >= 1 and chain_best <= NEWTON_GAIN * best
+                ):
                     break
-                for i in range(N):
-                    y2[i] = chi[i]
-                    r2[i] = r[i]
-                    e2[i] = e[i]
-                em_cur = emax
+                damped = phase % 2 == 1
+                if phase < 2:
+                    for i in range(N):
+                        y2[i] = chi[i]
+                        r2[i] = r[i]
+                        e2[i] = e[i]
+                    em_cur = emax
+                else:
+                    for i in range(N):
+                        y2[i] = 0.0
+                    em_cur, _ = residual_map(P, q, A, b, m, G, h, k, y2, lo, hi, r2, e2)
                 for _ in range(NEWTON_CHAIN):
                     if not newton_trial(P, A, m, G, k, y2, r2, e2, lo, hi, W, piv, trial):
                         break
@@ -1057,7 +1069,8 @@ def solve_discrete(
     N = n + m + k2
     # a tick with another equality count is another kind of problem (the relaxed one of the
     # infeasibility policy, say): its multipliers are no guide, start cold
-    if warm and istate[0] == 1 and istate[1] == m:
+    warm_started = warm and istate[0] == 1 and istate[1] == m
+    if warm_started:
         match_rows(G, k, st_G, istate[2], st_z, used, ztmp)
         to_chi(mode, n, m, k, T, Lp, Le, eq_ok, rs, ub, lb, st_x, st_y, True, ztmp, st_zb, chi)
     else:
@@ -1066,7 +1079,7 @@ def solve_discrete(
     box_bounds(lbx, ubx, n, m, k2, varpi, lo, hi)
     it, emax, code, trials, acc = projection_contraction(
         P2, q2, A2, b2, m, G2, h2, k2, chi, lo, hi, work, W, piv, gamma, step, tol, max_iter,
-        newton_every,
+        newton_every, warm_started,
     )
     from_chi(mode, n, m, k, T, Le, eq_ok, rs, ub, lb, P2, q2, A2, G2, k2, chi, out_x, out_y,
              out_z, out_zb, ztmp)
