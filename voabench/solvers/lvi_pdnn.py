@@ -58,7 +58,9 @@ and a step solves the KKT system of the active pattern ``D`` (exact when ``D`` i
 a singular system gets a 1e-9 dual regularization). A trial is a chain of up to 8 such steps,
 each from the last point, with full steps and then, if that gained too little, with each step
 halved until it lowers the residual; the chain's best point replaces the iterate only if it at
-least halves the best ``||e||_inf`` seen in this solve (then a new trial follows at once).
+least halves the best ``||e||_inf`` seen in this solve (then a new trial follows at once). On a
+warm-started tick the first trial also runs chains from the origin, which is the better start
+when the active set changed since the stored tick.
 Termination at ``||e||_inf <= tol`` is still guaranteed: if infinitely many trials were accepted
 the best residual would go to zero geometrically; otherwise, after the last accepted one, the
 iteration is the projection-contraction method above, which converges. Either way the returned
