@@ -31,6 +31,8 @@ def dense(M: object) -> NDArray[np.float64] | None:
     """A dense float64 array of ``M`` (``None`` stays ``None``; sparse input is densified)."""
     if M is None:
         return None
+    if type(M) is np.ndarray and M.dtype == np.float64:
+        return M
     if spa.issparse(M):
         return np.asarray(M.toarray(), dtype=float)  # type: ignore[union-attr]
     return np.asarray(M, dtype=float)
@@ -136,6 +138,44 @@ def relative_gap(
     return abs(xpx + qx + by + hz + lz + uz) / (1.0 + scale)
 
 
+@njit(cache=True)
+def solution_checks(P, q, A, b, m, G, h, k, lb, ub, x, y, z, z_box):  # noqa: ANN001, ANN201
+    """:func:`primal_violation` and :func:`relative_gap` together (the gap is only computed
+    when ``x`` is finite)."""
+    viol = primal_violation(A, b, m, G, h, k, lb, ub, x)
+    if not np.isfinite(viol):
+        return viol, np.inf
+    return viol, relative_gap(P, q, b, m, h, k, lb, ub, x, y, z, z_box)
+
+
+@njit(cache=True)
+def load_dense(
+    P, q, A, b, m, G, h, k, lb, ub, loaded, m_prev, k_prev,
+    bP, bq, bA, bb, bG, bh, blb, bub,
+):  # pragma: no cover - documented in DenseQP.load
+    """Copy a problem into :class:`DenseQP`'s buffers (zeroing rows past ``m``/``k`` that were
+    in use; empty ``lb``/``ub`` mean none). Returns whether ``P`` changed."""
+    n = q.shape[0]
+    changed = not loaded
+    for i in range(n):
+        for j in range(n):
+            if bP[i, j] != P[i, j]:
+                changed = True
+                bP[i, j] = P[i, j]
+        bq[i] = q[i]
+        blb[i] = lb[i] if lb.shape[0] else -np.inf
+        bub[i] = ub[i] if ub.shape[0] else np.inf
+    for a in range(max(m, m_prev)):
+        for j in range(n):
+            bA[a, j] = A[a, j] if a < m else 0.0
+        bb[a] = b[a] if a < m else 0.0
+    for g in range(max(k, k_prev)):
+        for j in range(n):
+            bG[g, j] = G[g, j] if g < k else 0.0
+        bh[g] = h[g] if g < k else 0.0
+    return changed
+
+
 class DenseQP:
     """One tick's QP in fixed-size dense buffers.
 
@@ -166,37 +206,19 @@ class DenseQP:
 
     def load(self, problem: Problem) -> None:
         """Copy ``problem`` in; sets :attr:`P_changed` when ``P`` differs from the last tick's."""
-        P = dense(problem.P)
-        if self.loaded and np.array_equal(P, self.P):
-            self.P_changed = False
-        else:
-            self.P[:] = P
-            self.P_changed = True
-        self.q[:] = problem.q
         A, G = problem.A, problem.G
         m = 0 if A is None else A.shape[0]
         k = 0 if G is None else G.shape[0]
-        if m:
-            self.A[:m] = dense(A)
-            self.b[:m] = problem.b
-        if m < self.m:
-            self.A[m : self.m] = 0.0
-            self.b[m : self.m] = 0.0
-        if k:
-            self.G[:k] = dense(G)
-            self.h[:k] = problem.h
-        if k < self.k:
-            self.G[k : self.k] = 0.0
-            self.h[k : self.k] = 0.0
+        self.P_changed = bool(load_dense(
+            _f64(dense(problem.P)), _f64(problem.q),
+            EMPTY_2D if not m else _f64(dense(A)), EMPTY_1D if not m else _f64(problem.b), m,
+            EMPTY_2D if not k else _f64(dense(G)), EMPTY_1D if not k else _f64(problem.h), k,
+            EMPTY_1D if problem.lb is None else _f64(problem.lb),
+            EMPTY_1D if problem.ub is None else _f64(problem.ub),
+            self.loaded, self.m, self.k,
+            self.P, self.q, self.A, self.b, self.G, self.h, self.lb, self.ub,
+        ))
         self.m, self.k = m, k
-        if problem.lb is None:
-            self.lb.fill(-np.inf)
-        else:
-            self.lb[:] = problem.lb
-        if problem.ub is None:
-            self.ub.fill(np.inf)
-        else:
-            self.ub[:] = problem.ub
         self.loaded = True
 
     def violation(self, x: NDArray[np.float64]) -> float:
@@ -206,6 +228,12 @@ class DenseQP:
             z_box: NDArray[np.float64]) -> float:
         return relative_gap(self.P, self.q, self.b, self.m, self.h, self.k, self.lb, self.ub,
                             x, _f64(y), _f64(z), _f64(z_box))
+
+    def checks(self, x: NDArray[np.float64], y: NDArray[np.float64], z: NDArray[np.float64],
+               z_box: NDArray[np.float64]) -> tuple[float, float]:
+        """``(primal violation, relative duality gap)`` of a solution, in one compiled call."""
+        return solution_checks(self.P, self.q, self.A, self.b, self.m, self.G, self.h, self.k,
+                               self.lb, self.ub, _f64(x), _f64(y), _f64(z), _f64(z_box))
 
 
 def _f64(a: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -295,18 +323,16 @@ class PersistentAdapter(SolverAdapter):
             return error_result(problem, exc, time.perf_counter_ns() - t0 if t0 else 0)
         if result.found:
             sol = result.solution
-            viol = buf.violation(sol.x)
+            n = buf.n
+            y = sol.y if sol.y is not None and sol.y.size == buf.m else np.zeros(buf.m)
+            z = sol.z if sol.z is not None and sol.z.size == buf.k else np.zeros(buf.k)
+            zb = sol.z_box if sol.z_box is not None and sol.z_box.size == n else np.zeros(n)
+            viol, gap = buf.checks(sol.x, y, z, zb)
             why = ""
             if not viol <= self._sanity:
                 why = f"primal residual {viol:.3g} > {self._sanity:.3g}"
-            else:
-                n = buf.n
-                y = sol.y if sol.y is not None and sol.y.size == buf.m else np.zeros(buf.m)
-                z = sol.z if sol.z is not None and sol.z.size == buf.k else np.zeros(buf.k)
-                zb = sol.z_box if sol.z_box is not None and sol.z_box.size == n else np.zeros(n)
-                gap = buf.gap(sol.x, y, z, zb)
-                if not gap <= self._gap_sanity:
-                    why = f"relative duality gap {gap:.3g} > {self._gap_sanity:.3g}"
+            elif not gap <= self._gap_sanity:
+                why = f"relative duality gap {gap:.3g} > {self._gap_sanity:.3g}"
             if why:
                 self.reset()
                 return failed(

@@ -23,6 +23,7 @@ from typing import Any
 
 import daqp
 import numpy as np
+from numba import njit
 from qpsolvers import Problem
 
 from voabench.solvers._common import DenseQP, PersistentAdapter, failed, make_result
@@ -43,6 +44,27 @@ _EXITFLAGS = {
 }
 
 
+@njit(cache=True)
+def fill_daqp(G, h, k, A, b, m, lb, ub, Ad, bu, bl):  # noqa: ANN001, ANN201
+    """DAQP's rows ``[G padded; A]`` and bounds (simple bounds first), infinities as 1e30."""
+    n = lb.shape[0]
+    mi = G.shape[0]
+    n_eq = A.shape[0]
+    for i in range(n):
+        bu[i] = min(ub[i], DAQP_INF)
+        bl[i] = max(lb[i], -DAQP_INF)
+    for g in range(mi):
+        for j in range(n):
+            Ad[g, j] = G[g, j]
+        bu[n + g] = h[g] if g < k else DAQP_INF
+        bl[n + g] = -DAQP_INF
+    for a in range(n_eq):
+        for j in range(n):
+            Ad[mi + a, j] = A[a, j]
+        bu[n + mi + a] = b[a] if a < m else DAQP_INF
+        bl[n + mi + a] = b[a] if a < m else -DAQP_INF
+
+
 class DAQPAdapter(PersistentAdapter):
     """DAQP with one reusable workspace per run, updated in place each tick."""
 
@@ -60,18 +82,8 @@ class DAQPAdapter(PersistentAdapter):
         self._cold = True
 
     def _fill(self, buf: DenseQP) -> None:
-        n, mi, k, m = buf.n, buf.max_ineq, buf.k, buf.m
-        self._A[:mi] = buf.G
-        self._A[mi:] = buf.A
-        bu, bl = self._bu, self._bl
-        np.clip(buf.ub, -DAQP_INF, DAQP_INF, out=bu[:n])
-        np.clip(buf.lb, -DAQP_INF, DAQP_INF, out=bl[:n])
-        bu[n : n + k] = buf.h[:k]
-        bu[n + k : n + mi] = DAQP_INF
-        bu[n + mi : n + mi + m] = buf.b[:m]
-        bu[n + mi + m :] = DAQP_INF
-        bl[n + mi : n + mi + m] = buf.b[:m]
-        bl[n + mi + m :] = -DAQP_INF
+        fill_daqp(buf.G, buf.h, buf.k, buf.A, buf.b, buf.m, buf.lb, buf.ub,
+                  self._A, self._bu, self._bl)
 
     def _base_sense(self, buf: DenseQP, out: np.ndarray) -> None:
         n, mi, k, m = buf.n, buf.max_ineq, buf.k, buf.m
