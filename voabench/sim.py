@@ -40,6 +40,7 @@ from voabench.schemes.builder import (
     F_WHEELS,
     RELAX_WEIGHT,
     ProblemBuilder,
+    build_tick_from,
     copy_problem,
     relaxed_problem,
     view1,
@@ -322,17 +323,20 @@ def run_closed_loop(
     zero = np.zeros(n)
     policy = control.infeasible
     warm = control.warm_start
-    build, problem_of, solve = builder.build_from, builder.problem, adapter.solve
-    fbuf, flay = builder._fbuf, builder._flay
+    solve = adapter.solve
+    fbuf, flay, ibuf, ilay = builder._fbuf, builder._flay, builder._ibuf, builder._ilay
+    code_scheme = builder.scheme.code
+    problem = builder.problem()
+    G_views, h_views = builder.G_views, builder.h_views
     perf = time.perf_counter_ns
     status, reason = "ok", ""
     done = 0
     wall0 = time.perf_counter()
     for k in range(n_ticks):
         t0 = perf()
-        n_rows = build(traj, k)
+        n_rows = build_tick_from(code_scheme, fbuf, flay, ibuf, ilay, traj, k)
         t1 = perf()
-        problem = problem_of()
+        problem.G, problem.h = G_views[n_rows], h_views[n_rows]
         try:
             res = solve(problem, warm)
         except Exception as exc:  # adapters report backend failures; one that raises is broken

@@ -481,8 +481,9 @@ class ProblemBuilder:
         self.h_full = f["G"][:, n]
         self.lb = f["bounds"][0]
         self.ub = f["bounds"][1]
-        self._G_views = [self.G_full[:k] for k in range(self.max_rows + 1)]
-        self._h_views = [self.h_full[:k] for k in range(self.max_rows + 1)]
+        #: ``G`` / ``h`` views per row count (``None`` for no rows), for the problem's fields
+        self.G_views = [self.G_full[:k] if k else None for k in range(self.max_rows + 1)]
+        self.h_views = [self.h_full[:k] if k else None for k in range(self.max_rows + 1)]
         self._problem = Problem(self.P, self.q, None, None, self.A, self.b, self.lb, self.ub)
         self.n_rows = 0
 
@@ -516,13 +517,6 @@ class ProblemBuilder:
         self.n_rows = build_tick(self.scheme.code, self._fbuf, self._flay, self._ibuf, self._ilay)
         return self.n_rows
 
-    def build_from(self, traj: NDArray[np.float64], k: int) -> int:
-        """Control-loop form: the task point is row ``k`` of ``traj = [r_d | rdot_d]`` (T, 6)."""
-        self.n_rows = build_tick_from(
-            self.scheme.code, self._fbuf, self._flay, self._ibuf, self._ilay, traj, k
-        )
-        return self.n_rows
-
     def build_checked(
         self,
         theta: ArrayLike,
@@ -548,12 +542,8 @@ class ProblemBuilder:
         The same ``Problem`` object is returned at every tick, its arrays updated in place:
         valid until the next build; use :func:`copy_problem` to keep one.
         """
-        k = self.n_rows
         prob = self._problem
-        if k:
-            prob.G, prob.h = self._G_views[k], self._h_views[k]
-        else:
-            prob.G = prob.h = None
+        prob.G, prob.h = self.G_views[self.n_rows], self.h_views[self.n_rows]
         return prob
 
     def pairs(self) -> PairInfo:

@@ -24,7 +24,7 @@ from typing import Any
 import daqp
 import numpy as np
 from numba import njit
-from qpsolvers import Problem
+from qpsolvers import Problem, Solution
 
 from voabench.solvers._common import DenseQP, PersistentAdapter, failed, make_result
 from voabench.solvers.base import SolveResult
@@ -65,8 +65,80 @@ def fill_daqp(G, h, k, A, b, m, lb, ub, Ad, bu, bl):  # noqa: ANN001, ANN201
         bl[n + mi + a] = b[a] if a < m else -DAQP_INF
 
 
+@njit(cache=True)
+def fast_load(P, q, G, h, A, b, lb, ub, H, f, Ad, bounds, sense, layout):  # noqa: ANN001, ANN201
+    """The fast path's whole load in one compiled call.
+
+    Writes rows, bounds and (when ``layout = [k, m]`` changes) the base ``sense`` into the
+    DAQP buffers; ``bounds = [bu; bl]``. Returns -1 (nothing written) when ``P`` or ``q``
+    differ from the model's or the sizes do not fit, 1 when the layout changed, else 0.
+    """
+    n = q.shape[0]
+    mi = Ad.shape[0] - A.shape[0]
+    k, m = G.shape[0], A.shape[0]
+    if k > mi or H.shape[0] != n:
+        return -1
+    for i in range(n):
+        if f[i] != q[i]:
+            return -1
+        for j in range(n):
+            if H[i, j] != P[i, j]:
+                return -1
+    bu, bl = bounds[0], bounds[1]
+    for i in range(n):
+        bu[i] = min(ub[i], DAQP_INF)
+        bl[i] = max(lb[i], -DAQP_INF)
+    for g in range(mi):
+        for j in range(n):
+            Ad[g, j] = G[g, j] if g < k else 0.0
+        bu[n + g] = h[g] if g < k else DAQP_INF
+        bl[n + g] = -DAQP_INF
+    for a in range(m):
+        for j in range(n):
+            Ad[mi + a, j] = A[a, j]
+        bu[n + mi + a] = b[a]
+        bl[n + mi + a] = b[a]
+    if layout[0] == k and layout[1] == m:
+        return 0
+    for i in range(n + k):
+        sense[i] = 0
+    for i in range(n + k, n + mi):
+        sense[i] = 4
+    for i in range(n + mi, n + mi + m):
+        sense[i] = 5
+    layout[0], layout[1] = k, m
+    return 1
+
+
+@njit(cache=True)
+def loaded_violation(Ad, bounds, n, k, m, x):  # noqa: ANN001, ANN201
+    """``max`` bound, inequality and equality violation of ``x`` on the loaded rows."""
+    bu, bl = bounds[0], bounds[1]
+    mi = Ad.shape[0] - m
+    worst = 0.0
+    for i in range(n):
+        if not np.isfinite(x[i]):
+            return np.inf
+        worst = max(worst, bl[i] - x[i], x[i] - bu[i])
+    for r in range(Ad.shape[0]):
+        if k <= r < mi:
+            continue
+        s = 0.0
+        for j in range(n):
+            s += Ad[r, j] * x[j]
+        worst = max(worst, s - bu[n + r], bl[n + r] - s)
+    return worst
+
+
 class DAQPAdapter(PersistentAdapter):
-    """DAQP with one reusable workspace per run, updated in place each tick."""
+    """DAQP with one reusable workspace per run, updated in place each tick.
+
+    After the first tick, a dense problem with the model's ``P`` and ``q``, an equality block
+    and at most ``max_ineq`` rows takes a fast path: one compiled call loads it, DAQP solves,
+    one compiled call checks the primal residual (DAQP's exit flag vouches for optimality). Any
+    other problem, and any tick the fast path does not finish cleanly, goes through the general
+    path of :class:`PersistentAdapter` (load, fill, solve, primal and duality-gap checks).
+    """
 
     name = "daqp"
     backend = "daqp"
@@ -77,9 +149,65 @@ class DAQPAdapter(PersistentAdapter):
         self.settings: dict[str, Any] = {**solver_options("daqp", accuracy), **self.backend_options}
         self._model: Any = None
         self._cold = True
+        self._fast = False
+        self._G0 = np.zeros((0, 0))
+        self._h0 = np.zeros(0)
 
     def reset(self) -> None:
         self._cold = True
+        self._fast = False
+
+    def solve(self, problem: Problem, warm_start: bool = True) -> SolveResult:
+        if self._fast and warm_start:
+            result = self._solve_fast(problem)
+            if result is not None:
+                return result
+        result = super().solve(problem, warm_start)
+        self._fast = (
+            result.found and self._built and self._model is not None and self._A.shape[0] > 0
+        )
+        if self._fast:
+            self._layout_arr[:] = self._layout
+            self._bounds[0] = self._bu
+            self._bounds[1] = self._bl
+            self._G0 = np.zeros((0, self.n))
+        return result
+
+    def _solve_fast(self, problem: Problem) -> SolveResult | None:
+        """Fast path; ``None`` sends the tick to the general path."""
+        G = problem.G
+        if G is None:
+            G, h = self._G0, self._h0
+        else:
+            h = problem.h
+        Ad, bounds = self._A, self._bounds
+        try:
+            code = fast_load(
+                problem.P, problem.q, G, h, problem.A, problem.b, problem.lb, problem.ub,
+                self._H, self._f, Ad, bounds, self._sense, self._layout_arr,
+            )
+        except Exception:  # None blocks, sparse or odd dtypes: the general path copes
+            return None
+        if code < 0:
+            return None
+        perf = time.perf_counter_ns
+        t0 = perf()
+        model = self._model
+        model.update(A=Ad, bupper=bounds[0], blower=bounds[1], sense=self._sense if code else None)
+        x, fval, flag, info = model.solve()
+        solve_ns = perf() - t0
+        n, k, m = self.n, G.shape[0], problem.A.shape[0]
+        if flag != 1 or not loaded_violation(Ad, bounds, n, k, m, x) <= self._sanity:
+            self._fast = False
+            self._layout = (-1, -1)
+            self._layout_arr[:] = -1
+            return None
+        self._layout = (k, m)
+        lam = self._lam = info["lam"]
+        mi = Ad.shape[0] - m
+        sol = Solution(problem, found=True, obj=fval, x=x, y=lam[n + mi : n + mi + m],
+                       z=lam[n : n + k], z_box=lam[:n])
+        return SolveResult(sol, "optimal", info["iterations"], solve_ns)
 
     def _fill(self, buf: DenseQP) -> None:
         fill_daqp(buf.G, buf.h, buf.k, buf.A, buf.b, buf.m, buf.lb, buf.ub,
@@ -100,8 +228,10 @@ class DAQPAdapter(PersistentAdapter):
         self._A = np.zeros((mi + n_eq, n))
         self._bu = np.zeros(rows)
         self._bl = np.full(rows, -DAQP_INF)
+        self._bounds = np.zeros((2, rows))
         self._sense = np.zeros(rows, dtype=np.int32)
         self._layout = (-1, -1)
+        self._layout_arr = np.array([-1, -1], dtype=np.int64)
         self._f[:] = buf.q
         self._fill(buf)
         self._base_sense(buf, self._sense)
