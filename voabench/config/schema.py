@@ -28,6 +28,7 @@ from pydantic import (
 )
 
 from voabench.config.errors import KeyedError
+from voabench.schemes.builder import RELAX_WEIGHT
 
 # --- building blocks ------------------------------------------------------------------------
 
@@ -390,9 +391,10 @@ class ControlSection(Section):
         ),
     )
     relax_weight: Positive = Field(
-        1e6,
+        RELAX_WEIGHT,
         description=(
-            "task penalty of the relax policy (the task residual outweighs ½|x|² by six orders)"
+            "task penalty of the relax policy (the task residual outweighs ½|x|² by four "
+            "orders; larger weights make the relaxed QP ill-conditioned)"
         ),
     )
     duration: Positive | None = Field(

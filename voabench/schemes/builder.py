@@ -31,9 +31,11 @@ SCHEMES: dict[str, type[Scheme]] = {
     cls.name: cls for cls in (woa.WOA, toa1.TOA1, toa.TOA, voa.VOA, damper.Damper)
 }
 
-#: Weight w of the task penalty in the relaxed problem: makes the task residual dominate the
-#: ½|x|² regularisation by six orders, so a relaxed step tracks as closely as constraints allow.
-RELAX_WEIGHT = 1e6
+#: Weight w of the task penalty in the relaxed problem: the task residual outweighs the ½|x|²
+#: regularisation by four orders, so a relaxed step tracks as closely as the constraints allow;
+#: cond(P) grows like w, and 1e6 left interior-point and first-order solvers ill-conditioned
+#: (same trajectories on the paper's runs at 1e4 and 1e6).
+RELAX_WEIGHT = 1e4
 
 
 def get_scheme(name: str) -> type[Scheme]:
