@@ -12,7 +12,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/voabench run configs/paper.yaml --out results/demo
+	$(VENV)/bin/voabench run configs/paper.yaml --out results/demo --jobs 2
 
 test: $(STAMP)
 	$(PY) -m pytest -q

@@ -84,9 +84,13 @@ def obstacle_positions(manifest: dict[str, Any]) -> dict[str, tuple[float, float
 
 
 def has_obstacle_map(summary: pd.DataFrame, manifest: dict[str, Any]) -> bool:
+    """Whether the scenarios are one task with the obstacle at several positions (a sweep)."""
     pos = obstacle_positions(manifest)
     shown = {s for s in summary["scenario"] if s in pos} if len(summary) else set()
-    return len({pos[s] for s in shown}) > 1
+    tasks = {
+        repr(s["task"]) for s in manifest["config"]["resolved"]["scenarios"] if s["name"] in shown
+    }
+    return len({pos[s] for s in shown}) > 1 and len(tasks) == 1
 
 
 def figure_files(summary: pd.DataFrame, manifest: dict[str, Any] | None = None) -> list[str]:
