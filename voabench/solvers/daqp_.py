@@ -175,6 +175,8 @@ class DAQPAdapter(PersistentAdapter):
 
     def _solve_fast(self, problem: Problem) -> SolveResult | None:
         """Fast path; ``None`` sends the tick to the general path."""
+        if problem.A is None or type(problem.P) is not np.ndarray:
+            return None  # (numba would try to compile for every new argument type)
         G = problem.G
         if G is None:
             G, h = self._G0, self._h0
