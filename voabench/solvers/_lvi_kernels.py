@@ -1051,6 +1051,23 @@ def integrate_rosenbrock(
 
 # -- per-tick drivers (one compiled call per tick) ------------------------------------------
 @njit(cache=True)
+def store_state(n, m, k, G, out_x, out_y, out_z, out_zb, st_x, st_y, st_z, st_zb, st_G, istate):  # noqa: ANN001, ANN201, E501
+    """Keep a tick's primal-dual point and its ``G`` rows as the next tick's warm start."""
+    for i in range(n):
+        st_x[i] = out_x[i]
+        st_zb[i] = out_zb[i]
+    for a in range(m):
+        st_y[a] = out_y[a]
+    for g in range(k):
+        st_z[g] = out_z[g]
+        for j in range(n):
+            st_G[g, j] = G[g, j]
+    istate[0] = 1
+    istate[1] = m
+    istate[2] = k
+
+
+@njit(cache=True)
 def solve_discrete(
     P, q, A, b, m, G, h, k, lb, ub, warm, precond, gamma, step, tol, max_iter, newton_every,
     varpi, st_x, st_y, st_z, st_zb, st_G, istate,
@@ -1088,18 +1105,7 @@ def solve_discrete(
             if not np.isfinite(out_x[i]):
                 code = NOT_FINITE
     if code == CONVERGED:
-        for i in range(n):
-            st_x[i] = out_x[i]
-            st_zb[i] = out_zb[i]
-        for a in range(m):
-            st_y[a] = out_y[a]
-        for g in range(k):
-            st_z[g] = out_z[g]
-            for j in range(n):
-                st_G[g, j] = G[g, j]
-        istate[0] = 1
-        istate[1] = m
-        istate[2] = k
+        store_state(n, m, k, G, out_x, out_y, out_z, out_zb, st_x, st_y, st_z, st_zb, st_G, istate)
     else:
         istate[0] = 0
     return it, emax, code, trials, acc, mode
@@ -1151,18 +1157,7 @@ def solve_continuous(
         if not np.isfinite(chi[i]):
             finite = False
     if finite:
-        for i in range(n):
-            st_x[i] = out_x[i]
-            st_zb[i] = out_zb[i]
-        for a in range(m):
-            st_y[a] = out_y[a]
-        for g in range(k):
-            st_z[g] = out_z[g]
-            for j in range(n):
-                st_G[g, j] = G[g, j]
-        istate[0] = 1
-        istate[1] = m
-        istate[2] = k
+        store_state(n, m, k, G, out_x, out_y, out_z, out_zb, st_x, st_y, st_z, st_zb, st_G, istate)
     else:
         istate[0] = 0
         code = NOT_FINITE
