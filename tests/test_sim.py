@@ -11,6 +11,7 @@ from voabench.sim import (
     run_closed_loop,
     run_replay,
 )
+from voabench.solvers import make_adapter
 from voabench.tasks import Circle
 
 PATH = Circle(center=[0, 0, 0.7], radius=0.5, start_angle=5.6, period=10.0)
@@ -120,7 +121,7 @@ def test_replay_of_the_reference_itself_agrees_exactly():
         builder,
         PATH,
         daqp,
-        {"daqp": daqp, "osqp": lambda p: solve_problem(p, solver="osqp", eps_abs=1e-9, eps_rel=0)},
+        {"daqp": daqp, "osqp": make_adapter("osqp", accuracy="high")},
         init,
         ControlSettings(duration=0.3),
     )
