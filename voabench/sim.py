@@ -501,17 +501,6 @@ def run_replay(
     return out
 
 
-def initial_state(
-    theta: ArrayLike, pose: ArrayLike, wheels: ArrayLike = (0.0, 0.0)
-) -> InitialState:
-    """Validated :class:`InitialState`."""
-    return InitialState(
-        finite_vector("initial.theta", theta),
-        finite_vector("initial.pose", pose, 3),
-        finite_vector("initial.wheels", wheels, 2),
-    )
-
-
 def place_base_on_path(
     builder: ProblemBuilder, theta: ArrayLike, heading: float, target: ArrayLike
 ) -> NDArray[np.float64]:
