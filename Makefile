@@ -18,7 +18,7 @@ test: $(STAMP)
 	$(PY) -m pytest -q
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check voabench tests benchmarks
+	$(VENV)/bin/ruff check voabench tests benchmarks scripts
 
 bench: $(STAMP)
 	$(VENV)/bin/voabench bench --out results/bench
