@@ -344,8 +344,9 @@ def run_closed_loop(
             status = "failed"
             reason = f"solver crashed at tick {k} (t={times[k]:.4f} s): {res.status[7:]}"
         solve_ns = res.solve_ns
-        if res.found:
-            x = res.solution.x
+        sol = res.solution
+        if sol.found and sol.x is not None:  # SolveResult.found, inlined on the hot path
+            x = sol.x
             code = SOLVED
         else:
             solver_status[k] = res.status

@@ -66,23 +66,25 @@ def fill_daqp(G, h, k, A, b, m, lb, ub, Ad, bu, bl):  # noqa: ANN001, ANN201
 
 
 @njit(cache=True)
-def fast_load(P, q, G, h, A, b, lb, ub, H, f, Ad, bounds, sense, layout):  # noqa: ANN001, ANN201
+def fast_load(P, q, G, h, A, b, lb, ub, Hf, Ad, bounds, ints):  # noqa: ANN001, ANN201
     """The fast path's whole load in one compiled call.
 
-    Writes rows, bounds and (when ``layout = [k, m]`` changes) the base ``sense`` into the
-    DAQP buffers; ``bounds = [bu; bl]``. Returns -1 (nothing written) when ``P`` or ``q``
-    differ from the model's or the sizes do not fit, 1 when the layout changed, else 0.
+    ``Hf = [H | f]`` is the model's cost, ``bounds = [bu; bl]``, ``ints`` holds ``sense``
+    followed by the row layout ``[k, m]`` of the last tick. Writes rows, bounds and (when the
+    layout changes) the base ``sense``. Returns -1 (nothing written) when ``P`` or ``q`` differ
+    from the model's or the sizes do not fit, 1 when the layout changed, else 0.
     """
     n = q.shape[0]
     mi = Ad.shape[0] - A.shape[0]
     k, m = G.shape[0], A.shape[0]
-    if k > mi or H.shape[0] != n:
+    rows = bounds.shape[1]
+    if k > mi or Hf.shape[0] != n:
         return -1
     for i in range(n):
-        if f[i] != q[i]:
+        if Hf[i, n] != q[i]:
             return -1
         for j in range(n):
-            if H[i, j] != P[i, j]:
+            if Hf[i, j] != P[i, j]:
                 return -1
     bu, bl = bounds[0], bounds[1]
     for i in range(n):
@@ -98,15 +100,15 @@ def fast_load(P, q, G, h, A, b, lb, ub, H, f, Ad, bounds, sense, layout):  # noq
             Ad[mi + a, j] = A[a, j]
         bu[n + mi + a] = b[a]
         bl[n + mi + a] = b[a]
-    if layout[0] == k and layout[1] == m:
+    if ints[rows] == k and ints[rows + 1] == m:
         return 0
     for i in range(n + k):
-        sense[i] = 0
+        ints[i] = 0
     for i in range(n + k, n + mi):
-        sense[i] = 4
+        ints[i] = 4
     for i in range(n + mi, n + mi + m):
-        sense[i] = 5
-    layout[0], layout[1] = k, m
+        ints[i] = 5
+    ints[rows], ints[rows + 1] = k, m
     return 1
 
 
@@ -167,9 +169,12 @@ class DAQPAdapter(PersistentAdapter):
             result.found and self._built and self._model is not None and self._A.shape[0] > 0
         )
         if self._fast:
-            self._layout_arr[:] = self._layout
+            rows = self._bu.shape[0]
+            self._ints[rows], self._ints[rows + 1] = self._layout
             self._bounds[0] = self._bu
             self._bounds[1] = self._bl
+            self._Hf[:, : self.n] = self._H
+            self._Hf[:, self.n] = self._f
             self._G0 = np.zeros((0, self.n))
         return result
 
@@ -186,7 +191,7 @@ class DAQPAdapter(PersistentAdapter):
         try:
             code = fast_load(
                 problem.P, problem.q, G, h, problem.A, problem.b, problem.lb, problem.ub,
-                self._H, self._f, Ad, bounds, self._sense, self._layout_arr,
+                self._Hf, Ad, bounds, self._ints,
             )
         except Exception:  # None blocks, sparse or odd dtypes: the general path copes
             return None
@@ -195,14 +200,14 @@ class DAQPAdapter(PersistentAdapter):
         perf = time.perf_counter_ns
         t0 = perf()
         model = self._model
-        model.update(A=Ad, bupper=bounds[0], blower=bounds[1], sense=self._sense if code else None)
+        model.update(None, None, Ad, bounds[0], bounds[1], self._sense if code else None)
         x, fval, flag, info = model.solve()
         solve_ns = perf() - t0
         n, k, m = self.n, G.shape[0], problem.A.shape[0]
         if flag != 1 or not loaded_violation(Ad, bounds, n, k, m, x) <= self._sanity:
             self._fast = False
             self._layout = (-1, -1)
-            self._layout_arr[:] = -1
+            self._ints[-2:] = -1
             return None
         self._layout = (k, m)
         lam = self._lam = info["lam"]
@@ -231,9 +236,11 @@ class DAQPAdapter(PersistentAdapter):
         self._bu = np.zeros(rows)
         self._bl = np.full(rows, -DAQP_INF)
         self._bounds = np.zeros((2, rows))
-        self._sense = np.zeros(rows, dtype=np.int32)
+        self._ints = np.full(rows + 2, -1, dtype=np.int32)  # sense, then the fast path's layout
+        self._sense = self._ints[:rows]
+        self._sense[:] = 0
+        self._Hf = np.zeros((n, n + 1))
         self._layout = (-1, -1)
-        self._layout_arr = np.array([-1, -1], dtype=np.int64)
         self._f[:] = buf.q
         self._fill(buf)
         self._base_sense(buf, self._sense)
