@@ -195,18 +195,8 @@ def summarize(
     max_dev = _max(ticks["dev_ref"]) if has("dev_ref") else math.nan
     it = col("iterations").to_numpy(dtype=float) if not empty else np.zeros(0)
     return RunSummary(
-        run_id=coords.run_id,
-        scenario=coords.scenario,
-        scheme=coords.scheme,
-        solver=coords.solver,
-        adapter=coords.adapter,
-        accuracy=coords.accuracy,
-        mode=coords.mode,
-        reference=coords.reference,
-        seed=coords.seed,
-        repeat=coords.repeat,
+        **asdict(coords),
         ticks=n,
-        expected_ticks=coords.expected_ticks,
         status=status,
         outcome=outcome_of(
             status,
@@ -224,8 +214,6 @@ def summarize(
         rms_pos_err_m=rms,
         final_pos_err_m=final,
         min_distance_m=min_d,
-        d1=coords.d1,
-        d2=coords.d2,
         collided=bool(n and min_d < coords.d1),
         infeasible_ticks=int((~found).sum()),
         relaxed_ticks=int((status_col == "relaxed").sum()),
@@ -246,8 +234,6 @@ def summarize(
         max_primal_residual=_max(ticks["primal_residual"]) if has("primal_residual") else math.nan,
         max_dual_residual=_max(ticks["dual_residual"]) if has("dual_residual") else math.nan,
         max_duality_gap=_max(ticks["duality_gap"]) if has("duality_gap") else math.nan,
-        success_tolerance=coords.success_tolerance,
-        agreement_tolerance=coords.agreement_tolerance,
     )
 
 

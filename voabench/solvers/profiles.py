@@ -33,17 +33,8 @@ def _clarabel(eps: float) -> dict[str, Any]:
     return {"tol_feas": eps, "tol_gap_abs": eps, "tol_gap_rel": 0.0, "tol_ktratio": min(1e-6, eps)}
 
 
-def _piqp(eps: float) -> dict[str, Any]:
-    return {
-        "eps_abs": eps,
-        "eps_rel": 0.0,
-        "eps_duality_gap_abs": eps,
-        "eps_duality_gap_rel": 0.0,
-        "check_duality_gap": True,
-    }
-
-
-def _proxqp(eps: float) -> dict[str, Any]:
+def _interior_or_proximal(eps: float) -> dict[str, Any]:
+    """PIQP and ProxQP share their option names: absolute tolerances and the duality-gap check."""
     return {
         "eps_abs": eps,
         "eps_rel": 0.0,
@@ -85,8 +76,8 @@ def _hpipm(eps: float) -> dict[str, Any]:
 SOLVER_TOLERANCE_OPTIONS: dict[str, Callable[[float], dict[str, Any]]] = {
     "osqp": _osqp,
     "clarabel": _clarabel,
-    "piqp": _piqp,
-    "proxqp": _proxqp,
+    "piqp": _interior_or_proximal,
+    "proxqp": _interior_or_proximal,
     "daqp": _daqp,
     "highs": _highs,
     "scs": _scs,
