@@ -370,3 +370,31 @@ def test_adapters_print_nothing(name: str, capfd: pytest.CaptureFixture[str]) ->
         adapter.solve(INFEASIBLE["row beyond the bounds"])
     out, err = capfd.readouterr()
     assert out == "" and err == ""
+
+
+@pytest.mark.skipif("daqp" not in ADAPTERS, reason="daqp not installed")
+def test_daqp_fast_path_matches_the_general_path(rng: np.random.Generator) -> None:
+    """Warm ticks take the compiled fast path and a lazily assembled Solution; cold ticks take
+    the general path. Both must give the same primal and dual solution on every tick."""
+    P, q = np.diag([1.0, 2.0, 1.0, 3.0, 1.0]), rng.normal(size=5)  # the fast path's case
+    seq = []
+    for k in (0, 2, 4, 4, 6, 2, 3, 3, 0, 5):
+        G = rng.normal(size=(k, 5)) if k else None
+        h = np.abs(rng.normal(size=k)) * 0.2 if k else None
+        A, b = rng.normal(size=(2, 5)) * 0.5, rng.normal(size=2) * 0.1
+        seq.append(Problem(P, q, G, h, A, b, -np.ones(5), np.full(5, 0.5)))
+    fast, general = make_adapter("daqp", accuracy="high"), make_adapter("daqp", accuracy="high")
+    fast.setup(5, 2, 6)
+    general.setup(5, 2, 6)
+    took_fast = 0
+    for problem in seq:
+        a, b = fast.solve(problem, warm_start=True), general.solve(problem, warm_start=False)
+        assert a.found and b.found, (a.status, b.status)
+        took_fast += a.solution is not None and a._packed is not None
+        assert a.x is a.solution.x
+        for field in ("x", "y", "z", "z_box"):
+            got, want = getattr(a.solution, field), getattr(b.solution, field)
+            assert got.shape == want.shape, field
+            assert np.max(np.abs(got - want), initial=0.0) <= 1e-9, field
+        assert a.solution.dual_residual() <= 1e-9
+    assert took_fast >= len(seq) - 2

@@ -344,9 +344,8 @@ def run_closed_loop(
             status = "failed"
             reason = f"solver crashed at tick {k} (t={times[k]:.4f} s): {res.status[7:]}"
         solve_ns = res.solve_ns
-        sol = res.solution
-        if sol.found and sol.x is not None:  # SolveResult.found, inlined on the hot path
-            x = sol.x
+        x = res.x
+        if x is not None:
             code = SOLVED
         else:
             solver_status[k] = res.status

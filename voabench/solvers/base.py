@@ -18,9 +18,10 @@ An adapter never raises out of :meth:`solve` for a solver failure: it returns a 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
 from typing import ClassVar
 
+import numpy as np
+from numpy.typing import NDArray
 from qpsolvers import Problem, Solution
 
 ACCURACY_PROFILES: dict[str, float | None] = {
@@ -31,25 +32,85 @@ ACCURACY_PROFILES: dict[str, float | None] = {
 }
 
 
-@dataclass(slots=True)
 class SolveResult:
-    """One tick's outcome (a plain slotted dataclass: it is built once per tick).
+    """One tick's outcome (slotted: it is built once per tick).
 
     Attributes:
         solution: qpsolvers ``Solution`` (x, y, z, z_box, found, obj).
         status: the solver's own status text, or ``"error: <reason>"``.
         iterations: solver iterations (-1 when the backend does not report them).
         solve_ns: wall time of the solver call itself, ``time.perf_counter_ns`` [ns].
+
+    :meth:`packed` builds a successful result whose ``Solution`` is only assembled when
+    ``solution`` is first read, which keeps it off a control loop that needs ``x`` alone.
     """
 
-    solution: Solution
-    status: str
-    iterations: int
-    solve_ns: int
+    __slots__ = ("_solution", "_packed", "status", "iterations", "solve_ns")
+
+    def __init__(self, solution: Solution, status: str, iterations: int, solve_ns: int) -> None:
+        self._solution: Solution | None = solution
+        self._packed: tuple | None = None
+        self.status = status
+        self.iterations = iterations
+        self.solve_ns = solve_ns
+
+    @classmethod
+    def packed(
+        cls,
+        problem: Problem,
+        x: NDArray[np.float64],
+        obj: float,
+        lam: NDArray[np.float64],
+        rows: tuple[int, int, int, int],
+        status: str,
+        iterations: int,
+        solve_ns: int,
+    ) -> SolveResult:
+        """A found solution with all multipliers in one vector ``lam``.
+
+        ``rows = (n, k, eq0, m)``: ``lam[:n]`` are the bound multipliers (``z_box``),
+        ``lam[n:n + k]`` those of ``G x <= h`` (``z``) and ``lam[eq0:eq0 + m]`` those of
+        ``A x = b`` (``y``). ``x`` and ``lam`` must not be written to afterwards.
+        """
+        res = cls.__new__(cls)
+        res._solution = None
+        res._packed = (problem, x, obj, lam, rows)
+        res.status = status
+        res.iterations = iterations
+        res.solve_ns = solve_ns
+        return res
+
+    @property
+    def solution(self) -> Solution:
+        sol = self._solution
+        if sol is None:
+            problem, x, obj, lam, (n, k, eq0, m) = self._packed  # type: ignore[misc]
+            sol = self._solution = Solution(
+                problem, found=True, obj=obj, x=x, y=lam[eq0 : eq0 + m], z=lam[n : n + k],
+                z_box=lam[:n],
+            )
+        return sol
+
+    @property
+    def x(self) -> NDArray[np.float64] | None:
+        """The primal solution when one was found, else ``None``."""
+        sol = self._solution
+        if sol is None:
+            return self._packed[1]  # type: ignore[index]
+        return sol.x if sol.found else None
 
     @property
     def found(self) -> bool:
-        return bool(self.solution.found) and self.solution.x is not None
+        sol = self._solution
+        if sol is None:
+            return True
+        return bool(sol.found) and sol.x is not None
+
+    def __repr__(self) -> str:
+        return (
+            f"SolveResult(status={self.status!r}, found={self.found}, "
+            f"iterations={self.iterations}, solve_ns={self.solve_ns})"
+        )
 
 
 class SolverAdapter(ABC):

@@ -19,6 +19,7 @@ Options that matter: the profile's ``primal_tol``/``dual_tol``; any DAQP setting
 from __future__ import annotations
 
 import time
+from time import perf_counter_ns
 from typing import Any
 
 import daqp
@@ -180,41 +181,40 @@ class DAQPAdapter(PersistentAdapter):
 
     def _solve_fast(self, problem: Problem) -> SolveResult | None:
         """Fast path; ``None`` sends the tick to the general path."""
-        if problem.A is None or type(problem.P) is not np.ndarray:
+        A, G = problem.A, problem.G
+        if A is None or type(problem.P) is not np.ndarray:
             return None  # (numba would try to compile for every new argument type)
-        G = problem.G
         if G is None:
             G, h = self._G0, self._h0
         else:
             h = problem.h
-        Ad, bounds = self._A, self._bounds
+        Ad, bu, bl, ints = self._A, self._bu_fast, self._bl_fast, self._ints
         try:
             code = fast_load(
-                problem.P, problem.q, G, h, problem.A, problem.b, problem.lb, problem.ub,
-                self._Hf, Ad, bounds, self._ints,
+                problem.P, problem.q, G, h, A, problem.b, problem.lb, problem.ub,
+                self._Hf, Ad, self._bounds, ints,
             )
         except Exception:  # None blocks, sparse or odd dtypes: the general path copes
             return None
         if code < 0:
             return None
-        perf = time.perf_counter_ns
-        t0 = perf()
         model = self._model
-        model.update(None, None, Ad, bounds[0], bounds[1], self._sense if code else None)
+        t0 = perf_counter_ns()
+        model.update(None, None, Ad, bu, bl, self._sense if code else None)
         x, fval, flag, info = model.solve()
-        solve_ns = perf() - t0
-        n, k, m = self.n, G.shape[0], problem.A.shape[0]
-        if flag != 1 or not loaded_violation(Ad, bounds, n, k, m, x) <= self._sanity:
+        solve_ns = perf_counter_ns() - t0
+        n, k, m = self.n, G.shape[0], A.shape[0]
+        if flag != 1 or not loaded_violation(Ad, self._bounds, n, k, m, x) <= self._sanity:
             self._fast = False
             self._layout = (-1, -1)
-            self._ints[-2:] = -1
+            ints[-2:] = -1
             return None
         self._layout = (k, m)
         lam = self._lam = info["lam"]
-        mi = Ad.shape[0] - m
-        sol = Solution(problem, found=True, obj=fval, x=x, y=lam[n + mi : n + mi + m],
-                       z=lam[n : n + k], z_box=lam[:n])
-        return SolveResult(sol, "optimal", info["iterations"], solve_ns)
+        return SolveResult.packed(
+            problem, x, fval, lam, (n, k, Ad.shape[0] - m + n, m), "optimal", info["iterations"],
+            solve_ns,
+        )
 
     def _fill(self, buf: DenseQP) -> None:
         fill_daqp(buf.G, buf.h, buf.k, buf.A, buf.b, buf.m, buf.lb, buf.ub,
@@ -236,6 +236,7 @@ class DAQPAdapter(PersistentAdapter):
         self._bu = np.zeros(rows)
         self._bl = np.full(rows, -DAQP_INF)
         self._bounds = np.zeros((2, rows))
+        self._bu_fast, self._bl_fast = self._bounds[0], self._bounds[1]
         self._ints = np.full(rows + 2, -1, dtype=np.int32)  # sense, then the fast path's layout
         self._sense = self._ints[:rows]
         self._sense[:] = 0
