@@ -25,7 +25,7 @@ from typing import Any
 import daqp
 import numpy as np
 from numba import njit
-from qpsolvers import Problem, Solution
+from qpsolvers import Problem
 
 from voabench.solvers._common import DenseQP, PersistentAdapter, failed, make_result
 from voabench.solvers.base import SolveResult
