@@ -317,6 +317,7 @@ def run_closed_loop(
     n_float = len(cols)
     tick_col = n_float + _N_INT_COLS - 1
     rec = np.full((n_ticks, n_float + _N_INT_COLS + builder.n_pairs), np.nan)
+    tick_ns = np.zeros(n_ticks)
     solver_status: dict[int, str] = {}
     qps: list[Problem] | None = [] if record_qps else None
 
@@ -370,7 +371,7 @@ def run_closed_loop(
         if qps is not None:
             qps.append(copy_problem(problem))
         ok = finish_tick(fbuf, flay, k, x, n_rows, dt, rec, code, res.iterations, t1 - t0, solve_ns)
-        rec[k, tick_col] = perf() - t0
+        tick_ns[k] = perf() - t0
         done = k + 1
         if code == FAILED:
             break
@@ -380,6 +381,7 @@ def run_closed_loop(
         if progress is not None and done % 500 == 0:
             progress(done)
     wall = time.perf_counter() - wall0
+    rec[:, tick_col] = tick_ns
     ticks = _tick_table(cols, rec[:done])
     ticks["solver_status"] = pd.Series(
         [solver_status.get(k, "") for k in range(done)], dtype="string"

@@ -154,15 +154,19 @@ def load_dense(
     bP, bq, bA, bb, bG, bh, blb, bub,
 ):  # pragma: no cover - documented in DenseQP.load
     """Copy a problem into :class:`DenseQP`'s buffers (zeroing rows past ``m``/``k`` that were
-    in use; empty ``lb``/``ub`` mean none). Returns whether ``P`` changed."""
+    in use; empty ``lb``/``ub`` mean none). Returns ``1`` if ``P`` changed plus ``2`` if ``q``
+    changed (both count as changed on the first load)."""
     n = q.shape[0]
-    changed = not loaded
+    P_changed = not loaded
+    q_changed = not loaded
     for i in range(n):
         for j in range(n):
             if bP[i, j] != P[i, j]:
-                changed = True
+                P_changed = True
                 bP[i, j] = P[i, j]
-        bq[i] = q[i]
+        if bq[i] != q[i]:
+            q_changed = True
+            bq[i] = q[i]
         blb[i] = lb[i] if lb.shape[0] else -np.inf
         bub[i] = ub[i] if ub.shape[0] else np.inf
     for a in range(max(m, m_prev)):
@@ -173,7 +177,7 @@ def load_dense(
         for j in range(n):
             bG[g, j] = G[g, j] if g < k else 0.0
         bh[g] = h[g] if g < k else 0.0
-    return changed
+    return (1 if P_changed else 0) + (2 if q_changed else 0)
 
 
 class DenseQP:
@@ -198,6 +202,7 @@ class DenseQP:
         self.m = 0
         self.k = 0
         self.P_changed = True
+        self.q_changed = True
         self.loaded = False
 
     def fits(self, problem: Problem) -> bool:
@@ -205,11 +210,12 @@ class DenseQP:
         return n == self.n and n_eq <= self.n_eq and k <= self.max_ineq
 
     def load(self, problem: Problem) -> None:
-        """Copy ``problem`` in; sets :attr:`P_changed` when ``P`` differs from the last tick's."""
+        """Copy ``problem`` in; sets :attr:`P_changed` / :attr:`q_changed` when ``P`` / ``q``
+        differ from the last tick's."""
         A, G = problem.A, problem.G
         m = 0 if A is None else A.shape[0]
         k = 0 if G is None else G.shape[0]
-        self.P_changed = bool(load_dense(
+        changed = int(load_dense(
             _f64(dense(problem.P)), _f64(problem.q),
             EMPTY_2D if not m else _f64(dense(A)), EMPTY_1D if not m else _f64(problem.b), m,
             EMPTY_2D if not k else _f64(dense(G)), EMPTY_1D if not k else _f64(problem.h), k,
@@ -218,6 +224,7 @@ class DenseQP:
             self.loaded, self.m, self.k,
             self.P, self.q, self.A, self.b, self.G, self.h, self.lb, self.ub,
         ))
+        self.P_changed, self.q_changed = bool(changed & 1), bool(changed & 2)
         self.m, self.k = m, k
         self.loaded = True
 

@@ -114,9 +114,13 @@ def fast_load(P, q, G, h, A, b, lb, ub, Hf, Ad, bounds, ints):  # noqa: ANN001, 
 
 
 @njit(cache=True)
-def loaded_violation(Ad, bounds, n, k, m, x):  # noqa: ANN001, ANN201
-    """``max`` bound, inequality and equality violation of ``x`` on the loaded rows."""
+def loaded_violation(Ad, bounds, ints, x):  # noqa: ANN001, ANN201
+    """``max`` bound, inequality and equality violation of ``x`` on the rows :func:`fast_load`
+    loaded (its layout ``[k, m]`` is the tail of ``ints``)."""
     bu, bl = bounds[0], bounds[1]
+    n = x.shape[0]
+    rows = bounds.shape[1]
+    k, m = ints[rows], ints[rows + 1]
     mi = Ad.shape[0] - m
     worst = 0.0
     for i in range(n):
@@ -162,9 +166,11 @@ class DAQPAdapter(PersistentAdapter):
 
     def solve(self, problem: Problem, warm_start: bool = True) -> SolveResult:
         if self._fast and warm_start:
-            result = self._solve_fast(problem)
-            if result is not None:
-                return result
+            A, G = problem.A, problem.G
+            if A is not None and type(problem.P) is np.ndarray:
+                result = self._solve_fast(problem, A, G)
+                if result is not None:
+                    return result
         result = super().solve(problem, warm_start)
         self._fast = (
             result.found and self._built and self._model is not None and self._A.shape[0] > 0
@@ -179,20 +185,19 @@ class DAQPAdapter(PersistentAdapter):
             self._G0 = np.zeros((0, self.n))
         return result
 
-    def _solve_fast(self, problem: Problem) -> SolveResult | None:
-        """Fast path; ``None`` sends the tick to the general path."""
-        A, G = problem.A, problem.G
-        if A is None or type(problem.P) is not np.ndarray:
-            return None  # (numba would try to compile for every new argument type)
+    def _solve_fast(self, problem: Problem, A: np.ndarray, G: np.ndarray | None
+                    ) -> SolveResult | None:
+        """Fast path (``P`` a dense array, ``A`` present: numba would otherwise compile for
+        every new argument type); ``None`` sends the tick to the general path."""
         if G is None:
             G, h = self._G0, self._h0
         else:
             h = problem.h
-        Ad, bu, bl, ints = self._A, self._bu_fast, self._bl_fast, self._ints
+        Ad, bounds, ints = self._A, self._bounds, self._ints
         try:
             code = fast_load(
                 problem.P, problem.q, G, h, A, problem.b, problem.lb, problem.ub,
-                self._Hf, Ad, self._bounds, ints,
+                self._Hf, Ad, bounds, ints,
             )
         except Exception:  # None blocks, sparse or odd dtypes: the general path copes
             return None
@@ -200,15 +205,15 @@ class DAQPAdapter(PersistentAdapter):
             return None
         model = self._model
         t0 = perf_counter_ns()
-        model.update(None, None, Ad, bu, bl, self._sense if code else None)
+        model.update(None, None, Ad, self._bu_fast, self._bl_fast, self._sense if code else None)
         x, fval, flag, info = model.solve()
         solve_ns = perf_counter_ns() - t0
-        n, k, m = self.n, G.shape[0], A.shape[0]
-        if flag != 1 or not loaded_violation(Ad, self._bounds, n, k, m, x) <= self._sanity:
+        if flag != 1 or not loaded_violation(Ad, bounds, ints, x) <= self._sanity:
             self._fast = False
             self._layout = (-1, -1)
             ints[-2:] = -1
             return None
+        n, k, m = self.n, G.shape[0], A.shape[0]
         self._layout = (k, m)
         lam = self._lam = info["lam"]
         return SolveResult.packed(

@@ -6,7 +6,10 @@ dense interface takes without copying. Padded ``G`` rows are ``0 x <= 1`` (PIQP 
 with both bounds infinite); missing equality rows are ``0 x = 0``.
 
 **Warm start:** no (an interior-point method restarts from its own initial point; the adapter
-keeps the solver object and its factorization structure, not the iterate).
+keeps the solver object and its factorization structure, not the iterate). What persistence
+saves is the setup and, by default, the Ruiz equilibration: ``preconditioner_reuse_on_update``
+is on, because successive ticks' QPs have the same structure and nearly the same scale; the
+bounds ``h_l`` (all ``-inf``) are never resent, and ``c`` and ``P`` only when they changed.
 
 Options that matter: the profile's ``eps_abs``/``eps_rel`` and duality-gap tolerances (PIQP's own
 defaults are ``eps_abs = 1e-8``, ``eps_rel = 1e-9``); any PIQP setting (``max_iter``, ...) may be
@@ -27,6 +30,13 @@ from voabench.solvers.base import SolveResult
 from voabench.solvers.profiles import solver_options
 
 
+#: adapter defaults that differ from PIQP's own (each overridable as a keyword option)
+DEFAULT_SETTINGS: dict[str, Any] = {
+    # one tick's QP has the scale of the last: re-equilibrating on every update buys nothing
+    "preconditioner_reuse_on_update": True,
+}
+
+
 class PIQPAdapter(PersistentAdapter):
     """PIQP dense with one solver object per run, updated in place each tick."""
 
@@ -36,7 +46,9 @@ class PIQPAdapter(PersistentAdapter):
 
     def __init__(self, accuracy: str = "default", **options: Any) -> None:
         super().__init__(accuracy, **options)
-        self.settings: dict[str, Any] = {**solver_options("piqp", accuracy), **self.backend_options}
+        self.settings: dict[str, Any] = {
+            **DEFAULT_SETTINGS, **solver_options("piqp", accuracy), **self.backend_options
+        }
         self._solver: Any = None
 
     def _fill(self, buf: DenseQP) -> None:
@@ -76,9 +88,8 @@ class PIQPAdapter(PersistentAdapter):
         t0 = time.perf_counter_ns()
         if not fresh:
             solver.update(
-                P=self._P if buf.P_changed else None,
-                c=buf.q, A=self._A, b=buf.b, G=self._G, h_l=self._hl, h_u=self._hu,
-                x_l=buf.lb, x_u=buf.ub,
+                P=self._P if buf.P_changed else None, c=buf.q if buf.q_changed else None,
+                A=self._A, b=buf.b, G=self._G, h_u=self._hu, x_l=buf.lb, x_u=buf.ub,
             )
         status = solver.solve()
         solve_ns = time.perf_counter_ns() - t0
