@@ -29,7 +29,6 @@ from voabench.solvers._common import DenseQP, PersistentAdapter, failed, make_re
 from voabench.solvers.base import SolveResult
 from voabench.solvers.profiles import solver_options
 
-
 #: adapter defaults that differ from PIQP's own (each overridable as a keyword option)
 DEFAULT_SETTINGS: dict[str, Any] = {
     # one tick's QP has the scale of the last: re-equilibrating on every update buys nothing
