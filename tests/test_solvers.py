@@ -152,8 +152,17 @@ class _Boom:
         raise RuntimeError(f"backend exploded in {item}")
 
 
-_BACKEND_ATTR = {"osqp": "_solver", "proxqp": "_qp", "piqp": "_solver", "clarabel": "_solver",
-                 "daqp": "_model"}
+_BACKEND_ATTR = {"osqp": "_solver", "proxqp": "_qp", "clarabel": "_solver", "daqp": "_model"}
+
+
+def _explode(adapter: SolverAdapter, name: str) -> None:
+    """Replace the adapter's backend object(s) by one that raises on any use."""
+    if name == "piqp":  # one solver object per row layout
+        assert adapter._layouts
+        for layout in adapter._layouts.values():
+            layout.solver = _Boom()
+    else:
+        setattr(adapter, _BACKEND_ATTR[name], _Boom())
 
 
 @pytest.mark.parametrize("name", NATIVE)
@@ -161,7 +170,7 @@ def test_native_backend_that_raises_is_a_failed_tick(name: str) -> None:
     problem, x, _ = box_projection()
     adapter = make_adapter(name, accuracy="high")
     assert adapter.solve(problem).found
-    setattr(adapter, _BACKEND_ATTR[name], _Boom())
+    _explode(adapter, name)
     res = adapter.solve(problem)
     assert not res.found
     assert res.status.startswith("error: RuntimeError: backend exploded")
@@ -398,3 +407,24 @@ def test_daqp_fast_path_matches_the_general_path(rng: np.random.Generator) -> No
             assert np.max(np.abs(got - want), initial=0.0) <= 1e-9, field
         assert a.solution.dual_residual() <= 1e-9
     assert took_fast >= len(seq) - 2
+
+
+@pytest.mark.parametrize("name", PERSISTENT)
+def test_cost_changes_reach_a_layout_that_recurs(name: str, rng: np.random.Generator) -> None:
+    """``P`` and ``q`` change while the row layout alternates: a backend object kept for one
+    layout must see the cost changes made while another layout was in use."""
+    ref = make_adapter("reference")
+    adapter = make_adapter(name, accuracy="high")
+    adapter.setup(4, 1, 3)
+    A, b = np.array([[1.0, 1.0, 0.0, 0.0]]), np.array([0.3])
+    for t in range(8):
+        k = (0, 2)[t % 2]
+        P = np.diag([1.0 + (t // 2), 2.0, 1.0, 1.0 + 0.5 * (t // 3)])
+        q = np.array([0.2, -0.1, 0.3 * (t // 2), 0.1])
+        G = np.array([[1.0, -1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 1.0]])[:k] if k else None
+        h = np.array([0.05, -0.2])[:k] if k else None
+        problem = Problem(P, q, G, h, A, b, -np.ones(4), np.ones(4))
+        want = ref.solve(problem)
+        got = adapter.solve(problem)
+        assert got.found and want.found, (t, got.status)
+        assert np.max(np.abs(got.solution.x - want.solution.x)) <= 1e-6, t

@@ -1,15 +1,18 @@
 """PIQP (proximal interior point), dense backend, persistent.
 
-One ``piqp.DenseSolver`` per run: ``setup`` on the first tick, then ``update`` in place
-(``P`` only when it changed). Matrices are kept in Fortran-ordered buffers, the layout PIQP's
-dense interface takes without copying. Padded ``G`` rows are ``0 x <= 1`` (PIQP warns about rows
-with both bounds infinite); missing equality rows are ``0 x = 0``.
+One ``piqp.DenseSolver`` per row layout ``(k, m)`` met in a run, created with ``setup`` the first
+time the layout occurs and updated in place (``update``) whenever it recurs. The solvers see
+each tick's real rows only: an interior-point method pays for every row it is given, inert or
+not, so padding to ``max_ineq`` rows (what a single solver object would need) costs a third of
+the solve on the paper's circle, where most ticks have no obstacle row. Matrices are kept in
+Fortran-ordered buffers, the layout PIQP's dense interface takes without copying.
 
 **Warm start:** no (an interior-point method restarts from its own initial point; the adapter
-keeps the solver object and its factorization structure, not the iterate). What persistence
+keeps the solver objects and their factorization structure, not the iterate). What persistence
 saves is the setup and, by default, the Ruiz equilibration: ``preconditioner_reuse_on_update``
-is on, because successive ticks' QPs have the same structure and nearly the same scale; the
-bounds ``h_l`` (all ``-inf``) are never resent, and ``c`` and ``P`` only when they changed.
+is on, because successive ticks' QPs have the same structure and nearly the same scale. The
+lower bounds of ``G x`` (all ``-inf``) are never sent, and ``P`` and ``c`` only when they
+changed since that solver last saw them.
 
 Options that matter: the profile's ``eps_abs``/``eps_rel`` and duality-gap tolerances (PIQP's own
 defaults are ``eps_abs = 1e-8``, ``eps_rel = 1e-9``); any PIQP setting (``max_iter``, ...) may be
@@ -36,8 +39,20 @@ DEFAULT_SETTINGS: dict[str, Any] = {
 }
 
 
+class _Layout:
+    """One solver object and its Fortran-ordered buffers for ``k`` rows of ``G``, ``m`` of ``A``."""
+
+    __slots__ = ("solver", "A", "G", "P_version", "q_version")
+
+    def __init__(self, n: int, k: int, m: int) -> None:
+        self.solver: Any = None
+        self.A = np.zeros((m, n), order="F") if m else None
+        self.G = np.zeros((k, n), order="F") if k else None
+        self.P_version = self.q_version = -1
+
+
 class PIQPAdapter(PersistentAdapter):
-    """PIQP dense with one solver object per run, updated in place each tick."""
+    """PIQP dense with one solver object per row layout, updated in place when it recurs."""
 
     name = "piqp"
     backend = "piqp"
@@ -48,48 +63,55 @@ class PIQPAdapter(PersistentAdapter):
         self.settings: dict[str, Any] = {
             **DEFAULT_SETTINGS, **solver_options("piqp", accuracy), **self.backend_options
         }
-        self._solver: Any = None
+        self._layouts: dict[tuple[int, int], _Layout] = {}
+        self._P = np.zeros((0, 0), order="F")
+        self._P_version = self._q_version = 0
 
-    def _fill(self, buf: DenseQP) -> None:
-        if buf.P_changed:
-            self._P[:] = buf.P
-        self._A[:] = buf.A
-        self._G[:] = buf.G
-        k = buf.k
-        self._hu[:k] = buf.h[:k]
-        self._hu[k:] = 1.0
-
-    def _build(self, buf: DenseQP) -> None:
-        n, n_eq, mi = buf.n, buf.n_eq, buf.max_ineq
-        self._P = np.zeros((n, n), order="F")
-        self._A = np.zeros((n_eq, n), order="F")
-        self._G = np.zeros((mi, n), order="F")
-        self._hl = np.full(mi, -np.inf)
-        self._hu = np.empty(mi)
-        buf.P_changed = True
-        self._fill(buf)
+    def _new_solver(self) -> Any:
         solver = piqp.DenseSolver()
         solver.settings.verbose = False
         for key, value in self.settings.items():
             if not hasattr(solver.settings, key):
                 raise ValueError(f"piqp has no setting {key!r}")
             setattr(solver.settings, key, value)
-        solver.setup(self._P, buf.q, self._A, buf.b, self._G, self._hl, self._hu, buf.lb, buf.ub)
-        self._solver = solver
-        self._fresh = True
+        return solver
+
+    def _build(self, buf: DenseQP) -> None:
+        self._layouts = {}
+        self._P = np.asfortranarray(buf.P, dtype=float).copy(order="F")
+        self._P_version = self._q_version = 0
+        buf.P_changed = buf.q_changed = False  # every new solver is set up from buf itself
+        self._new_solver()  # unknown settings fail here, at the first tick
 
     def _solve_loaded(self, problem: Problem, buf: DenseQP, warm_start: bool) -> SolveResult:
-        solver = self._solver
-        fresh = self._fresh
-        self._fresh = False
-        if not fresh:
-            self._fill(buf)
+        k, m = buf.k, buf.m
+        layout = self._layouts.get((k, m))
+        if layout is None:
+            layout = self._layouts[(k, m)] = _Layout(buf.n, k, m)
+        if buf.P_changed:
+            self._P[:] = buf.P
+            self._P_version += 1
+        self._q_version += buf.q_changed
+        A, G = layout.A, layout.G
+        if m:
+            A[:] = buf.A[:m]
+        if k:
+            G[:] = buf.G[:k]
+        b = buf.b[:m] if m else None
+        h = buf.h[:k] if k else None
+        solver = layout.solver
         t0 = time.perf_counter_ns()
-        if not fresh:
+        if solver is None:
+            solver = self._new_solver()
+            solver.setup(self._P, buf.q, A, b, G, None, h, buf.lb, buf.ub)
+            layout.solver = solver
+        else:
             solver.update(
-                P=self._P if buf.P_changed else None, c=buf.q if buf.q_changed else None,
-                A=self._A, b=buf.b, G=self._G, h_u=self._hu, x_l=buf.lb, x_u=buf.ub,
+                P=self._P if layout.P_version != self._P_version else None,
+                c=buf.q if layout.q_version != self._q_version else None,
+                A=A, b=b, G=G, h_u=h, x_l=buf.lb, x_u=buf.ub,
             )
+        layout.P_version, layout.q_version = self._P_version, self._q_version
         status = solver.solve()
         solve_ns = time.perf_counter_ns() - t0
         res = solver.result
@@ -100,8 +122,8 @@ class PIQPAdapter(PersistentAdapter):
         return make_result(
             problem,
             x=np.array(res.x),
-            y=np.array(res.y)[: buf.m],
-            z=np.array(res.z_u)[: buf.k],
+            y=np.array(res.y),
+            z=np.array(res.z_u),
             z_box=np.array(res.z_bu) - np.array(res.z_bl),
             status=text,
             iterations=iters,
