@@ -6,7 +6,8 @@ sizes once (:meth:`SolverAdapter.setup`), then called once per control tick
 ``b (n_eq,)``, ``G (k, n)`` and ``h (k,)`` with ``0 <= k <= max_ineq`` (``G`` and ``h`` are
 ``None`` when ``k = 0``), ``lb``/``ub`` ``(n,)`` (entries may be infinite). ``A``/``b`` may be
 ``None`` (the relaxed problem of the infeasibility policy has no equality). Adapters that keep a
-solver object alive pad ``G`` to ``max_ineq`` rows with inert rows.
+solver object alive pad ``G`` to ``max_ineq`` rows with inert rows, or (PIQP, an interior-point
+method that pays for every row) keep one solver object per row layout.
 
 Duals follow qpsolvers' convention: ``y`` for equalities, ``z >= 0`` for ``G x <= h``,
 ``z_box`` negative at an active lower bound and positive at an active upper bound.
