@@ -21,11 +21,11 @@ setting, passed through CVXPY. The accuracy profile is ignored: the reference is
 
 from __future__ import annotations
 
+import importlib.util
 import time
 import warnings
 from typing import Any
 
-import cvxpy as cp
 import numpy as np
 from numpy.typing import NDArray
 from qpsolvers import Problem
@@ -33,6 +33,9 @@ from qpsolvers import Problem
 from voabench.solvers._common import dense, error_result, failed, make_result
 from voabench.solvers.base import SolverAdapter, SolveResult
 from voabench.solvers.profiles import REFERENCE_CLARABEL
+
+if importlib.util.find_spec("cvxpy") is None:  # the registry lists the adapter as not installed
+    raise ImportError("No module named 'cvxpy'")
 
 
 def kkt_residuals(
@@ -81,6 +84,9 @@ class ReferenceAdapter(SolverAdapter):
         self.polish_slack = float(opts.pop("polish_slack", 1e-6))
         self.polish_tol = float(opts.pop("polish_tol", 1e-10))
         self.clarabel: dict[str, Any] = {**REFERENCE_CLARABEL, **opts}
+        import cvxpy  # on first use: importing it takes about a second
+
+        self._cp = cvxpy
 
     def solve(self, problem: Problem, warm_start: bool = True) -> SolveResult:
         t0 = time.perf_counter_ns()
@@ -101,6 +107,7 @@ class ReferenceAdapter(SolverAdapter):
         lb = np.full(n, -np.inf) if problem.lb is None else np.asarray(problem.lb, dtype=float)
         ub = np.full(n, np.inf) if problem.ub is None else np.asarray(problem.ub, dtype=float)
         P = 0.5 * (P + P.T)
+        cp = self._cp
         x = cp.Variable(n)
         cons: list[Any] = []
         eq = ineq = upper = lower = None
