@@ -419,3 +419,28 @@ def test_mount_auto_starts_the_end_effector_on_the_path(tmp_path: Path) -> None:
     assert ticks["pos_err_m"].iloc[0] < 1e-12 and ticks["r_z"].iloc[0] == pytest.approx(0.55)
     s = read_summary(str(out / "summary.csv"))
     assert s.loc[0, "min_distance_m"] == np.inf and not s.loc[0, "collided"]
+
+
+def test_ticks_every_stores_a_sample_and_keeps_the_full_summary(tmp_path: Path) -> None:
+    cfg = write(tmp_path, f"task: {{duration: 0.205}}\nschemes: [woa, voa]\nsolvers: [{DAQP}]\n"
+                f"obstacles: {NEAR}\n")
+    full, thin = tmp_path / "full", tmp_path / "thin"
+    assert main(["run", cfg, "--out", str(full), "--quiet"]) == 0
+    assert main(["run", cfg, "--out", str(thin), "--quiet", "--ticks-every", "50"]) == 0
+    t_full = pd.read_parquet(full / "ticks.parquet")
+    t_thin = pd.read_parquet(thin / "ticks.parquet")
+    for run_id, t in t_thin.groupby("run_id", sort=False):
+        assert list(t["tick"]) == [0, 50, 100, 150, 200, 204]
+        want = t_full[(t_full["run_id"] == run_id) & t_full["tick"].isin(t["tick"])]
+        cols = [c for c in t.columns if not c.endswith("_us")]  # timings differ run to run
+        pd.testing.assert_frame_equal(
+            t[cols].reset_index(drop=True), want[cols].reset_index(drop=True)
+        )
+    s_full = read_summary(str(full / "summary.csv"))
+    s_thin = read_summary(str(thin / "summary.csv"))
+    pd.testing.assert_frame_equal(s_full[list(DETERMINISTIC_COLUMNS)],
+                                  s_thin[list(DETERMINISTIC_COLUMNS)])
+    assert "one tick in 50" in (thin / "report.md").read_text()
+    assert main(["run", cfg, "--out", str(tmp_path / "bad"), "--quiet", "--ticks-every", "0"]) == 2
+    bad = write(tmp_path, "ticks_every: 0\n", "bad.yaml")
+    assert main(["validate", bad]) == 2

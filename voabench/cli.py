@@ -1,7 +1,7 @@
 """The ``voabench`` command line (DESIGN §9).
 
     voabench run CONFIG [--out DIR] [--jobs N] [--resume] [--schemes ...] [--solvers ...]
-                        [--duration S] [--quiet]
+                        [--duration S] [--repeat N] [--ticks-every N] [--quiet]
     voabench report DIR
     voabench solvers
     voabench validate CONFIG [--schemes ...] [--solvers ...] [--duration S] [--dump]
@@ -81,6 +81,8 @@ def _overrides(args: argparse.Namespace) -> dict[str, Any]:
         out["control.duration"] = None
     if getattr(args, "repeat", None) is not None:
         out["repeat"] = args.repeat
+    if getattr(args, "ticks_every", None) is not None:
+        out["ticks_every"] = args.ticks_every
     return out
 
 
@@ -286,6 +288,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--resume", action="store_true", help="keep the runs already finished in DIR")
     _add_matrix_options(p)
+    p.add_argument(
+        "--ticks-every",
+        type=_count,
+        metavar="N",
+        help="store every N-th tick of each run in ticks.parquet (key ticks_every)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bars, no summary lines")
     p.set_defaults(func=cmd_run)
 

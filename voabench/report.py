@@ -265,7 +265,21 @@ def _pcts(v: np.ndarray) -> list[str]:
     return [us(np.percentile(v, q)) for q in (50, 95, 99)] + [us(v.max())]
 
 
-def _by_solver(summary: pd.DataFrame, ticks: pd.DataFrame) -> str:
+def _stored_ticks_note(manifest: dict[str, Any]) -> str:
+    """How many ticks ``ticks.parquet`` holds per run (key ``ticks_every``)."""
+    every = sorted(
+        {int(s.get("ticks_every", 1)) for s in manifest["config"]["resolved"]["scenarios"]}
+    )
+    if every == [1]:
+        return "Times over every tick of every run of the solver."
+    return (
+        "Times over the stored ticks of every run of the solver: ticks.parquet keeps one tick "
+        f"in {' / '.join(str(e) for e in every)} and each run's last (key ticks_every), so the "
+        "percentiles and maxima are those of that sample; summary.csv's columns use every tick."
+    )
+
+
+def _by_solver(summary: pd.DataFrame, ticks: pd.DataFrame, manifest: dict[str, Any]) -> str:
     solvers = _ordered(summary["solver"])
     stats = {}
     for solver in solvers:
@@ -306,7 +320,7 @@ def _by_solver(summary: pd.DataFrame, ticks: pd.DataFrame) -> str:
         )
     return (
         "## Results by solver\n\n"
-        f"Times over every tick of every run of the solver. Shifted geometric mean with a shift of "
+        f"{_stored_ticks_note(manifest)} Shifted geometric mean with a shift of "
         f"{SHGEOM_SHIFT_US:g} µs (qpbenchmark's convention); *rel.* is the ratio of shifted means "
         "to the fastest solver's (1.00 = fastest).\n\n"
         + table(
@@ -415,7 +429,7 @@ def render(summary: pd.DataFrame, ticks: pd.DataFrame, manifest: dict[str, Any])
     """The report's text."""
     parts = [_header(summary, manifest), _settings(manifest)]
     if len(summary):
-        parts += [_by_scheme(summary), _by_solver(summary, ticks), _repetitions(summary)]
+        parts += [_by_scheme(summary), _by_solver(summary, ticks, manifest), _repetitions(summary)]
         parts += [_runs(summary)]
     parts += [_versions(manifest), _figures(figure_files(summary, manifest))]
     return "\n".join(p for p in parts if p).rstrip("\n") + "\n"

@@ -549,6 +549,13 @@ class Scenario(Section):
         ),
     )
     repeat: Annotated[int, Field(ge=1)] = Field(1, description="timing repetitions of every run")
+    ticks_every: Annotated[int, Field(ge=1)] = Field(
+        1,
+        description=(
+            "ticks.parquet keeps every N-th tick of a run and its last (summaries use every "
+            "tick; 1 keeps all, for full-resolution figures)"
+        ),
+    )
     seeds: Annotated[list[int], AfterValidator(_non_empty)] = Field(
         [0], description="one run per seed; each seed draws initial.jitter"
     )

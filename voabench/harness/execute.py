@@ -17,7 +17,7 @@ from qpsolvers import Problem
 
 from voabench.harness.plan import Job, RunSpec
 from voabench.harness.scene import Scene, build_scene
-from voabench.harness.store import tick_frame, write_part
+from voabench.harness.store import keep_every, tick_frame, write_part
 from voabench.results import RunSummary, summarize
 from voabench.sim import run_closed_loop, run_replay
 from voabench.solvers import make_adapter
@@ -174,5 +174,5 @@ def execute_job(job: Job, out: Path, progress: Progress | None = None) -> list[R
         spec = job.runs[0]
         records = [(spec, *closed_loop(spec, progress))]
     for spec, summary, ticks in records:
-        write_part(out, spec, summary, ticks)
+        write_part(out, spec, summary, keep_every(ticks, spec.scenario.ticks_every))
     return [summary for _, summary, _ in records]

@@ -52,6 +52,16 @@ def tick_frame(
     return df
 
 
+def keep_every(ticks: pd.DataFrame, every: int) -> pd.DataFrame:
+    """Every ``every``-th tick row of one run (ticks 0, every, 2 every, ...) and its last."""
+    if every <= 1 or len(ticks) <= 1:
+        return ticks
+    keep = np.zeros(len(ticks), dtype=bool)
+    keep[::every] = True
+    keep[-1] = True
+    return ticks[keep].reset_index(drop=True)
+
+
 def atomic_write_bytes(path: Path, data: bytes) -> None:
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     tmp.write_bytes(data)
