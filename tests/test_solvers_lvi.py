@@ -68,7 +68,7 @@ def test_distance_to_the_solution_decreases_every_update(step: float) -> None:
     assert step < 2.0 / np.linalg.norm(np.eye(N) + M.T, 2) ** 2
     cs = chi_star(p)
     chi = np.zeros(N)
-    work, W, piv = np.zeros((10, N)), np.zeros((N, N)), np.zeros(N, dtype=np.int64)
+    work, W, piv = np.zeros((11, N)), np.zeros((N, N)), np.zeros(N, dtype=np.int64)
     dist = [np.linalg.norm(chi - cs)]
     for _ in range(300):  # one update per call, no Newton trial
         K.projection_contraction(p.P, p.q, p.A, p.b, m, p.G, p.h, k, chi, lo, hi, work, W, piv,
@@ -121,6 +121,43 @@ def test_infeasible_qp_ends_with_a_farkas_certificate() -> None:
     res = make_adapter("lvi_pdnn").solve(p)
     assert not res.found and res.status.startswith("primal infeasible (Farkas")
     assert res.solution.extras["updates"] <= 1000
+
+
+def toa_infeasible_tick() -> Problem:
+    """Tick 9028 of TOA on the paper's circle: the obstacle rows contradict the task within the
+    rate limits. Its Newton system is singular, and the regularized step jumps the multipliers to
+    ~1e9 while lowering ||e||; from there the plain iteration drifts without a certificate."""
+    A = np.array([
+        [5.0116201906096203e-01, -1.0567851014539515e-03, 1.7730908949685176e-01,
+         4.0784581532015217e-02, -1.1176437433782806e-01, -3.7171671821418684e-17,
+         -6.9876372510333629e-02, 1.5844522725947360e-01],
+        [-3.7222894373725468e-01, -6.6366126037044359e-04, 1.1135014455513360e-01,
+         1.2965925892801361e-01, -8.4756942231169197e-04, 3.8165460407931610e-18,
+         2.4661138868190255e-02, -7.1089125777227632e-02],
+        [0.0, 5.8175409937456179e-01, -2.2850683808135630e-01, -2.1237529023255064e-01,
+         -1.3545591881574068e-01, -4.8572257327350599e-17, 0.0, 0.0],
+    ])
+    b = np.array([0.3226080799749731, 0.11661552666695796, 0.020753832700834973])
+    G = np.zeros((3, 8))
+    G[0, [0, 1, 6, 7]] = [0.0673442026022454, 0.0631811701925082, 0.016887190781409694,
+                          0.07168166396773029]
+    G[1, [0, 1, 6, 7]] = [-0.10723595639683564, 0.03967778783401399, -0.028337458599893554,
+                          -0.01809052830914383]
+    G[2, 1] = 0.12662855905551604
+    h = np.array([1.8746564360378945e-06, 3.9478843269895108e-07, 6.3163628491003571e-07])
+    ub = np.array([1.0] * 6 + [5.0] * 2)
+    return Problem(np.eye(8), np.zeros(8), G, h, A, b, -ub, ub)
+
+
+def test_a_regularized_newton_jump_that_leads_nowhere_is_undone() -> None:
+    p = toa_infeasible_tick()
+    for name in ("daqp", "reference"):  # independent verdicts
+        assert not make_adapter(name).solve(p).found
+    res = make_adapter("lvi_pdnn").solve(p, warm_start=False)
+    assert not res.found and res.status.startswith("primal infeasible (Farkas"), res.status
+    ex = res.solution.extras
+    assert ex["newton_accepted"] >= 1  # the jump was taken, then undone
+    assert ex["updates"] <= K.NEWTON_REVERT_AFTER + 10 * K.FARKAS_EVERY
 
 
 def test_warm_start_follows_rows_that_move() -> None:

@@ -30,6 +30,9 @@ NEWTON_GAIN = 0.5
 NEWTON_BACKTRACK = 4
 #: dual regularization of a singular Newton system
 NEWTON_REG = 1e-9
+#: projection updates after an accepted regularized Newton jump within which the residual must
+#: improve by NEWTON_GAIN again, else the jump is undone (see projection_contraction)
+NEWTON_REVERT_AFTER = 200
 
 # preconditioning modes
 RAW = 0  # no transformation
@@ -252,17 +255,20 @@ def newton_trial(
     chi: NDArray[np.float64], r: NDArray[np.float64], e: NDArray[np.float64],
     lo: NDArray[np.float64], hi: NDArray[np.float64],
     W: NDArray[np.float64], piv: NDArray[np.int64], trial: NDArray[np.float64],
-) -> bool:
+    allow_reg: bool = True,
+) -> int:
     """Semismooth Newton step on the PLPE ``e(chi) = 0`` (eq. 16): ``trial = chi + delta``.
 
     With ``D = diag(lo < chi - r < hi)`` the generalized Jacobian of ``e`` is ``I - D (I - M)``:
     a clamped component is moved onto its bound, the free ones solve ``(M delta)_i = -r_i``.
     When ``D`` is the solution's pattern, ``trial`` is the exact solution. A singular system is
-    retried with ``NEWTON_REG`` on the free multipliers' diagonal; False if still singular.
+    retried (if ``allow_reg``) with ``NEWTON_REG`` on the free multipliers' diagonal. Returns 0
+    (no step: singular, or not finite), 1 (a step) or 2 (a step of the regularized system).
     """
     n = P.shape[0]
     N = n + m + k
-    for attempt in range(2):
+    code = 0
+    for attempt in range(2 if allow_reg else 1):
         fill_M(P, A, m, G, k, W)
         for i in range(N):
             v = chi[i] - r[i]
@@ -276,15 +282,16 @@ def newton_trial(
                 W[i, i] = NEWTON_REG
             trial[i] = -e[i]
         if lu_factor(W, N, piv):
+            code = attempt + 1
             break
-        if attempt == 1:
-            return False
+    if code == 0:
+        return 0
     lu_solve(W, N, piv, trial)
     for i in range(N):
         trial[i] += chi[i]
         if not np.isfinite(trial[i]):
-            return False
-    return True
+            return 0
+    return code
 
 
 @njit(cache=True)
@@ -359,9 +366,15 @@ def projection_contraction(
     If ``newton_every > 0`` a Newton trial (:func:`newton_trial`) is made at the first update and
     then every ``newton_every`` updates; it replaces the iterate only if it at least halves the
     best ``||e||_inf`` seen so far; with ``from_origin`` the first trial's chains also start from
-    ``chi = 0``. Every ``FARKAS_EVERY`` updates the multipliers' growth is
-    tested as an infeasibility certificate (:func:`farkas_certificate`). ``work`` is a
-    (10, >= N) scratch array, ``W`` (>= N, >= N).
+    ``chi = 0``. A jump made with a regularized Newton system (dependent active rows) is undone
+    if the best residual has not improved by ``NEWTON_GAIN`` again ``NEWTON_REVERT_AFTER`` updates
+    later, and no regularized step is tried again in this solve: on an infeasible QP that system
+    is inconsistent and its solution a jump of order ``1 / NEWTON_REG`` along the multipliers,
+    which lowers ``||e||`` (bounded by the box whatever the multipliers) without leading anywhere,
+    while the plain iteration from the point before it proves the infeasibility. Every
+    ``FARKAS_EVERY`` updates the multipliers' growth since the last test (or jump) is tested as an
+    infeasibility certificate (:func:`farkas_certificate`). ``work`` is an (11, >= N) scratch
+    array, ``W`` (>= N, >= N).
     On convergence ``chi`` is replaced by ``P_Omega(chi - r)``, a point of ``Omega`` within
     ``tol`` of the iterate. Returns ``(projection updates, ||e||_inf, code, Newton trials,
     accepted Newton steps)``; ``code`` is CONVERGED, MAX_ITER, NOT_FINITE or INFEASIBLE.
@@ -377,7 +390,12 @@ def projection_contraction(
     wbox = work[7]
     y3 = work[8]
     y4 = work[9]
+    undo = work[10]
     have_saved = False
+    allow_reg = True
+    reg_jump = False
+    jump_at = 0
+    jump_res = 0.0
     trial = d
     emax = np.inf
     best = np.inf
@@ -406,6 +424,7 @@ def projection_contraction(
             # NEWTON_BACKTRACK times); the best point of the chains is taken if it beats the
             # best residual seen so far by the factor NEWTON_GAIN
             chain_best = np.inf
+            best_reg = False
             # on the first trial the chains may also start from the origin: a warm start from
             # a tick whose active set differs can be a worse start than none
             for phase in range(4 if (trials == 1 and from_origin) else 2):
@@ -424,9 +443,13 @@ def projection_contraction(
                     for i in range(N):
                         y2[i] = 0.0
                     em_cur, _ = residual_map(P, q, A, b, m, G, h, k, y2, lo, hi, r2, e2)
+                chain_reg = False
                 for _ in range(NEWTON_CHAIN):
-                    if not newton_trial(P, A, m, G, k, y2, r2, e2, lo, hi, W, piv, trial):
+                    step_code = newton_trial(P, A, m, G, k, y2, r2, e2, lo, hi, W, piv, trial,
+                                             allow_reg)
+                    if step_code == 0:
                         break
+                    chain_reg = chain_reg or step_code == 2
                     t = 1.0
                     em2 = np.inf
                     for _bt in range(NEWTON_BACKTRACK + 1 if damped else 1):
@@ -443,15 +466,21 @@ def projection_contraction(
                         y2[i] = y4[i]
                     if em2 < chain_best:
                         chain_best = em2
+                        best_reg = chain_reg
                         for i in range(N):
                             y3[i] = y4[i]
                     if em2 <= tol:
                         break
             if chain_best <= NEWTON_GAIN * best:
                 accepted += 1
+                reg_jump = best_reg
                 for i in range(N):
+                    if reg_jump:
+                        undo[i] = chi[i]
                     chi[i] = y3[i]
+                have_saved = False  # the growth test compares updates, not jumps
                 emax, ee = residual_map(P, q, A, b, m, G, h, k, chi, lo, hi, r, e)
+                jump_at, jump_res = updates, emax
                 since = newton_every  # progress: try again from there at once
                 continue
         dd = direction(P, A, m, G, k, e, d)
@@ -460,6 +489,13 @@ def projection_contraction(
             chi[i] -= alpha * d[i]
         updates += 1
         since += 1
+        if reg_jump and updates - jump_at >= NEWTON_REVERT_AFTER:
+            reg_jump = False
+            if not best <= NEWTON_GAIN * jump_res:  # the jump led nowhere: undo it
+                for i in range(N):
+                    chi[i] = undo[i]
+                allow_reg = False
+                have_saved = False
         if updates % FARKAS_EVERY == 0:
             n = q.shape[0]
             if have_saved and farkas_certificate(n, A, b, m, G, h, k, lo, hi, chi, saved, wbox):

@@ -60,10 +60,17 @@ each from the last point, with full steps and then, if that gained too little, w
 halved until it lowers the residual; the chain's best point replaces the iterate only if it at
 least halves the best ``||e||_inf`` seen in this solve (then a new trial follows at once). On a
 warm-started tick the first trial also runs chains from the origin, which is the better start
-when the active set changed since the stored tick.
+when the active set changed since the stored tick. A jump that needed the regularization is
+undone if the best residual has not halved again 200 updates later, and no regularized step is
+tried for the rest of the solve: on an infeasible QP the regularized system is inconsistent,
+its solution sends the multipliers to ~``1 / 1e-9`` while lowering ``||e||`` (which the box
+bounds whatever the multipliers are), and the plain iteration from there drifts without ever
+yielding a certificate, whereas from the point before the jump it finds one within a few
+hundred updates.
 Termination at ``||e||_inf <= tol`` is still guaranteed: if infinitely many trials were accepted
-the best residual would go to zero geometrically; otherwise, after the last accepted one, the
-iteration is the projection-contraction method above, which converges. Either way the returned
+the best residual would go to zero geometrically; otherwise, after the last accepted one (and
+the undoing of a jump, at most once), the iteration is the projection-contraction method above,
+which converges. Either way the returned
 point satisfies the same LVI stopping test. ``newton=False`` is the pure network iteration.
 ``iterations`` counts projection updates plus accepted trials; ``extras`` has both
 (``updates``, ``newton_accepted``), the trials (``newton_trials``) and the final residual.
@@ -210,7 +217,7 @@ class LVIPDNNAdapter(SolverAdapter):
         self._chi = np.zeros(N)
         self._lo = np.zeros(N)
         self._hi = np.zeros(N)
-        self._work = np.zeros((10, N))
+        self._work = np.zeros((11, N))
         self._W = np.zeros((N, N))
         self._piv = np.zeros(N, dtype=np.int64)
         self._used = np.zeros(max(k, 1), dtype=np.bool_)
