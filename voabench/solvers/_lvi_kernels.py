@@ -30,8 +30,8 @@ NEWTON_GAIN = 0.5
 NEWTON_BACKTRACK = 4
 #: dual regularization of a singular Newton system
 NEWTON_REG = 1e-9
-#: projection updates after an accepted regularized Newton jump within which the residual must
-#: improve by NEWTON_GAIN again, else the jump is undone (see projection_contraction)
+#: projection updates after an accepted regularized Newton jump within which the solve must
+#: converge, else the jump is undone (see projection_contraction)
 NEWTON_REVERT_AFTER = 200
 
 # preconditioning modes
@@ -367,8 +367,8 @@ def projection_contraction(
     then every ``newton_every`` updates; it replaces the iterate only if it at least halves the
     best ``||e||_inf`` seen so far; with ``from_origin`` the first trial's chains also start from
     ``chi = 0``. A jump made with a regularized Newton system (dependent active rows) is undone
-    if the best residual has not improved by ``NEWTON_GAIN`` again ``NEWTON_REVERT_AFTER`` updates
-    later, and no regularized step is tried again in this solve: on an infeasible QP that system
+    if the solve has not converged ``NEWTON_REVERT_AFTER`` updates later, and no regularized step
+    is tried again in this solve: on an infeasible QP that system
     is inconsistent and its solution a jump of order ``1 / NEWTON_REG`` along the multipliers,
     which lowers ``||e||`` (bounded by the box whatever the multipliers) without leading anywhere,
     while the plain iteration from the point before it proves the infeasibility. Every
@@ -395,7 +395,7 @@ def projection_contraction(
     allow_reg = True
     reg_jump = False
     jump_at = 0
-    jump_res = 0.0
+    best_before = np.inf
     trial = d
     emax = np.inf
     best = np.inf
@@ -474,13 +474,14 @@ def projection_contraction(
             if chain_best <= NEWTON_GAIN * best:
                 accepted += 1
                 reg_jump = best_reg
+                best_before = best
                 for i in range(N):
                     if reg_jump:
                         undo[i] = chi[i]
                     chi[i] = y3[i]
                 have_saved = False  # the growth test compares updates, not jumps
                 emax, ee = residual_map(P, q, A, b, m, G, h, k, chi, lo, hi, r, e)
-                jump_at, jump_res = updates, emax
+                jump_at = updates
                 since = newton_every  # progress: try again from there at once
                 continue
         dd = direction(P, A, m, G, k, e, d)
@@ -490,12 +491,13 @@ def projection_contraction(
         updates += 1
         since += 1
         if reg_jump and updates - jump_at >= NEWTON_REVERT_AFTER:
+            # not converged since the regularized jump: undo it, and try no more of them
             reg_jump = False
-            if not best <= NEWTON_GAIN * jump_res:  # the jump led nowhere: undo it
-                for i in range(N):
-                    chi[i] = undo[i]
-                allow_reg = False
-                have_saved = False
+            allow_reg = False
+            have_saved = False
+            best = best_before
+            for i in range(N):
+                chi[i] = undo[i]
         if updates % FARKAS_EVERY == 0:
             n = q.shape[0]
             if have_saved and farkas_certificate(n, A, b, m, G, h, k, lo, hi, chi, saved, wbox):
