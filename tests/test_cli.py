@@ -8,6 +8,7 @@ import sys
 import types
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 import yaml
@@ -248,3 +249,25 @@ def test_export_qps_writes_a_test_set_that_qpbenchmark_runs(tmp_path: Path) -> N
         n for n, _ in problems
     }
     assert (out / "results" / "qps_tiny.md").is_file()
+
+
+def test_bench_tables_on_a_short_run(tmp_path: Path) -> None:
+    """The benchmark's tables, end to end on 50 ticks (its figures are not checked: timings)."""
+    from voabench.bench import main as bench_main
+
+    solvers = [s for s in ("daqp", "piqp") if s in available_adapters()]
+    args = ["--duration", "0.05", "--schemes", "voa", "--solvers", *solvers, "--repeat", "1",
+            "--skip", "compile", "--out", str(tmp_path)]
+    assert bench_main(args) == 0
+    loop = pd.read_csv(tmp_path / "closed_loop.csv")
+    assert list(loop["solver"]) == solvers and (loop["ticks"] == 50).all()
+    assert (loop["unsolved_ticks"] == 0).all() and (loop["tick_us_median"] > 0).all()
+    nvg = pd.read_csv(tmp_path / "native_vs_generic.csv").set_index("solver")
+    assert (nvg["max_dev_native_generic"] <= 1e-4).all()
+    if "piqp" in nvg.index:  # PIQP reports its own time; DAQP does not
+        assert nvg.loc["piqp", "backend_us_median"] > 0
+        assert np.isfinite(nvg.loc["piqp", "speedup_bound"])
+    if "daqp" in nvg.index:
+        assert np.isnan(nvg.loc["daqp", "backend_us_median"])
+    lvi = pd.read_csv(tmp_path / "lvi_pdnn.csv")
+    assert lvi.loc[0, "max_dev_reference"] <= 1e-6

@@ -428,3 +428,15 @@ def test_cost_changes_reach_a_layout_that_recurs(name: str, rng: np.random.Gener
         got = adapter.solve(problem)
         assert got.found and want.found, (t, got.status)
         assert np.max(np.abs(got.solution.x - want.solution.x)) <= 1e-6, t
+
+
+@pytest.mark.skipif("piqp" not in ADAPTERS, reason="piqp not installed")
+def test_piqp_reports_its_own_time_within_the_call() -> None:
+    problem, x, _ = box_projection()
+    adapter = make_adapter("piqp", accuracy="high", compute_timings=True)
+    for _ in range(3):  # setup, then updates
+        res = adapter.solve(problem)
+        assert res.found and np.max(np.abs(res.solution.x - x)) <= 1e-6
+        own = res.solution.extras["backend_us"]
+        assert 0.0 < own <= res.solve_ns / 1e3
+    assert not make_adapter("piqp").solve(problem).solution.extras

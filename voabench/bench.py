@@ -6,7 +6,9 @@ Four tables, each printed and written as CSV under ``--out``:
   build times, ticks per second and the wall time of the whole experiment (the simulation
   loop alone, tables excluded); median over ``--repeat`` runs after one warm-up run.
 - ``native_vs_generic``: each native adapter beside its ``qpsolvers:<name>`` generic call on
-  the same recorded QP sequence, warm and cold, with the speed-up.
+  the same recorded QP sequence, warm and cold, with the speed-up; for a backend that reports
+  its own time (PIQP), that time and the speed-up it bounds (generic call over backend time:
+  what an adapter with no overhead at all would reach).
 - ``lvi_pdnn``: the compiled discrete LVI-PDNN, warm-started, driving the loop, and its
   agreement with the reference solver on the same QP sequence.
 - ``compile``: first-call compile time of the compiled kernels in a fresh process, with an
@@ -104,6 +106,23 @@ def _record(case: BenchCase, scheme: str) -> list:  # noqa: ANN202
     return run.qps
 
 
+#: options under which a native adapter reports its backend's own time (``extras["backend_us"]``)
+BACKEND_TIMING_OPTIONS: dict[str, dict[str, object]] = {"piqp": {"compute_timings": True}}
+
+
+def _backend_times(name: str, qps: list, accuracy: str) -> np.ndarray:
+    """The backend's own update-and-solve times [µs] on ``qps`` (empty if it reports none)."""
+    options = BACKEND_TIMING_OPTIONS.get(name)
+    if options is None:
+        return np.zeros(0)
+    adapter = make_adapter(name, accuracy=accuracy, **options)
+    n = qps[0].P.shape[0]
+    n_eq = 0 if qps[0].A is None else qps[0].A.shape[0]
+    adapter.setup(n, n_eq, max(0 if p.G is None else p.G.shape[0] for p in qps), 0.0)
+    out = [adapter.solve(p, True) for p in qps]
+    return np.array([r.solution.extras["backend_us"] for r in out if r.found])
+
+
 def _solve_times(name: str, qps: list, accuracy: str, warm: bool) -> tuple[np.ndarray, np.ndarray]:
     adapter = make_adapter(name, accuracy=accuracy)
     n = qps[0].P.shape[0]
@@ -134,6 +153,8 @@ def native_vs_generic_table(
         warm, x_warm = _solve_times(name, qps, accuracy, True)
         cold, _ = _solve_times(name, qps, accuracy, False)
         gen, x_gen = _solve_times(generic, qps, accuracy, False)
+        own = _backend_times(name, qps, accuracy)
+        own_median = float(np.median(own)) if own.size else float("nan")
         rows.append(
             {
                 "scheme": scheme,
@@ -145,6 +166,8 @@ def native_vs_generic_table(
                 "generic_us_median": float(np.median(gen)),
                 "generic_us_p95": float(np.percentile(gen, 95)),
                 "speedup_median": float(np.median(gen) / np.median(warm)),
+                "backend_us_median": own_median,
+                "speedup_bound": float(np.median(gen) / own_median),
                 "max_dev_native_generic": float(np.nanmax(np.abs(x_warm - x_gen))),
             }
         )

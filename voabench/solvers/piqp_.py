@@ -16,7 +16,8 @@ changed since that solver last saw them.
 
 Options that matter: the profile's ``eps_abs``/``eps_rel`` and duality-gap tolerances (PIQP's own
 defaults are ``eps_abs = 1e-8``, ``eps_rel = 1e-9``); any PIQP setting (``max_iter``, ...) may be
-passed as a keyword option.
+passed as a keyword option. With ``compute_timings=True`` each solution's ``extras`` has
+``backend_us``, PIQP's own time for the setup or update and the solve.
 """
 
 from __future__ import annotations
@@ -100,6 +101,7 @@ class PIQPAdapter(PersistentAdapter):
         b = buf.b[:m] if m else None
         h = buf.h[:k] if k else None
         solver = layout.solver
+        fresh_layout = solver is None
         t0 = time.perf_counter_ns()
         if solver is None:
             solver = self._new_solver()
@@ -119,6 +121,11 @@ class PIQPAdapter(PersistentAdapter):
         iters = int(res.info.iter)
         if status != piqp.PIQP_SOLVED:
             return failed(problem, text, solve_ns, iters)
+        extras = None
+        if self.settings.get("compute_timings"):
+            info = res.info
+            load = info.setup_time if fresh_layout else info.update_time
+            extras = {"backend_us": 1e6 * (load + info.solve_time)}
         return make_result(
             problem,
             x=np.array(res.x),
@@ -129,4 +136,5 @@ class PIQPAdapter(PersistentAdapter):
             iterations=iters,
             solve_ns=solve_ns,
             obj=float(res.info.primal_obj),
+            extras=extras,
         )
