@@ -1,0 +1,62 @@
+"""The committed results (``results/``) are what the current code computes.
+
+A change to the model, the schemes or a solver that moves a committed number must come with the
+rerun of the committed results; these tests rerun a few of the paper's runs and compare.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from voabench.cli import main
+from voabench.results import DETERMINISTIC_COLUMNS, read_summary
+from voabench.solvers import available_adapters
+
+ROOT = Path(__file__).resolve().parent.parent
+PAPER = ROOT / "results" / "paper"
+ROBUSTNESS = ROOT / "results" / "robustness_circle"
+CONFIGS = ROOT / "voabench" / "configs"
+
+
+def assert_same_outcomes(committed: Path, out: Path, expected_runs: int) -> None:
+    """Every deterministic summary column of the runs in ``out`` equals the committed one."""
+    new = read_summary(str(out / "summary.csv")).set_index("run_id")
+    old = read_summary(str(committed / "summary.csv")).set_index("run_id").loc[new.index]
+    assert len(new) == expected_runs
+    for col in DETERMINISTIC_COLUMNS:
+        if col == "run_id":
+            continue
+        a, b = old[col], new[col]
+        if pd.api.types.is_float_dtype(a) and pd.api.types.is_float_dtype(b):
+            same = np.isclose(a, b, rtol=1e-6, atol=1e-12) | (a.isna() & b.isna())
+        else:
+            same = (a.astype(str) == b.astype(str)).to_numpy()
+        assert same.all(), (col, list(a[~same]), list(b[~same]))
+
+
+@pytest.mark.skipif("daqp" not in available_adapters(), reason="daqp not installed")
+def test_paper_daqp_runs_match_the_committed_summary(tmp_path: Path) -> None:
+    out = tmp_path / "paper"
+    args = ["run", "paper", "--out", str(out), "--solvers", "daqp", "--quiet"]
+    assert main(args) == 0
+    assert_same_outcomes(PAPER, out, 6)
+
+
+@pytest.mark.skipif("daqp" not in available_adapters(), reason="daqp not installed")
+def test_robustness_placements_match_the_committed_summary(tmp_path: Path) -> None:
+    """Two of the sweep's placements, rerun from the committed config with the sweep cut down
+    (one where WOA collides and VOA loses the path, one where every scheme succeeds)."""
+    text = (CONFIGS / "robustness_circle.yaml").read_text()
+    start = text.index("sweep:")
+    cut = text[:start] + (
+        "sweep:\n  obstacles.0.position.0: [0.20, 0.45]\n  obstacles.0.position.1: [-0.25]\n"
+    )
+    cfg = tmp_path / "robustness_circle.yaml"
+    cfg.write_text(cut)
+    out = tmp_path / "rob"
+    assert main(["run", str(cfg), "--out", str(out), "--quiet"]) == 0
+    assert_same_outcomes(ROBUSTNESS, out, 8)
