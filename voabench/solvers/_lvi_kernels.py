@@ -366,9 +366,9 @@ def projection_contraction(
     If ``newton_every > 0`` a Newton trial (:func:`newton_trial`) is made at the first update and
     then every ``newton_every`` updates; it replaces the iterate only if it at least halves the
     best ``||e||_inf`` seen so far; with ``from_origin`` the first trial's chains also start from
-    ``chi = 0``. A jump made with a regularized Newton system (dependent active rows) is undone
-    if the solve has not converged ``NEWTON_REVERT_AFTER`` updates later, and no regularized step
-    is tried again in this solve: on an infeasible QP that system
+    ``chi = 0``. A jump made with a regularized Newton system (dependent active rows) is undone,
+    with any jumps after it, if the solve has not converged ``NEWTON_REVERT_AFTER`` updates later,
+    and no regularized step is tried again in this solve: on an infeasible QP that system
     is inconsistent and its solution a jump of order ``1 / NEWTON_REG`` along the multipliers,
     which lowers ``||e||`` (bounded by the box whatever the multipliers) without leading anywhere,
     while the plain iteration from the point before it proves the infeasibility. Every
@@ -473,15 +473,16 @@ def projection_contraction(
                         break
             if chain_best <= NEWTON_GAIN * best:
                 accepted += 1
-                reg_jump = best_reg
-                best_before = best
-                for i in range(N):
-                    if reg_jump:
+                if best_reg and not reg_jump:  # the first regularized jump: keep the way back
+                    reg_jump = True
+                    best_before = best
+                    jump_at = updates
+                    for i in range(N):
                         undo[i] = chi[i]
+                for i in range(N):
                     chi[i] = y3[i]
                 have_saved = False  # the growth test compares updates, not jumps
                 emax, ee = residual_map(P, q, A, b, m, G, h, k, chi, lo, hi, r, e)
-                jump_at = updates
                 since = newton_every  # progress: try again from there at once
                 continue
         dd = direction(P, A, m, G, k, e, d)
