@@ -61,8 +61,8 @@ halved until it lowers the residual; the chain's best point replaces the iterate
 least halves the best ``||e||_inf`` seen in this solve (then a new trial follows at once). On a
 warm-started tick the first trial also runs chains from the origin, which is the better start
 when the active set changed since the stored tick. A jump that needed the regularization is
-undone if the solve has not converged 200 updates later, and no regularized step is tried for
-the rest of the solve: on an infeasible QP the regularized system is inconsistent,
+undone (with any jumps after it) if the solve has not converged 200 updates later, and no
+regularized step is tried for the rest of the solve: on an infeasible QP the regularized system is inconsistent,
 its solution sends the multipliers to ~``1 / 1e-9`` while lowering ``||e||`` (which the box
 bounds whatever the multipliers are), and the plain iteration from there drifts without ever
 yielding a certificate, whereas from the point before the jump it finds one within a few
