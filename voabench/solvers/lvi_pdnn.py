@@ -62,11 +62,11 @@ least halves the best ``||e||_inf`` seen in this solve (then a new trial follows
 warm-started tick the first trial also runs chains from the origin, which is the better start
 when the active set changed since the stored tick. A jump that needed the regularization is
 undone (with any jumps after it) if the solve has not converged 200 updates later, and no
-regularized step is tried for the rest of the solve: on an infeasible QP the regularized system is inconsistent,
-its solution sends the multipliers to ~``1 / 1e-9`` while lowering ``||e||`` (which the box
-bounds whatever the multipliers are), and the plain iteration from there drifts without ever
-yielding a certificate, whereas from the point before the jump it finds one within a few
-hundred updates.
+regularized step is tried for the rest of the solve: on an infeasible QP the regularized
+system is inconsistent, its solution sends the multipliers to ~``1 / 1e-9`` while lowering
+``||e||`` (which the box bounds whatever the multipliers are), and the plain iteration from
+there drifts without ever yielding a certificate, whereas from the point before the jump it
+finds one within a few hundred updates.
 Termination at ``||e||_inf <= tol`` is still guaranteed: if infinitely many trials were accepted
 the best residual would go to zero geometrically; otherwise, after the last accepted one (and
 the undoing of a jump, at most once), the iteration is the projection-contraction method above,
