@@ -399,7 +399,7 @@ def test_daqp_fast_path_matches_the_general_path(rng: np.random.Generator) -> No
     for problem in seq:
         a, b = fast.solve(problem, warm_start=True), general.solve(problem, warm_start=False)
         assert a.found and b.found, (a.status, b.status)
-        took_fast += a.solution is not None and a._packed is not None
+        took_fast += a._packed is not None  # a fast-path result (its Solution built lazily)
         assert a.x is a.solution.x
         for field in ("x", "y", "z", "z_box"):
             got, want = getattr(a.solution, field), getattr(b.solution, field)

@@ -110,25 +110,28 @@ def _record(case: BenchCase, scheme: str) -> list:  # noqa: ANN202
 BACKEND_TIMING_OPTIONS: dict[str, dict[str, object]] = {"piqp": {"compute_timings": True}}
 
 
+def _adapter_for(name: str, qps: list, accuracy: str, **options: object):  # noqa: ANN202
+    """Adapter ``name``, set up for the sizes of the QP sequence ``qps``."""
+    adapter = make_adapter(name, accuracy=accuracy, **options)
+    n_eq = 0 if qps[0].A is None else qps[0].A.shape[0]
+    max_ineq = max(0 if p.G is None else p.G.shape[0] for p in qps)
+    adapter.setup(qps[0].P.shape[0], n_eq, max_ineq, 0.0)
+    return adapter
+
+
 def _backend_times(name: str, qps: list, accuracy: str) -> np.ndarray:
     """The backend's own update-and-solve times [µs] on ``qps`` (empty if it reports none)."""
     options = BACKEND_TIMING_OPTIONS.get(name)
     if options is None:
         return np.zeros(0)
-    adapter = make_adapter(name, accuracy=accuracy, **options)
-    n = qps[0].P.shape[0]
-    n_eq = 0 if qps[0].A is None else qps[0].A.shape[0]
-    adapter.setup(n, n_eq, max(0 if p.G is None else p.G.shape[0] for p in qps), 0.0)
+    adapter = _adapter_for(name, qps, accuracy, **options)
     out = [adapter.solve(p, True) for p in qps]
     return np.array([r.solution.extras["backend_us"] for r in out if r.found])
 
 
 def _solve_times(name: str, qps: list, accuracy: str, warm: bool) -> tuple[np.ndarray, np.ndarray]:
-    adapter = make_adapter(name, accuracy=accuracy)
+    adapter = _adapter_for(name, qps, accuracy)
     n = qps[0].P.shape[0]
-    n_eq = 0 if qps[0].A is None else qps[0].A.shape[0]
-    max_ineq = max(0 if p.G is None else p.G.shape[0] for p in qps)
-    adapter.setup(n, n_eq, max_ineq, 0.0)
     times = np.empty(len(qps))
     xs = np.full((len(qps), n), np.nan)
     for k, p in enumerate(qps):
