@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -69,35 +71,19 @@ def test_embedded_configs_load() -> None:
     assert exp.n_runs == 3
 
 
-DESIGN_EXAMPLE = """
-name: paper-circle
-robot:
-  preset: jaco2_wheelchair
-  wheel_radius: 0.10
-  half_track: 0.25
-  mount: [0.15, 0.0, auto]        # auto: height that puts the end effector on the path at t = 0
-  rate_limits: [1, 1, 1, 1, 1, 1, 5, 5]
-initial:
-  theta_pi: [-1.46, 1.44, 0.48, 1.27, 0.58, 0.77]   # or theta: [...] in rad
-  heading: 5.4
-  place_base: on_path_start       # or base: [x, y] of P_o
-task: {path: circle, center: [0, 0, 0.7], radius: 0.5, start_angle: 5.6, duration: 10.0}
-obstacles: [[0.45, -0.05, 0.85]]
-links: all
-avoidance: {d1: 0.05, d2: 0.10, nu_mode: previous, extended_line: false}
-limits: {p: 2.0}
-control: {dt: 0.001, feedback_gain: 5.0}
-schemes: [woa, toa, voa]
-solvers: [lvi_pdnn, osqp, clarabel, piqp, proxqp, daqp]
-accuracy: default                 # low | mid | high | default
-infeasible: relax                 # relax | hold | fail
-mode: closed_loop                 # or replay
-reference: reference              # replay mode: the adapter that drives the robot
-"""
+DESIGN_DOC = Path(__file__).resolve().parents[1] / "docs" / "design.md"
 
 
-def test_the_example_config_of_design_section_9_validates() -> None:
-    raw = parse_yaml(DESIGN_EXAMPLE, "design")
+def design_example() -> str:
+    """The example config of docs/design.md's contracts section, as the document shows it."""
+    text = DESIGN_DOC.read_text(encoding="utf-8")
+    blocks = re.findall(r"```yaml\n(.*?)```", text, flags=re.S)
+    assert len(blocks) == 1, "docs/design.md should show exactly one example config"
+    return blocks[0]
+
+
+def test_the_example_config_of_the_design_document_validates() -> None:
+    raw = parse_yaml(design_example(), "docs/design.md")
     (s,) = expand(raw, "x", overrides={"solvers": [DAQP]}).scenarios
     assert s.robot.mount == [0.15, 0.0, "auto"] and s.robot.rate_limits == [1, 1, 1, 1, 1, 1, 5, 5]
     assert s.initial.place_base == "on_path_start" and s.reference.solver == "reference"

@@ -26,6 +26,7 @@ OSQP = "osqp" if "osqp" in registry.available_adapters() else "qpsolvers:osqp"
 #: the quick config's obstacle: beside link 3 at t = 1.2 s of the paper's circle
 NEAR = "[[0.641, -0.062, 0.297]]"
 
+#: the tick columns docs/design.md promises (section 10)
 TICK_COLUMNS = [
     "run_id",
     "tick",
@@ -49,7 +50,8 @@ TICK_COLUMNS = [
     "solve_us",
     "tick_us",
 ]
-DESIGN_SUMMARY_COLUMNS = [
+#: the summary columns docs/design.md promises (section 10)
+CONTRACT_SUMMARY_COLUMNS = [
     "run_id",
     "scenario",
     "scheme",
@@ -99,7 +101,7 @@ def test_run_writes_all_five_outputs(quick_run: Path) -> None:
     ]
     summary = read_summary(str(quick_run / "summary.csv"))
     assert list(summary.columns) == list(SUMMARY_COLUMNS)
-    assert set(DESIGN_SUMMARY_COLUMNS) <= set(summary.columns)
+    assert set(CONTRACT_SUMMARY_COLUMNS) <= set(summary.columns)
     ticks = pd.read_parquet(quick_run / "ticks.parquet")
     assert set(TICK_COLUMNS) <= set(ticks.columns)
     assert [c for c in ticks.columns if c.startswith("d_o0_l")] == [

@@ -1,4 +1,4 @@
-"""The ``voabench`` command line (DESIGN §9).
+"""The ``voabench`` command line (docs/design.md, section 10).
 
     voabench run CONFIG [--out DIR] [--jobs N] [--resume] [--schemes ...] [--solvers ...]
                         [--duration S] [--repeat N] [--ticks-every N] [--quiet]

@@ -1,8 +1,8 @@
 """The tidy results table: one :class:`RunSummary` row per run, computed from its tick rows.
 
 Every report and figure is computed from two stored tables: ``summary.csv`` (these rows) and
-``ticks.parquet`` (the tick rows they summarise). The columns are those of DESIGN §9 and more;
-their order is the field order of :class:`RunSummary`.
+``ticks.parquet`` (the tick rows they summarise). The columns are those of docs/design.md
+(section 10) and more; their order is the field order of :class:`RunSummary`.
 
 Outcome of a run, in this order of precedence:
 

@@ -1,6 +1,6 @@
 """The control loop: state -> QP -> solve -> infeasibility policy -> Euler step -> record.
 
-Two modes (DESIGN §7):
+Two modes (docs/design.md, section 8):
 
 - :func:`run_closed_loop`: one scheme and one solver drive their own robot.
 - :func:`run_replay`: a reference solver drives the robot; every other solver solves the very

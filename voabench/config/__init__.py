@@ -1,4 +1,4 @@
-"""Experiment configuration: the YAML schema of DESIGN §9, loading, scenarios and sweeps.
+"""Experiment configuration: the YAML schema (docs/design.md, section 10), loading, sweeps.
 
 ``load_experiment(path_or_name)`` reads a config file (or an embedded one, such as ``quick``),
 validates it against :class:`Scenario` and expands its ``scenarios`` and ``sweep`` into an

@@ -1,4 +1,4 @@
-"""The experiment schema of DESIGN §9: one pydantic model per section of the YAML.
+"""The experiment schema (docs/design.md, section 10): one pydantic model per YAML section.
 
 A :class:`Scenario` is one fully specified experiment: robot, initial state, task, obstacles,
 avoidance and limit parameters, control settings, the schemes and solvers to run, and how. Every
@@ -119,7 +119,7 @@ def _mount(v: Any) -> Any:
 
 
 class RobotSection(Section):
-    """The robot: a preset with any of its parameters overridden; null keeps the preset's (§3)."""
+    """The robot: a preset with any of its parameters overridden; null keeps the preset's."""
 
     preset: str = Field(
         "jaco2_wheelchair",
@@ -223,7 +223,8 @@ class InitialSection(Section):
     heading: Finite = Field(
         5.4,
         description=(
-            "platform heading [rad] (not in the paper; 5.4 reproduces its circle result, DESIGN §3)"
+            "platform heading [rad] (not in the paper; 5.4 reproduces its circle result, "
+            "docs/design.md)"
         ),
     )
     place_base: Literal["on_path_start"] | None = Field(
@@ -261,7 +262,7 @@ class InitialSection(Section):
 
 class _TaskBase(Section):
     duration: Positive = Field(
-        10.0, description="run length [s] (DESIGN §4: one revolution of the paper's circle)"
+        10.0, description="run length [s] (one revolution of the paper's circle)"
     )
 
 
@@ -276,7 +277,8 @@ class CircleTask(_TaskBase):
     start_angle: Finite = Field(
         5.6,
         description=(
-            "polar angle of r_d(0) [rad] (ours: reproduces the paper's circle result, DESIGN §3)"
+            "polar angle of r_d(0) [rad] (ours: reproduces the paper's circle result, "
+            "docs/design.md)"
         ),
     )
     period: Positive = Field(10.0, description="time of one revolution [s] (paper: 10 s)")
@@ -293,9 +295,10 @@ class LissajousTask(_TaskBase):
         [0.0, 0.0, 0.7], description="centre [m] (paper: plane z = 0.7; x, y are ours)"
     )
     amplitude: Vec2 = Field(
-        [0.5, 0.3], description="[A_x, A_y] [m] (ours: amplitudes DESIGN §3 found workable)"
+        [0.5, 0.3],
+        description="[A_x, A_y] [m] (ours: a calibration found them workable, docs/design.md)",
     )
-    freq: Vec2 = Field([1.0, 2.0], description="[a, b] (a 1:2 figure, DESIGN §3)")
+    freq: Vec2 = Field([1.0, 2.0], description="[a, b] (a 1:2 figure)")
     phase: Finite = Field(math.pi / 2, description="delta [rad] (pi/2 gives the figure-eight)")
     period: Positive = Field(10.0, description="2 pi / w [s] (10 s, as the circle)")
 
@@ -335,7 +338,7 @@ def _obstacle_items(v: Any) -> Any:
 
 
 class AvoidanceSection(Section):
-    """Thresholds and options of the obstacle-avoidance rows (DESIGN §5)."""
+    """Thresholds and options of the obstacle-avoidance rows (docs/design.md, section 5)."""
 
     d1: NonNegative = Field(0.05, description="inner safety threshold [m] (paper)")
     d2: Positive = Field(
@@ -345,7 +348,7 @@ class AvoidanceSection(Section):
         "previous",
         description=(
             "theta_dot in nu: the previous tick's solution (reproduces "
-            "the paper, DESIGN §5) or the rate latched on entering d2"
+            "the paper, docs/design.md) or the rate latched on entering d2"
         ),
     )
     extended_line: bool = Field(
@@ -379,15 +382,15 @@ class LimitsSection(Section):
 
 
 class ControlSection(Section):
-    """The control loop (DESIGN §4)."""
+    """The control loop (docs/design.md, section 4)."""
 
     dt: Positive = Field(
-        0.001, description="control period [s] (DESIGN §4: 1 ms keeps the paper's figures smooth)"
+        0.001, description="control period [s] (1 ms keeps the paper's figures smooth)"
     )
     feedback_gain: NonNegative = Field(
         5.0,
         description=(
-            "k_p [1/s] (not in the paper; its tiny errors need some position feedback, DESIGN §4)"
+            "k_p [1/s] (not in the paper; its tiny errors need some position feedback)"
         ),
     )
     relax_weight: Positive = Field(
@@ -487,7 +490,7 @@ def _default_task(v: Any) -> Any:
 
 
 class Scenario(Section):
-    """One fully specified experiment (DESIGN §9). Its defaults are the paper's circle run."""
+    """One fully specified experiment (docs/design.md, section 10); defaults: the paper's circle."""
 
     name: str = Field("base", description="scenario name in tables and run ids")
     robot: RobotSection = Field(RobotSection(), description="robot preset and overrides")
@@ -510,7 +513,7 @@ class Scenario(Section):
     infeasible: Literal["relax", "hold", "fail"] = Field(
         "relax",
         description=(
-            "policy for a QP without solution (relax: the task becomes a penalty, DESIGN §5)"
+            "policy for a QP without solution (relax: the task becomes a penalty, docs/design.md)"
         ),
     )
     schemes: Annotated[list[str], AfterValidator(_non_empty)] = Field(

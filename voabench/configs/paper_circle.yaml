@@ -2,7 +2,7 @@
 # plane z = 0.7 m, obstacle point (0.45, -0.05, 0.85) m, d1 = 0.05 m, d2 = 0.10 m, theta(0) as
 # published, LVI-PDNN with lambda = 1e4, compared with every native QP backend.
 #
-# Not in the paper, chosen here (DESIGN.md §3-§4):
+# Not in the paper, chosen here (docs/design.md, sections 3-4):
 # - platform: w_r = 0.10 m, b = 0.25 m, arm mounted 0.15 m ahead of the axle (the preset's
 #   values, a typical powered wheelchair); mount height auto = the end effector starts at z = 0.7
 # - rate limits 1 rad/s (arm) and 5 rad/s (wheels); no joint-angle limits; p = 2

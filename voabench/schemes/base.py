@@ -29,7 +29,7 @@ MIN_DIRECTION_NORM = 1e-12
 
 @dataclass(frozen=True)
 class AvoidanceSettings:
-    """Parameters of the obstacle-avoidance constraint (paper §II-B, DESIGN §5).
+    """Parameters of the obstacle-avoidance constraint (paper §II-B, docs/design.md section 5).
 
     Attributes:
         d1: inner safety threshold [m] (paper: 0.05).

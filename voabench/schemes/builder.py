@@ -1,4 +1,4 @@
-"""The problem builder: robot state + task + obstacles -> one QP per tick (DESIGN §5).
+"""The problem builder: robot state + task + obstacles -> one QP per tick (docs/design.md).
 
 Every scheme's QP is
 
