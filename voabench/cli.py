@@ -123,7 +123,7 @@ def _out_dir(text: str) -> Path:
 
 def cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from voabench.config import load_experiment
-    from voabench.harness import run_experiment
+    from voabench.pipeline import run_and_report
 
     experiment = load_experiment(args.config, _overrides(args))
     out = _out_dir(args.out or str(Path("results") / experiment.name))
@@ -131,7 +131,7 @@ def cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     if not args.quiet:
         n_s = len(experiment.scenarios)
         print(f"{experiment.name}: {experiment.n_runs} run(s) over {n_s} scenario(s) -> {out}")
-    summary = run_experiment(
+    summary = run_and_report(
         experiment,
         out,
         jobs=args.jobs,
@@ -150,8 +150,7 @@ def cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 
 def cmd_report(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    from voabench.figures import write_figures
-    from voabench.report import write_report
+    from voabench.pipeline import write_outputs
 
     out = Path(args.dir)
     if not out.is_dir():
@@ -159,8 +158,7 @@ def cmd_report(args: argparse.Namespace, argv: Sequence[str]) -> int:
     for name in ("summary.csv", "ticks.parquet", "manifest.json"):
         if not (out / name).is_file():
             raise UsageError(f"report: {args.dir}: no {name} (not a voabench run directory)")
-    path = write_report(out)
-    figures = write_figures(out)
+    path, figures = write_outputs(out)
     print(f"wrote {path} and {len(figures)} figure(s) in {out / 'figures'}")
     return EXIT_OK
 

@@ -5,7 +5,7 @@ Per scenario, the paper's figure kinds:
 - ``path3d_<scenario>.png``: the robot's links at evenly spaced instants, the end-effector and
   desired paths, the platform's track and the obstacles with their d1 spheres; one panel per
   scheme (Figs. 7-8). Link positions are recomputed from the stored joint angles and pose with
-  the robot rebuilt from the manifest's resolved config.
+  the robot rebuilt from the manifest's resolved config by the caller's :class:`SceneModels`.
 - ``min_distance_<scenario>.png``: smallest obstacle-link distance against time with the d1 and
   d2 lines (Fig. 9); one panel per solver, one line per scheme.
 - ``pos_error_<scenario>.png``: position error against time, log scale (Fig. 10).
@@ -22,13 +22,40 @@ touched.
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
+
+class LinkModel(Protocol):
+    """What a figure needs of a robot: its joint count and its link polyline."""
+
+    @property
+    def n_arm(self) -> int: ...
+
+    def link_points(self, theta: np.ndarray, pose: np.ndarray) -> np.ndarray: ...
+
+
+class DesiredPath(Protocol):
+    """What a figure needs of a task: the desired position at given times."""
+
+    def position(self, t: np.ndarray) -> np.ndarray: ...
+
+
+@dataclass(frozen=True)
+class SceneModels:
+    """How to rebuild a scenario's robot and desired path from its resolved config."""
+
+    robot: Callable[[Any], LinkModel]
+    path: Callable[[Any], DesiredPath]
+
+
+#: instants at which path3d draws the links
 SNAPSHOTS = 12
 #: per-scenario figures are drawn for this many scenarios at most (a sweep has hundreds)
 MAX_SCENARIO_FIGURES = 4
@@ -106,7 +133,9 @@ def figure_files(summary: pd.DataFrame, manifest: dict[str, Any] | None = None) 
     return names
 
 
-def _obstacle_map(path: Path, summary: pd.DataFrame, manifest: dict[str, Any]) -> None:
+def _obstacle_map(
+    path: Path, summary: pd.DataFrame, manifest: dict[str, Any], models: SceneModels
+) -> None:
     """Outcome of every run at its obstacle's (x, y), one panel per (solver, scheme)."""
     pos = obstacle_positions(manifest)
     df = summary[summary["scenario"].isin(list(pos))].copy()
@@ -115,9 +144,7 @@ def _obstacle_map(path: Path, summary: pd.DataFrame, manifest: dict[str, Any]) -
     fig = Figure(figsize=(4.2 * len(schemes), 4.0 * len(solvers) + 0.6), layout="constrained")
     axes = fig.subplots(len(solvers), len(schemes), squeeze=False, sharex=True, sharey=True)
     first = _scenario_config(manifest, df["scenario"].iloc[0])
-    from voabench.harness.scene import build_path
-
-    desired = build_path(first).position(np.linspace(0.0, first.duration, 400))
+    desired = models.path(first).position(np.linspace(0.0, first.duration, 400))
     xy = np.array([pos[s][:2] for s in df["scenario"]])
     for i, solver in enumerate(solvers):
         for j, scheme in enumerate(schemes):
@@ -166,10 +193,10 @@ def _scenario_config(manifest: dict[str, Any], name: str) -> Any:
     raise KeyError(f"scenario {name!r} not in the manifest")
 
 
-def _path3d(path: Path, scenario: Any, runs: pd.DataFrame, ticks: pd.DataFrame) -> None:
-    from voabench.harness.scene import build_robot
-
-    robot = build_robot(scenario)
+def _path3d(
+    path: Path, scenario: Any, runs: pd.DataFrame, ticks: pd.DataFrame, models: SceneModels
+) -> None:
+    robot = models.robot(scenario)
     schemes = _ordered(runs["scheme"])
     rows, cols = _grid(len(schemes))
     fig = Figure(figsize=(4.0 * cols, 4.4 * rows), layout="constrained")
@@ -317,8 +344,11 @@ def _solve_times(path: Path, summary: pd.DataFrame, ticks: pd.DataFrame) -> None
     fig.savefig(path, dpi=110)
 
 
-def write_figures(out: Path) -> list[Path]:
-    """(Re)draw every figure of ``out`` from its stored tables and manifest."""
+def write_figures(out: Path, models: SceneModels) -> list[Path]:
+    """(Re)draw every figure of ``out`` from its stored tables and manifest.
+
+    ``models`` rebuilds each scenario's robot and path from its resolved config.
+    """
     from voabench.manifest import read_manifest
     from voabench.results import read_summary
 
@@ -336,7 +366,7 @@ def write_figures(out: Path) -> list[Path]:
             continue
         cfg = _scenario_config(manifest, scenario)
         p = fig_dir / f"path3d_{slug}.png"
-        _path3d(p, cfg, runs, ticks)
+        _path3d(p, cfg, runs, ticks, models)
         d1, d2 = cfg.avoidance.d1, cfg.avoidance.d2
         q = fig_dir / f"min_distance_{slug}.png"
         _per_solver(
@@ -367,6 +397,6 @@ def write_figures(out: Path) -> list[Path]:
         written.append(s)
     if has_obstacle_map(summary, manifest):
         m = fig_dir / "obstacle_map.png"
-        _obstacle_map(m, summary, manifest)
+        _obstacle_map(m, summary, manifest, models)
         written.append(m)
     return written

@@ -2,7 +2,8 @@
 
 The manifest holds the config as read and as resolved (every scenario with every default
 filled in), its hash, the command line, the run list, the versions of Python, of voabench's
-dependencies and of each solver backend used, and a description of the machine.
+dependencies and of each solver backend used, and a description of the machine. The run list
+is handed in (:class:`ManifestRun` rows): this module plans nothing.
 """
 
 from __future__ import annotations
@@ -14,12 +15,12 @@ import os
 import platform
 import sys
 from collections.abc import Sequence
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 from voabench import __version__
 from voabench.config import Experiment
-from voabench.harness.plan import plan
 
 #: packages whose versions every manifest records
 CORE_PACKAGES = (
@@ -78,21 +79,24 @@ def solver_rows(adapters: set[str]) -> list[dict[str, Any]]:
     ]
 
 
-def build_manifest(experiment: Experiment, command: Sequence[str]) -> dict[str, Any]:
-    runs = [
-        {
-            "run_id": r.run_id,
-            "scenario": r.coords.scenario,
-            "scheme": r.coords.scheme,
-            "solver": r.coords.solver,
-            "seed": r.coords.seed,
-            "repeat": r.coords.repeat,
-            "key": r.key,
-            "fingerprint": r.fingerprint,
-        }
-        for job in plan(experiment)
-        for r in job.runs
-    ]
+@dataclass(frozen=True)
+class ManifestRun:
+    """One planned run as the manifest lists it."""
+
+    run_id: str
+    scenario: str
+    scheme: str
+    solver: str
+    seed: int
+    repeat: int
+    key: str
+    fingerprint: str
+
+
+def build_manifest(
+    experiment: Experiment, command: Sequence[str], runs: Sequence[ManifestRun]
+) -> dict[str, Any]:
+    """The manifest of ``experiment`` run by ``command`` as ``runs`` (in plan order)."""
     adapters = {s.solver for sc in experiment.scenarios for s in sc.solvers}
     adapters |= {sc.reference.solver for sc in experiment.scenarios if sc.mode == "replay"}
     return {
@@ -108,7 +112,7 @@ def build_manifest(experiment: Experiment, command: Sequence[str]) -> dict[str, 
             "raw": experiment.raw,
             "resolved": experiment.resolved(),
         },
-        "runs": runs,
+        "runs": [asdict(r) for r in runs],
         "packages": {name: package_version(name) for name in CORE_PACKAGES},
         "solvers": solver_rows(adapters),
         "machine": machine(),
@@ -116,8 +120,10 @@ def build_manifest(experiment: Experiment, command: Sequence[str]) -> dict[str, 
     }
 
 
-def write_manifest(out: Path, experiment: Experiment, command: Sequence[str]) -> dict[str, Any]:
-    data = build_manifest(experiment, command)
+def write_manifest(
+    out: Path, experiment: Experiment, command: Sequence[str], runs: Sequence[ManifestRun]
+) -> dict[str, Any]:
+    data = build_manifest(experiment, command, runs)
     tmp = out / f".manifest.json.tmp-{os.getpid()}"
     tmp.write_text(
         json.dumps(data, indent=2, sort_keys=False, default=str) + "\n", encoding="utf-8"

@@ -170,14 +170,20 @@ def _validate(raw: dict[str, Any], name: str, where: str) -> Scenario:
         raise ConfigError(f"{where}: {exc}" if where else str(exc)) from None
 
 
-def check_solvers(scenario: Scenario, where: str = "") -> None:
-    """Every solver (and the replay reference) must be installed and accept its options."""
+def check_registries(scenario: Scenario, where: str = "") -> None:
+    """Every scheme must be known; every solver (and the replay reference) must be installed and
+    accept its options. The registries import the compiled core, the schema does not."""
     from voabench import solvers as registry
+    from voabench.schemes import SCHEMES
 
+    prefix = f"{where}: " if where else ""
+    for s in scenario.schemes:
+        if s not in SCHEMES:
+            known = ", ".join(sorted(SCHEMES))
+            raise ConfigError(f"{prefix}schemes: unknown scheme {s!r}; known: {known}")
     specs: list[tuple[str, SolverSpec]] = [("solvers", s) for s in scenario.solvers]
     if scenario.mode == "replay":
         specs.append(("reference", scenario.reference))
-    prefix = f"{where}: " if where else ""
     for key, spec in specs:
         if spec.solver not in registry.available_adapters():
             try:
@@ -272,7 +278,7 @@ def expand(
                 else f"scenario '{full_name}'"
             )
             scenario = _validate(data, full_name, where)
-            check_solvers(scenario, where)
+            check_registries(scenario, where)
             scenarios.append(scenario)
     names = [s.name for s in scenarios]
     dup = sorted({n for n in names if names.count(n) > 1})

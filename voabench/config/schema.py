@@ -28,7 +28,7 @@ from pydantic import (
 )
 
 from voabench.config.errors import KeyedError
-from voabench.schemes.builder import RELAX_WEIGHT
+from voabench.constants import RELAX_WEIGHT
 
 # --- building blocks ------------------------------------------------------------------------
 
@@ -565,14 +565,8 @@ class Scenario(Section):
 
     @field_validator("schemes")
     @classmethod
-    def _known_schemes(cls, v: list[str]) -> list[str]:
-        from voabench.schemes import SCHEMES
-
-        for s in v:
-            if s not in SCHEMES:
-                raise KeyedError(
-                    f"schemes: unknown scheme {s!r}; known: {', '.join(sorted(SCHEMES))}"
-                )
+    def _unique_schemes(cls, v: list[str]) -> list[str]:
+        # the names are checked against the scheme registry by config.expand.check_registries
         if len(set(v)) != len(v):
             raise KeyedError(f"schemes: listed twice: {sorted({s for s in v if v.count(s) > 1})}")
         return v

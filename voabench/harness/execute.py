@@ -33,7 +33,8 @@ def describe(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
-def _failed(spec: RunSpec, reason: str, wall_s: float) -> tuple[RunSummary, pd.DataFrame]:
+def failed_run(spec: RunSpec, reason: str, wall_s: float) -> tuple[RunSummary, pd.DataFrame]:
+    """The summary row and (empty) tick table of a run that could not run: why, and how long."""
     ticks = tick_frame(spec.run_id, pd.DataFrame(), None, [])
     return summarize(spec.coords, ticks, "failed", reason, wall_s), ticks
 
@@ -71,11 +72,11 @@ def closed_loop(spec: RunSpec, progress: Progress | None = None) -> tuple[RunSum
     try:
         scene: Scene = build_scene(spec.scenario, spec.coords.scheme, spec.coords.seed)
     except Exception as exc:  # an invalid setup is a recorded failure, not a crash
-        return _failed(spec, f"setup: {describe(exc)}", time.perf_counter() - t0)
+        return failed_run(spec, f"setup: {describe(exc)}", time.perf_counter() - t0)
     try:
         adapter = _adapter(spec)
     except Exception as exc:
-        return _failed(spec, f"solver setup: {describe(exc)}", time.perf_counter() - t0)
+        return failed_run(spec, f"solver setup: {describe(exc)}", time.perf_counter() - t0)
     _warm_up(spec, scene)
     report = None if progress is None else (lambda done: progress(spec.index, done))
     if report is not None:
@@ -85,7 +86,7 @@ def closed_loop(spec: RunSpec, progress: Progress | None = None) -> tuple[RunSum
             scene.builder, scene.path, adapter, scene.initial, scene.control, progress=report
         )
     except Exception as exc:
-        return _failed(spec, f"solver crashed: {describe(exc)}", time.perf_counter() - t0)
+        return failed_run(spec, f"solver crashed: {describe(exc)}", time.perf_counter() - t0)
     ticks = tick_frame(spec.run_id, result.ticks, result.pair_distances, result.pair_labels)
     return summarize(spec.coords, ticks, result.status, result.reason, result.wall_s), ticks
 
@@ -137,13 +138,13 @@ def replay(job: Job) -> list[tuple[RunSpec, RunSummary, pd.DataFrame]]:
         )
     except Exception as exc:
         reason = f"setup: {describe(exc)}"
-        return [(spec, *_failed(spec, reason, time.perf_counter() - t0)) for spec in job.runs]
+        return [(spec, *failed_run(spec, reason, time.perf_counter() - t0)) for spec in job.runs]
     guarded: dict[str, _Guarded] = {}
     for spec in job.runs:
         try:
             guarded[spec.solver.name] = _Guarded(_adapter(spec))
         except Exception as exc:
-            out.append((spec, *_failed(spec, f"solver setup: {describe(exc)}", 0.0)))
+            out.append((spec, *failed_run(spec, f"solver setup: {describe(exc)}", 0.0)))
     try:
         results = (
             run_replay(scene.builder, scene.path, reference, guarded, scene.initial, scene.control)
@@ -152,7 +153,7 @@ def replay(job: Job) -> list[tuple[RunSpec, RunSummary, pd.DataFrame]]:
         )
     except Exception as exc:
         reason = f"reference crashed: {describe(exc)}"
-        return [(spec, *_failed(spec, reason, time.perf_counter() - t0)) for spec in job.runs]
+        return [(spec, *failed_run(spec, reason, time.perf_counter() - t0)) for spec in job.runs]
     for spec in job.runs:
         if spec.solver.name not in results:
             continue

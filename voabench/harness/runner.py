@@ -2,8 +2,9 @@
 
 :func:`run_experiment` plans the jobs, skips those already stored (with ``resume``), executes
 the rest (in this process, or in a pool of ``jobs`` spawned worker processes), then assembles
-``summary.csv`` and ``ticks.parquet``, writes ``manifest.json``, ``report.md`` and the figures.
-Progress bars show the runs done and, per running run, its ticks.
+``summary.csv`` and ``ticks.parquet``. Progress bars show the runs done and, per running run,
+its ticks. The manifest, report and figures are written above the harness
+(:func:`voabench.pipeline.run_and_report`).
 
 A worker process that dies (a backend that segfaults, say) takes down the pool: its unfinished
 jobs are retried one at a time, each in a fresh single-worker pool, and a job that kills its
@@ -27,7 +28,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from voabench.config import Experiment
-from voabench.harness.execute import _failed, execute_job
+from voabench.harness.execute import execute_job, failed_run
 from voabench.harness.plan import Job, RunSpec, plan
 from voabench.harness.store import assemble, clear, finished, remove_temporaries, write_part
 
@@ -180,7 +181,7 @@ def execute(todo: list[Job], out: Path, n_workers: int, bars: _Bars) -> None:
     for job in left:
         if not _isolated(job, out):
             for spec in job.runs:
-                summary, ticks = _failed(
+                summary, ticks = failed_run(
                     spec, "worker process died (the solver crashed the interpreter)", 0.0
                 )
                 write_part(out, spec, summary, ticks)
@@ -193,17 +194,12 @@ def run_experiment(
     jobs: int = 1,
     resume: bool = False,
     progress: bool = True,
-    command: Sequence[str] = (),
 ) -> pd.DataFrame:
-    """Run every job of ``experiment`` into ``out``; return the summary table.
+    """Run every job of ``experiment`` into ``out``; write the two tables, return the summary.
 
     With ``resume``, runs already stored under the same fingerprint are skipped; without it,
     earlier results in ``out`` are removed first.
     """
-    from voabench.figures import write_figures
-    from voabench.manifest import write_manifest
-    from voabench.report import write_report
-
     all_jobs = plan(experiment)
     specs = [r for j in all_jobs for r in j.runs]
     out.mkdir(parents=True, exist_ok=True)
@@ -224,8 +220,4 @@ def run_experiment(
     finally:
         bars.close()
     remove_temporaries(out)
-    summary = assemble(out, specs)
-    write_manifest(out, experiment, command)
-    write_report(out)
-    write_figures(out)
-    return summary
+    return assemble(out, specs)

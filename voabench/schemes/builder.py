@@ -22,6 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 from qpsolvers import Problem
 
 from voabench._validate import finite_vector, positive
+from voabench.constants import RELAX_WEIGHT
 from voabench.robot.kernels import whole_body_kinematics
 from voabench.robot.model import WMRRM
 from voabench.schemes import damper, toa, toa1, voa, woa
@@ -30,13 +31,6 @@ from voabench.schemes.base import AvoidanceSettings, Scheme, smooth_factor
 SCHEMES: dict[str, type[Scheme]] = {
     cls.name: cls for cls in (woa.WOA, toa1.TOA1, toa.TOA, voa.VOA, damper.Damper)
 }
-
-#: Weight w of the task penalty in the relaxed problem: the task residual outweighs the ½|x|²
-#: regularisation by four orders, so a relaxed step tracks as closely as the constraints allow;
-#: cond(P) grows like w, and 1e6 left interior-point and first-order solvers ill-conditioned
-#: (same trajectories on the paper's runs at 1e4 and 1e6).
-RELAX_WEIGHT = 1e4
-
 
 def get_scheme(name: str) -> type[Scheme]:
     try:
