@@ -317,3 +317,44 @@ def test_include_runs_the_scenarios_of_the_listed_configs(tmp_path) -> None:
     (tmp_path / "self.yaml").write_text("include: [self.yaml]\n")
     with pytest.raises(ConfigError, match="includes itself"):
         load_experiment(str(tmp_path / "self.yaml"))
+
+
+#: the smallest valid task of each path type (a new path type adds its line here)
+TASK_EXAMPLES = {
+    "circle": {},
+    "lissajous": {},
+    "line": {"start": [0.3, 0.0, 0.7], "end": [0.3, 0.2, 0.7]},
+}
+
+
+def test_the_task_table_has_one_model_per_path_type() -> None:
+    from voabench import tasks
+    from voabench.config.schema import TASK_MODELS, TASK_TAGS, _TaskBase
+
+    assert set(_TaskBase.__subclasses__()) == set(TASK_MODELS)
+    assert sorted(TASK_TAGS) == sorted(TASK_EXAMPLES)
+    built = {}
+    for tag in TASK_TAGS:
+        (s,) = ok({"task": {"path": tag, **TASK_EXAMPLES[tag]}})
+        path = s.task.to_path(s.duration)
+        built[tag] = type(path)
+        # the path starts where the model says: the circle at its start angle, the line at start
+        if tag == "circle":
+            c, r, a = np.array(s.task.center), s.task.radius, s.task.start_angle
+            expect = c + r * np.array([np.cos(a), np.sin(a), 0.0])
+            np.testing.assert_allclose(path.position(0.0), expect, atol=1e-12)
+        if tag == "line":
+            np.testing.assert_allclose(path.position(0.0), s.task.start, atol=1e-12)
+    assert set(built.values()) == set(tasks.Path.__subclasses__())
+
+
+def test_an_unknown_path_names_every_tag_of_the_table_and_errors_drop_the_tag() -> None:
+    from voabench.config.schema import TASK_TAGS
+
+    with pytest.raises(ConfigError) as info:
+        ok({"task": {"path": "spiral"}})
+    assert all(tag in str(info.value) for tag in TASK_TAGS)
+    for tag in TASK_TAGS:
+        with pytest.raises(ConfigError) as info:
+            ok({"task": {"path": tag, **TASK_EXAMPLES[tag], "duration": -1}})
+        assert str(info.value).startswith("task.duration:"), str(info.value)

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from voabench.config.schema import task_model
 from voabench.figures import figure_files
 from voabench.manifest import read_manifest
 from voabench.results import SHGEOM_SHIFT_US, read_summary, shifted_geometric_mean
@@ -98,14 +99,6 @@ def _header(summary: pd.DataFrame, manifest: dict[str, Any]) -> str:
     return out
 
 
-def _task_text(task: dict[str, Any]) -> str:
-    if task["path"] == "circle":
-        return f"circle r={task['radius']} m, T={task['period']} s"
-    if task["path"] == "lissajous":
-        return f"lissajous A={task['amplitude']} m, f={task['freq']}, T={task['period']} s"
-    return f"line {task['start']} -> {task['end']} ({task['profile']})"
-
-
 def _settings(manifest: dict[str, Any]) -> str:
     rows = []
     for s in manifest["config"]["resolved"]["scenarios"]:
@@ -124,7 +117,7 @@ def _settings(manifest: dict[str, Any]) -> str:
         rows.append(
             (
                 s["name"],
-                _task_text(s["task"]),
+                task_model(s["task"]).summary(),
                 duration,
                 s["control"]["dt"] * 1e3,
                 s["control"]["feedback_gain"],

@@ -9,7 +9,7 @@ count of any further problems.
 from __future__ import annotations
 
 import difflib
-from collections.abc import Iterable, Sequence
+from collections.abc import Collection, Iterable, Mapping, Sequence
 from typing import Any
 
 from pydantic import ValidationError
@@ -23,17 +23,18 @@ class KeyedError(ValueError):
     """Raised inside validators whose message already names its keys in full."""
 
 
-#: pydantic wraps a discriminated union member's errors in the tag: drop it from the key
-_UNION_TAGS = {"circle", "lissajous", "line"}
+def dotted(loc: Sequence[Any], union_tags: Mapping[str, Collection[str]] | None = None) -> str:
+    """``('obstacles', 0, 'position')`` -> ``obstacles[0].position``.
 
-
-def dotted(loc: Sequence[Any]) -> str:
-    """``('obstacles', 0, 'position')`` -> ``obstacles[0].position``."""
+    pydantic puts a tagged union member's tag after the field name (``('task', 'circle',
+    'radius')``); ``union_tags`` maps such a field to its tags, which are dropped from the key.
+    """
+    tags = union_tags or {}
     out = ""
     for i, part in enumerate(loc):
         if isinstance(part, int):
             out += f"[{part}]"
-        elif i > 0 and loc[0] == "task" and i == 1 and part in _UNION_TAGS:
+        elif i == 1 and part in tags.get(str(loc[0]), ()):
             continue
         else:
             out += ("." if out else "") + str(part)
@@ -49,12 +50,16 @@ def _message(err: dict[str, Any]) -> str:
 
 
 def format_validation_error(
-    exc: ValidationError, known_keys: Iterable[str] = (), prefix: str = ""
+    exc: ValidationError,
+    known_keys: Iterable[str] = (),
+    prefix: str = "",
+    union_tags: Mapping[str, Collection[str]] | None = None,
 ) -> str:
-    """One line for the first error of ``exc`` (``prefix`` is prepended to the key)."""
+    """One line for the first error of ``exc`` (``prefix`` is prepended to the key; see
+    :func:`dotted` for ``union_tags``)."""
     errors = exc.errors(include_url=False)
     first = errors[0]
-    key = dotted(first.get("loc", ()))
+    key = dotted(first.get("loc", ()), union_tags)
     if prefix:
         key = f"{prefix}.{key}" if key else prefix
     kind = first.get("type")

@@ -25,7 +25,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from voabench.config.errors import ConfigError, KeyedError, format_validation_error
-from voabench.config.schema import Scenario, SolverSpec, known_keys, solver_entries
+from voabench.config.schema import UNION_TAGS, Scenario, SolverSpec, known_keys, solver_entries
 
 FILE_KEYS = ("name", "description", "scenarios", "sweep")
 _EXCLUSIVE = (("theta", "theta_pi"), ("base", "place_base"))
@@ -164,7 +164,7 @@ def _validate(raw: dict[str, Any], name: str, where: str) -> Scenario:
     try:
         return Scenario.model_validate(data)
     except ValidationError as exc:
-        line = format_validation_error(exc, known_keys())
+        line = format_validation_error(exc, known_keys(), union_tags=UNION_TAGS)
         raise ConfigError(f"{where}: {line}" if where else line) from None
     except KeyedError as exc:
         raise ConfigError(f"{where}: {exc}" if where else str(exc)) from None

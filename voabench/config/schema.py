@@ -11,10 +11,12 @@ rate limits) are checked against its joint count in :meth:`Scenario._check_robot
 
 from __future__ import annotations
 
+import functools
 import math
-from collections.abc import Callable
+import operator
+from collections.abc import Callable, Mapping
 from functools import cache
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, get_args
 
 import numpy as np
 from pydantic import (
@@ -23,12 +25,14 @@ from pydantic import (
     BeforeValidator,
     ConfigDict,
     Field,
+    TypeAdapter,
     field_validator,
     model_validator,
 )
 
 from voabench.config.errors import KeyedError
 from voabench.constants import RELAX_WEIGHT
+from voabench.tasks import Circle, Line, Lissajous, Path
 
 # --- building blocks ------------------------------------------------------------------------
 
@@ -261,9 +265,26 @@ class InitialSection(Section):
 
 
 class _TaskBase(Section):
+    """A reference path. Each subclass is one ``path`` tag of :data:`TASK_MODELS` and says how it
+    becomes a :class:`voabench.tasks.Path` and how a report names it."""
+
     duration: Positive = Field(
         10.0, description="run length [s] (one revolution of the paper's circle)"
     )
+
+    @classmethod
+    def tag(cls) -> str:
+        """The ``path`` value that selects this model."""
+        (value,) = get_args(cls.model_fields["path"].annotation)
+        return str(value)
+
+    def to_path(self, duration: float) -> Path:
+        """The path object, for a run of ``duration`` seconds."""
+        raise NotImplementedError
+
+    def summary(self) -> str:
+        """One short line for reports."""
+        raise NotImplementedError
 
 
 class CircleTask(_TaskBase):
@@ -286,6 +307,12 @@ class CircleTask(_TaskBase):
         1, description="+1 counter-clockwise seen from +z (the paper's Fig. 7), -1 clockwise"
     )
 
+    def to_path(self, duration: float) -> Path:
+        return Circle(self.center, self.radius, self.start_angle, self.period, self.direction)
+
+    def summary(self) -> str:
+        return f"circle r={self.radius} m, T={self.period} s"
+
 
 class LissajousTask(_TaskBase):
     """Lissajous figure x = c_x + A_x sin(a w t + phase), y = c_y + A_y sin(b w t)."""
@@ -302,6 +329,12 @@ class LissajousTask(_TaskBase):
     phase: Finite = Field(math.pi / 2, description="delta [rad] (pi/2 gives the figure-eight)")
     period: Positive = Field(10.0, description="2 pi / w [s] (10 s, as the circle)")
 
+    def to_path(self, duration: float) -> Path:
+        return Lissajous(self.center, self.amplitude, self.freq, self.phase, self.period)
+
+    def summary(self) -> str:
+        return f"lissajous A={self.amplitude} m, f={self.freq}, T={self.period} s"
+
 
 class LineTask(_TaskBase):
     """Point-to-point straight line."""
@@ -316,8 +349,30 @@ class LineTask(_TaskBase):
         "smooth", description="time scaling (smooth: quintic, starts and ends at rest)"
     )
 
+    def to_path(self, duration: float) -> Path:
+        travel = self.travel_time if self.travel_time is not None else duration
+        return Line(self.start, self.end, travel, self.profile)
 
-Task = Annotated[CircleTask | LissajousTask | LineTask, Field(discriminator="path")]
+    def summary(self) -> str:
+        return f"line {self.start} -> {self.end} ({self.profile})"
+
+
+#: every path type, one model each: a new path type is a class in voabench.tasks, its model
+#: above (with ``to_path`` and ``summary``) and one entry here
+TASK_MODELS: tuple[type[_TaskBase], ...] = (CircleTask, LissajousTask, LineTask)
+#: the ``path`` tags, in table order
+TASK_TAGS: tuple[str, ...] = tuple(m.tag() for m in TASK_MODELS)
+Task = Annotated[functools.reduce(operator.or_, TASK_MODELS), Field(discriminator="path")]
+#: tags pydantic puts in the error location of a tagged union field, by field
+UNION_TAGS: dict[str, frozenset[str]] = {"task": frozenset(TASK_TAGS)}
+
+
+def task_model(data: Mapping[str, Any]) -> _TaskBase:
+    """A stored task (a resolved config's ``task`` mapping) as its model."""
+    return _TASK_ADAPTER.validate_python(dict(data))
+
+
+_TASK_ADAPTER: TypeAdapter[Any] = TypeAdapter(Task)
 
 # --- obstacles, avoidance, limits, control ----------------------------------------------------
 
@@ -496,7 +551,7 @@ class Scenario(Section):
     robot: RobotSection = Field(RobotSection(), description="robot preset and overrides")
     initial: InitialSection = Field(InitialSection(), description="state at t = 0")
     task: Annotated[Task, BeforeValidator(_default_task)] = Field(
-        CircleTask(), description="reference path (circle | lissajous | line) and duration"
+        CircleTask(), description=f"reference path ({' | '.join(TASK_TAGS)}) and duration"
     )
     obstacles: Annotated[list[ObstacleSection], BeforeValidator(_obstacle_items)] = Field(
         default_factory=_default_obstacles,
@@ -650,9 +705,7 @@ def section_models() -> list[type[BaseModel]]:
         DHSection,
         InitialSection,
         JitterSection,
-        CircleTask,
-        LissajousTask,
-        LineTask,
+        *TASK_MODELS,
         ObstacleSection,
         AvoidanceSection,
         LimitsSection,

@@ -12,12 +12,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from voabench.config import Scenario
-from voabench.config.schema import CircleTask, LissajousTask, RobotSection
+from voabench.config.schema import RobotSection
 from voabench.robot import PRESETS, WMRRM
 from voabench.robot.dh import DHTable
 from voabench.schemes import AvoidanceSettings, Obstacles, ProblemBuilder
 from voabench.sim import ControlSettings, InitialState, place_base_on_path
-from voabench.tasks import Circle, Line, Lissajous, Path
+from voabench.tasks import Path
 
 
 @dataclass(frozen=True)
@@ -32,13 +32,8 @@ class Scene:
 
 
 def build_path(s: Scenario) -> Path:
-    task = s.task
-    if isinstance(task, CircleTask):
-        return Circle(task.center, task.radius, task.start_angle, task.period, task.direction)
-    if isinstance(task, LissajousTask):
-        return Lissajous(task.center, task.amplitude, task.freq, task.phase, task.period)
-    travel = task.travel_time if task.travel_time is not None else s.duration
-    return Line(task.start, task.end, travel, task.profile)
+    """The scenario's reference path (its task model knows which)."""
+    return s.task.to_path(s.duration)
 
 
 def build_robot(s: Scenario, path: Path | None = None) -> WMRRM:
