@@ -1,3 +1,5 @@
+import sys
+
 import numpy as np
 import pytest
 from qpsolvers import solve_problem
@@ -5,6 +7,7 @@ from qpsolvers import solve_problem
 from voabench.geometry import critical_point
 from voabench.robot import PAPER_THETA0, WMRRM, DHTable, jaco2_wheelchair
 from voabench.schemes import (
+    SCHEMES,
     AvoidanceSettings,
     Obstacles,
     ProblemBuilder,
@@ -12,6 +15,7 @@ from voabench.schemes import (
     relaxed_problem,
     smooth_factor,
 )
+from voabench.schemes.registry import scheme_rhs, scheme_rows
 from voabench.sim import ControlSettings, InitialState, place_base_on_path, run_closed_loop
 from voabench.tasks import Circle
 
@@ -46,7 +50,7 @@ def expected_rows(robot, scheme, theta, pose, obstacle, link, theta_dot_ref, xi=
     if scheme in ("toa1", "toa"):
         G = -np.sign(diff)[:, None] * jc
         h = np.zeros(3) if scheme == "toa1" else S * np.maximum(G @ theta_dot_ref, 0.0)
-    else:
+    elif scheme in ("voa", "damper"):
         G = -(diff / d) @ jc
         G = G[None, :]
         h = (
@@ -54,10 +58,12 @@ def expected_rows(robot, scheme, theta, pose, obstacle, link, theta_dot_ref, xi=
             if scheme == "voa"
             else [xi * (d - D1) / (D2 - D1)]
         )
+    else:
+        raise AssertionError(f"no reference formula for scheme {scheme!r}: add one here")
     return G, np.asarray(h, dtype=float), d
 
 
-@pytest.mark.parametrize("scheme", ["toa1", "toa", "voa", "damper"])
+@pytest.mark.parametrize("scheme", sorted(set(SCHEMES) - {"woa"}))
 def test_rows_match_paper_formulas(robot, rng, scheme):
     for _ in range(30):
         theta, pose = random_state(rng)
@@ -308,3 +314,72 @@ def test_equality_row_has_feedback(robot, rng):
     np.testing.assert_allclose(p.b, rdd + 3.0 * (rd - robot.ee_position(theta, pose)), atol=1e-12)
     np.testing.assert_allclose(p.P, np.eye(8))
     assert p.G is None
+
+
+@pytest.mark.parametrize("name", sorted(SCHEMES))
+def test_every_registered_scheme_dispatches_to_its_own_rows(name, rng):
+    """The compiled dispatch reaches each scheme's own functions, not another scheme's."""
+    cls = SCHEMES[name]
+    module = sys.modules[cls.__module__]
+    n = 8
+    for _ in range(5):
+        jc = rng.normal(size=(3, n))
+        diff = rng.normal(size=3)
+        d = float(np.linalg.norm(diff))
+        rates = rng.normal(size=3)
+        S, dd = rng.uniform(0, 1), rng.uniform(0.05, 0.1)
+        G_a, G_b = np.full((4, n), np.nan), np.full((4, n), np.nan)
+        k = scheme_rows(cls.code, jc, diff, d, G_a, 1)
+        assert k == module.pair_rows(jc, diff, d, G_b, 1) == cls.rows_per_pair
+        np.testing.assert_array_equal(G_a, G_b)
+        h_a, h_b = np.full(4, np.nan), np.full(4, np.nan)
+        scheme_rhs(cls.code, rates, S, dd, D1, D2, 0.7, h_a, 1, k)
+        module.pair_rhs(rates, S, dd, D1, D2, 0.7, h_b, 1, k)
+        np.testing.assert_array_equal(h_a, h_b)
+
+
+@pytest.mark.parametrize("name", sorted(SCHEMES))
+def test_every_registered_scheme_gives_its_declared_rows(robot, rng, name):
+    theta, pose = random_state(rng)
+    obstacles = [obstacle_near_link(robot, theta, pose, li, 0.03, rng) for li in (2, 3)]
+    builder = ProblemBuilder(robot, name, Obstacles.from_points(obstacles))
+    builder.build_checked(theta, pose, np.zeros(3), np.zeros(3))
+    pairs = builder.pairs()
+    assert pairs.active.sum() >= 2
+    per_pair = SCHEMES[name].rows_per_pair
+    assert builder.n_rows == per_pair * pairs.active.sum()
+    np.testing.assert_array_equal(pairs.n_rows, per_pair * pairs.active)
+    assert builder.max_rows == per_pair * builder.n_pairs
+
+
+def test_unknown_scheme_code_raises():
+    codes = {cls.code for cls in SCHEMES.values()}
+    bad = max(codes) + 1
+    jc, diff, G, h = np.zeros((3, 8)), np.ones(3), np.zeros((3, 8)), np.zeros(3)
+    with pytest.raises(ValueError, match="scheme_rows"):
+        scheme_rows(bad, jc, diff, 1.0, G, 0)
+    with pytest.raises(ValueError, match="scheme_rhs"):
+        scheme_rhs(bad, np.zeros(3), 1.0, 0.07, D1, D2, 1.0, h, 0, 1)
+
+
+def test_scheme_writing_more_rows_than_declared_is_stopped(robot, rng, monkeypatch):
+    """A scheme declaring fewer rows than it writes would overrun G: the kernel raises."""
+
+    class Undeclared(SCHEMES["toa"]):
+        rows_per_pair = 1  # toa writes 3
+
+    monkeypatch.setitem(SCHEMES, "undeclared", Undeclared)
+    theta, pose = random_state(rng)
+    obstacle = obstacle_near_link(robot, theta, pose, 3, 0.03, rng)
+    builder = ProblemBuilder(robot, "undeclared", Obstacles.from_points([obstacle]), links=[3])
+    with pytest.raises(ValueError, match="rows_per_pair"):
+        builder.build_checked(theta, pose, np.zeros(3), np.zeros(3))
+
+
+def test_bad_rows_per_pair_refused_when_the_builder_is_made(robot, monkeypatch):
+    class Negative(SCHEMES["voa"]):
+        rows_per_pair = -1
+
+    monkeypatch.setitem(SCHEMES, "negative", Negative)
+    with pytest.raises(ValueError, match="rows_per_pair"):
+        ProblemBuilder(robot, "negative", Obstacles.from_points([[0.4, 0.0, 0.8]]))

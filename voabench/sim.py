@@ -25,26 +25,15 @@ from numpy.typing import ArrayLike, NDArray
 from qpsolvers import Problem, Solution
 
 from voabench._validate import finite_vector, positive
+from voabench.kernel import view1, view2
+from voabench.kernel.tick import Param, TickF
 from voabench.robot.kernels import integrate_state
 from voabench.schemes.builder import (
-    F_BOUNDS,
-    F_EQ,
-    F_G,
-    F_GEOM,
-    F_PAIR_F,
-    F_POSE,
-    F_PTS,
-    F_REF,
-    F_TASK,
-    F_THETA,
-    F_WHEELS,
     RELAX_WEIGHT,
     ProblemBuilder,
     build_tick_from,
     copy_problem,
     relaxed_problem,
-    view1,
-    view2,
 )
 from voabench.solvers.base import SolverAdapter, SolveResult
 from voabench.tasks import Path
@@ -200,17 +189,20 @@ def finish_tick(
     slot after them is the caller's), then every pair's distance. ``x`` also becomes the
     builder's reference rate for the next tick. Returns False if the new state is not finite.
     """
-    theta = view1(fbuf, flay, F_THETA)
-    pose = view1(fbuf, flay, F_POSE)
-    wheels = view1(fbuf, flay, F_WHEELS)
-    ref = view1(fbuf, flay, F_REF)
-    pts = view2(fbuf, flay, F_PTS)
-    task = view1(fbuf, flay, F_TASK)
-    eq = view2(fbuf, flay, F_EQ)
-    G = view2(fbuf, flay, F_G)
-    bounds = view2(fbuf, flay, F_BOUNDS)
-    pair_f = view2(fbuf, flay, F_PAIR_F)
-    geom = view1(fbuf, flay, F_GEOM)
+    theta = view1(fbuf, flay, TickF.THETA)
+    pose = view1(fbuf, flay, TickF.POSE)
+    wheels = view1(fbuf, flay, TickF.WHEELS)
+    ref = view1(fbuf, flay, TickF.REF)
+    pts = view2(fbuf, flay, TickF.POINTS)
+    r_d = view1(fbuf, flay, TickF.R_D)
+    A = view2(fbuf, flay, TickF.A)
+    b = view1(fbuf, flay, TickF.B)
+    G = view2(fbuf, flay, TickF.G)
+    h = view1(fbuf, flay, TickF.H)
+    lb = view1(fbuf, flay, TickF.LB)
+    ub = view1(fbuf, flay, TickF.UB)
+    distance = view1(fbuf, flay, TickF.DISTANCE)
+    prm = view1(fbuf, flay, TickF.PARAMS)
     n_arm = theta.shape[0]
     n = x.shape[0]
     ee = pts.shape[0] - 1
@@ -226,13 +218,13 @@ def finish_tick(
     err = 0.0
     for i in range(3):
         row[c + i] = pts[ee, i]
-        row[c + 3 + i] = task[i]
-        err += (pts[ee, i] - task[i]) ** 2
+        row[c + 3 + i] = r_d[i]
+        err += (pts[ee, i] - r_d[i]) ** 2
     c += 6
     row[c] = np.sqrt(err)
     dmin = np.inf
-    for p in range(pair_f.shape[0]):
-        dmin = min(dmin, pair_f[p, 0])
+    for p in range(distance.shape[0]):
+        dmin = min(dmin, distance[p])
     row[c + 1] = dmin
     c += 2
     for i in range(n):
@@ -240,21 +232,21 @@ def finish_tick(
         ref[i] = x[i]
     c += n
     eq_res = 0.0
-    for r in range(eq.shape[0]):
-        acc = -eq[r, n]
+    for r in range(A.shape[0]):
+        acc = -b[r]
         for j in range(n):
-            acc += eq[r, j] * x[j]
+            acc += A[r, j] * x[j]
         eq_res = max(eq_res, abs(acc))
     ineq = 0.0
     for r in range(n_rows):
-        acc = -G[r, n]
+        acc = -h[r]
         for j in range(n):
             acc += G[r, j] * x[j]
         ineq = max(ineq, acc)
     bnd = 0.0
     obj = 0.0
     for j in range(n):
-        bnd = max(bnd, bounds[0, j] - x[j], x[j] - bounds[1, j])
+        bnd = max(bnd, lb[j] - x[j], x[j] - ub[j])
         obj += 0.5 * x[j] * x[j]
     row[c], row[c + 1], row[c + 2], row[c + 3] = eq_res, ineq, bnd, obj
     c += 4
@@ -266,9 +258,9 @@ def finish_tick(
         solve_ns,
     )
     c += _N_INT_COLS
-    for p in range(pair_f.shape[0]):
-        row[c + p] = pair_f[p, 0]
-    integrate_state(theta, wheels, pose, x, geom[6], geom[7], dt)
+    for p in range(distance.shape[0]):
+        row[c + p] = distance[p]
+    integrate_state(theta, wheels, pose, x, prm[Param.WHEEL_RADIUS], prm[Param.HALF_TRACK], dt)
     ok = True
     for i in range(n_arm):
         ok = ok and np.isfinite(theta[i])
@@ -325,7 +317,7 @@ def run_closed_loop(
     policy = control.infeasible
     warm = control.warm_start
     solve = adapter.solve
-    fbuf, flay, ibuf, ilay = builder._fbuf, builder._flay, builder._ibuf, builder._ilay
+    fbuf, flay, ibuf, ilay = builder.state.args
     code_scheme = builder.scheme.code
     problem = builder.problem()
     G_views, h_views = builder.G_views, builder.h_views

@@ -3,15 +3,14 @@
 from voabench.schemes.base import AvoidanceSettings, Scheme, smooth_factor
 from voabench.schemes.builder import (
     RELAX_WEIGHT,
-    SCHEMES,
     Obstacles,
     PairInfo,
     ProblemBuilder,
     copy_problem,
     eta_bounds,
-    get_scheme,
     relaxed_problem,
 )
+from voabench.schemes.registry import SCHEMES, get_scheme
 
 __all__ = [
     "AvoidanceSettings",

@@ -23,7 +23,7 @@ from numba import njit
 NuMode = Literal["previous", "latched"]
 
 #: Below this centre distance the direction ``u = (C - O)/|C - O|`` is undefined; a fixed
-#: normal of the link is used instead (see :func:`voabench.schemes.builder.build_pairs`).
+#: normal of the link is used instead (see :func:`voabench.schemes.builder.build_pairs_and_rows`).
 MIN_DIRECTION_NORM = 1e-12
 
 

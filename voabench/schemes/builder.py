@@ -8,8 +8,10 @@ Every scheme's QP is
 with ``Rdot_W = rdot_d + k_p (r_d - r)`` (eq. 1 with position feedback), ``G, h`` the stacked
 rows of every (obstacle, link) pair with ``d < d2`` (eqs. 7-9) and ``eta`` the physical-limit
 bounds of eq. 11. One compiled call per tick computes the kinematics, every pair's critical
-point, the rows, the equality and the bounds into preallocated arrays;
-:meth:`ProblemBuilder.problem` wraps them, without copying, in a ``qpsolvers.Problem``.
+point, the rows, the equality and the bounds into the builder's tick state
+(:mod:`voabench.kernel.tick`); :meth:`ProblemBuilder.problem` wraps them, without copying, in a
+``qpsolvers.Problem``. Which scheme's rows a pair gets is dispatched by
+:mod:`voabench.schemes.registry`.
 """
 
 from __future__ import annotations
@@ -23,20 +25,12 @@ from qpsolvers import Problem
 
 from voabench._validate import finite_vector, positive
 from voabench.constants import RELAX_WEIGHT
+from voabench.kernel import view1, view2, view3
+from voabench.kernel.tick import Param, TickDims, TickF, TickI, TickState
 from voabench.robot.kernels import whole_body_kinematics
 from voabench.robot.model import WMRRM
-from voabench.schemes import damper, toa, toa1, voa, woa
-from voabench.schemes.base import AvoidanceSettings, Scheme, smooth_factor
-
-SCHEMES: dict[str, type[Scheme]] = {
-    cls.name: cls for cls in (woa.WOA, toa1.TOA1, toa.TOA, voa.VOA, damper.Damper)
-}
-
-def get_scheme(name: str) -> type[Scheme]:
-    try:
-        return SCHEMES[name]
-    except KeyError:
-        raise ValueError(f"unknown scheme {name!r}; known: {sorted(SCHEMES)}") from None
+from voabench.schemes.base import MIN_DIRECTION_NORM, AvoidanceSettings, smooth_factor
+from voabench.schemes.registry import get_scheme, scheme_rhs, scheme_rows
 
 
 @dataclass(frozen=True)
@@ -99,35 +93,39 @@ def eta_bounds(
 
 @njit(cache=True)
 def build_pairs_and_rows(
-    code: int,
-    pts: np.ndarray,
-    jac: np.ndarray,
-    links: np.ndarray,
-    obstacles: np.ndarray,
-    radii: np.ndarray,
-    settings: np.ndarray,
-    theta_dot_ref: np.ndarray,
-    was_active: np.ndarray,
-    latched_rates: np.ndarray,
-    work: np.ndarray,
-    G: np.ndarray,
-    h: np.ndarray,
-    pair_f: np.ndarray,
-    pair_i: np.ndarray,
+    code: int, fbuf: np.ndarray, flay: np.ndarray, ibuf: np.ndarray, ilay: np.ndarray
 ) -> int:
     """Loop over (obstacle, link) pairs; write rows of active pairs; return the row count.
 
-    ``settings = [d1, d2, xi, extended_line, latched]``. Per pair ``p = obstacle * L + link``:
-    ``pair_f[p] = [d, s, S, Cx, Cy, Cz]`` and ``pair_i[p] = [active, first row, row count]``.
-    ``was_active`` is updated to this tick's activity. ``work`` is (5, n) scratch: rows 0-2
-    receive a pair's J_c, row 3 holds ``C - O`` and row 4 the pair's rates.
+    Reads the frame origins and Jacobians, the obstacles, the reference rate and the avoidance
+    parameters of the tick state; writes ``G``, ``h`` and the pair records, and updates
+    ``WAS_ACTIVE`` to this tick's activity. Pair ``p = obstacle * n_links + link index``.
     """
-    jc = work[:3]
-    diff = work[3, :3]
-    rates = work[4, :3]
-    d1, d2, xi = settings[0], settings[1], settings[2]
-    extended = settings[3] != 0.0
-    latched = settings[4] != 0.0
+    pts = view2(fbuf, flay, TickF.POINTS)
+    jac = view3(fbuf, flay, TickF.JACOBIANS)
+    obstacles = view2(fbuf, flay, TickF.OBSTACLES)
+    radii = view1(fbuf, flay, TickF.RADII)
+    prm = view1(fbuf, flay, TickF.PARAMS)
+    theta_dot_ref = view1(fbuf, flay, TickF.REF)
+    jc = view2(fbuf, flay, TickF.JC)
+    diff = view1(fbuf, flay, TickF.DIFF)
+    rates = view1(fbuf, flay, TickF.RATES)
+    G = view2(fbuf, flay, TickF.G)
+    h = view1(fbuf, flay, TickF.H)
+    distance = view1(fbuf, flay, TickF.DISTANCE)
+    s_param = view1(fbuf, flay, TickF.S)
+    smooth = view1(fbuf, flay, TickF.SMOOTH)
+    critical = view2(fbuf, flay, TickF.CRITICAL_POINT)
+    latched_rates = view2(fbuf, flay, TickF.LATCHED)
+    links = view1(ibuf, ilay, TickI.LINKS)
+    active_of = view1(ibuf, ilay, TickI.ACTIVE)
+    first_row = view1(ibuf, ilay, TickI.FIRST_ROW)
+    n_rows_of = view1(ibuf, ilay, TickI.N_ROWS)
+    was_active = view1(ibuf, ilay, TickI.WAS_ACTIVE)
+    d1, d2, xi = prm[Param.D1], prm[Param.D2], prm[Param.XI]
+    extended = prm[Param.EXTENDED_LINE] != 0.0
+    latched = prm[Param.LATCHED] != 0.0
+    per_pair = rates.shape[0]
     n = jac.shape[2]
     n_links = links.shape[0]
     row = 0
@@ -150,16 +148,16 @@ def build_pairs_and_rows(
             dc = np.sqrt(diff[0] ** 2 + diff[1] ** 2 + diff[2] ** 2)
             d = dc - radii[k]
             S = smooth_factor(d, d1, d2)
-            pair_f[p, 0], pair_f[p, 1], pair_f[p, 2] = d, s, S
-            pair_f[p, 3], pair_f[p, 4], pair_f[p, 5] = cx, cy, cz
+            distance[p], s_param[p], smooth[p] = d, s, S
+            critical[p, 0], critical[p, 1], critical[p, 2] = cx, cy, cz
             active = d < d2
-            pair_i[p, 0] = 1 if active else 0
-            pair_i[p, 1] = row
-            pair_i[p, 2] = 0
-            if not active or code == 0:
+            active_of[p] = 1 if active else 0
+            first_row[p] = row
+            n_rows_of[p] = 0
+            if not active or per_pair == 0:
                 was_active[p] = active
                 continue
-            if dc < 1e-12:
+            if dc < MIN_DIRECTION_NORM:
                 # obstacle on the link: no direction from C to O; use a fixed normal of the
                 # link (link x z, or link x x when the link is vertical) so rows stay finite
                 nx, ny, nz = sy, -sx, 0.0
@@ -173,14 +171,9 @@ def build_pairs_and_rows(
             for r in range(3):
                 for j in range(n):
                     jc[r, j] = (1.0 - s) * jac[link - 1, r, j] + s * jac[link, r, j]
-            if code == 1:
-                nrows = toa1.pair_rows(jc, diff, dc, G, row)
-            elif code == 2:
-                nrows = toa.pair_rows(jc, diff, dc, G, row)
-            elif code == 3:
-                nrows = voa.pair_rows(jc, diff, dc, G, row)
-            else:
-                nrows = damper.pair_rows(jc, diff, dc, G, row)
+            nrows = scheme_rows(code, jc, diff, dc, G, row)
+            if nrows > per_pair:
+                raise ValueError("a scheme wrote more rows than its rows_per_pair")
             for r in range(nrows):
                 acc = 0.0
                 for j in range(n):
@@ -190,68 +183,11 @@ def build_pairs_and_rows(
                         latched_rates[p, r] = acc
                     acc = latched_rates[p, r]
                 rates[r] = acc
-            if code == 1:
-                toa1.pair_rhs(rates, S, d, d1, d2, xi, h, row, nrows)
-            elif code == 2:
-                toa.pair_rhs(rates, S, d, d1, d2, xi, h, row, nrows)
-            elif code == 3:
-                voa.pair_rhs(rates, S, d, d1, d2, xi, h, row, nrows)
-            else:
-                damper.pair_rhs(rates, S, d, d1, d2, xi, h, row, nrows)
-            pair_i[p, 2] = nrows
+            scheme_rhs(code, rates, S, d, d1, d2, xi, h, row, nrows)
+            n_rows_of[p] = nrows
             was_active[p] = True
             row += nrows
     return row
-
-
-# Fields of the builder's one float buffer, in layout order, with their number of dimensions.
-# Packing every array into one buffer keeps a tick to a single compiled call with four
-# arguments (unboxing each array argument costs about 75 ns).
-F_FIELDS = (
-    ("dh", 2),
-    ("geom", 1),
-    ("limits", 2),
-    ("theta", 1),
-    ("pose", 1),
-    ("wheels", 1),
-    ("task", 1),
-    ("ref", 1),
-    ("obstacles", 2),
-    ("radii", 1),
-    ("settings", 1),
-    ("scratch", 2),
-    ("points", 2),
-    ("jacobians", 3),
-    ("eq", 2),
-    ("G", 2),
-    ("bounds", 2),
-    ("pair_f", 2),
-    ("latched", 2),
-)
-I_FIELDS = (("links", 1), ("pair_i", 2), ("was_active", 1))
-F_DH, F_GEOM, F_LIMITS, F_THETA, F_POSE, F_WHEELS, F_TASK, F_REF = range(8)
-F_OBST, F_RADII, F_SETTINGS, F_SCRATCH, F_PTS, F_JAC, F_EQ, F_G = range(8, 16)
-F_BOUNDS, F_PAIR_F, F_LATCHED = range(16, 19)
-I_LINKS, I_PAIR_I, I_WAS_ACTIVE = range(3)
-
-
-@njit(cache=True)
-def view1(buf: np.ndarray, lay: np.ndarray, i: int) -> np.ndarray:
-    o = lay[i, 0]
-    return buf[o : o + lay[i, 1]]
-
-
-@njit(cache=True)
-def view2(buf: np.ndarray, lay: np.ndarray, i: int) -> np.ndarray:
-    o = lay[i, 0]
-    return buf[o : o + lay[i, 1] * lay[i, 2]].reshape((lay[i, 1], lay[i, 2]))
-
-
-@njit(cache=True)
-def view3(buf: np.ndarray, lay: np.ndarray, i: int) -> np.ndarray:
-    o = lay[i, 0]
-    n0, n1, n2 = lay[i, 1], lay[i, 2], lay[i, 3]
-    return buf[o : o + n0 * n1 * n2].reshape((n0, n1, n2))
 
 
 @njit(cache=True)
@@ -260,63 +196,52 @@ def build_tick(
 ) -> int:
     """Kinematics, pair rows, equality and bounds for one tick; returns the inequality rows.
 
-    Reads ``theta``, ``pose``, ``task = [r_d, rdot_d, k_p]`` and ``ref`` (the reference rate
-    for ``nu``) from the buffer; writes ``points``, ``jacobians``, ``eq = [A | b]``,
-    ``G = [G | h]`` (max_rows, n + 1), ``bounds = [lb; ub]`` and the pair records.
+    Reads the state (``THETA``, ``POSE``), the task point (``R_D``, ``RDOT_D``) and ``REF``
+    (the reference rate for ``nu``) from the tick state (:mod:`voabench.kernel.tick`); writes
+    ``POINTS``, ``JACOBIANS``, the QP (``A``, ``B``, ``G``, ``H``, ``LB``, ``UB``) and the
+    pair records.
     """
-    dh = view2(fbuf, flay, F_DH)
-    geom = view1(fbuf, flay, F_GEOM)
-    limits = view2(fbuf, flay, F_LIMITS)
-    theta = view1(fbuf, flay, F_THETA)
-    pose = view1(fbuf, flay, F_POSE)
-    task = view1(fbuf, flay, F_TASK)
-    scratch = view2(fbuf, flay, F_SCRATCH)
-    pts = view2(fbuf, flay, F_PTS)
-    jac = view3(fbuf, flay, F_JAC)
-    eq = view2(fbuf, flay, F_EQ)
-    G = view2(fbuf, flay, F_G)
-    bounds = view2(fbuf, flay, F_BOUNDS)
-    n_arm = theta.shape[0]
-    n = n_arm + 2
+    dh = view2(fbuf, flay, TickF.DH)
+    prm = view1(fbuf, flay, TickF.PARAMS)
+    theta = view1(fbuf, flay, TickF.THETA)
+    pts = view2(fbuf, flay, TickF.POINTS)
+    jac = view3(fbuf, flay, TickF.JACOBIANS)
     whole_body_kinematics(
         dh[0],
         dh[1],
         dh[2],
-        geom[0:3],
-        geom[3:6],
-        geom[6],
-        geom[7],
+        view1(fbuf, flay, TickF.TOOL),
+        view1(fbuf, flay, TickF.MOUNT),
+        prm[Param.WHEEL_RADIUS],
+        prm[Param.HALF_TRACK],
         theta,
-        pose,
-        scratch[0 : n_arm + 1],
-        scratch[n_arm + 1 : 2 * n_arm + 2],
+        view1(fbuf, flay, TickF.POSE),
+        view2(fbuf, flay, TickF.P_ARM),
+        view2(fbuf, flay, TickF.Z_ARM),
         pts,
         jac,
     )
+    A = view2(fbuf, flay, TickF.A)
+    b = view1(fbuf, flay, TickF.B)
+    r_d = view1(fbuf, flay, TickF.R_D)
+    rdot_d = view1(fbuf, flay, TickF.RDOT_D)
     ee = pts.shape[0] - 1
-    kp = task[6]
+    n = jac.shape[2]
+    kp = prm[Param.FEEDBACK_GAIN]
     for r in range(3):
         for j in range(n):
-            eq[r, j] = jac[ee, r, j]
-        eq[r, n] = task[3 + r] + kp * (task[r] - pts[ee, r])
-    eta_bounds(theta, limits[0], limits[1], limits[2], limits[3, 0], bounds[0], bounds[1])
-    return build_pairs_and_rows(
-        code,
-        pts,
-        jac,
-        view1(ibuf, ilay, I_LINKS),
-        view2(fbuf, flay, F_OBST),
-        view1(fbuf, flay, F_RADII),
-        view1(fbuf, flay, F_SETTINGS),
-        view1(fbuf, flay, F_REF),
-        view1(ibuf, ilay, I_WAS_ACTIVE),
-        view2(fbuf, flay, F_LATCHED),
-        scratch[2 * n_arm + 2 : 2 * n_arm + 7, :n],
-        G[:, :n],
-        G[:, n],
-        view2(fbuf, flay, F_PAIR_F),
-        view2(ibuf, ilay, I_PAIR_I),
+            A[r, j] = jac[ee, r, j]
+        b[r] = rdot_d[r] + kp * (r_d[r] - pts[ee, r])
+    eta_bounds(
+        theta,
+        view1(fbuf, flay, TickF.ANGLE_LOWER),
+        view1(fbuf, flay, TickF.ANGLE_UPPER),
+        view1(fbuf, flay, TickF.RATE_LIMITS),
+        prm[Param.P],
+        view1(fbuf, flay, TickF.LB),
+        view1(fbuf, flay, TickF.UB),
     )
+    return build_pairs_and_rows(code, fbuf, flay, ibuf, ilay)
 
 
 @njit(cache=True)
@@ -330,29 +255,12 @@ def build_tick_from(
     k: int,
 ) -> int:
     """:func:`build_tick` with the task point taken from row ``k`` of ``traj`` (T, 6)."""
-    task = view1(fbuf, flay, F_TASK)
-    for i in range(6):
-        task[i] = traj[k, i]
+    r_d = view1(fbuf, flay, TickF.R_D)
+    rdot_d = view1(fbuf, flay, TickF.RDOT_D)
+    for i in range(3):
+        r_d[i] = traj[k, i]
+        rdot_d[i] = traj[k, 3 + i]
     return build_tick(code, fbuf, flay, ibuf, ilay)
-
-
-def _pack(fields, shapes: dict[str, tuple[int, ...]], dtype):  # noqa: ANN001, ANN202
-    """One buffer holding every field, its layout table and a dict of named views."""
-    lay = np.zeros((len(fields), 4), dtype=np.int64)
-    off = 0
-    for i, (name, ndim) in enumerate(fields):
-        shape = shapes[name]
-        assert len(shape) == ndim, name
-        lay[i, 0] = off
-        lay[i, 1 : 1 + ndim] = shape
-        off += int(np.prod(shape))
-    buf = np.zeros(max(off, 1), dtype=dtype)
-    views = {}
-    for i, (name, _) in enumerate(fields):
-        shape = shapes[name]
-        size = int(np.prod(shape))
-        views[name] = buf[lay[i, 0] : lay[i, 0] + size].reshape(shape)
-    return buf, lay, views
 
 
 @dataclass(frozen=True)
@@ -383,6 +291,11 @@ class ProblemBuilder:
         p: the gain of eq. 11 turning angle limits into rate bounds (paper: "a positive number";
             2.0 by default, enough to stop a joint at 1 rad/s within half a radian).
         feedback_gain: k_p in ``Rdot_W = rdot_d + k_p (r_d - r)``.
+
+    Attributes:
+        state: the compiled tick state (:class:`~voabench.kernel.tick.TickState`) the kernels
+            read and write; ``theta``, ``pose``, ``wheels``, ``ref``, ``A``, ``b``, ``G_full``,
+            ``h_full``, ``lb``, ``ub`` are views into it.
     """
 
     def __init__(
@@ -415,68 +328,42 @@ class ProblemBuilder:
         self.feedback_gain = float(feedback_gain)
         self.n, self.n_eq = n, 3
         self.n_pairs = len(obstacles) * self.links.size
-        self.max_rows = self.n_pairs * self.scheme.rows_per_pair
-
-        n_pts, n_pairs, rows = n_arm + 1, self.n_pairs, max(self.max_rows, 1)
-        fshapes = {
-            "dh": (3, n_arm),
-            "geom": (8,),
-            "limits": (4, n),
-            "theta": (n_arm,),
-            "pose": (3,),
-            "wheels": (2,),
-            "task": (7,),
-            "ref": (n,),
-            "obstacles": (len(obstacles), 3),
-            "radii": (len(obstacles),),
-            "settings": (5,),
-            "scratch": (2 * n_arm + 7, max(3, n)),
-            "points": (n_pts, 3),
-            "jacobians": (n_pts, 3, n),
-            "eq": (3, n + 1),
-            "G": (rows, n + 1),
-            "bounds": (2, n),
-            "pair_f": (n_pairs, 6),
-            "latched": (n_pairs, 3),
-        }
-        ishapes = {"links": (self.links.size,), "pair_i": (n_pairs, 3), "was_active": (n_pairs,)}
-        self._fbuf, self._flay, f = _pack(F_FIELDS, fshapes, np.float64)
-        self._ibuf, self._ilay, i = _pack(I_FIELDS, ishapes, np.int64)
-        self.f, self.i = f, i
-        f["dh"][:] = np.stack([robot.dh.a, robot.dh.alpha, robot.dh.d])
-        f["geom"][:] = np.concatenate(
-            [robot.tool, robot.mount, [robot.wheel_radius, robot.half_track]]
-        )
-        f["limits"][0, :n_arm] = robot.angle_lower
-        f["limits"][1, :n_arm] = robot.angle_upper
-        f["limits"][2] = robot.rate_limits
-        f["limits"][3, 0] = self.p
+        per_pair = self.scheme.rows_per_pair
+        # G, the rates and the latched rates are sized from this; the kernel stops a scheme
+        # that writes more rows than it declares
+        if not isinstance(per_pair, int) or per_pair < 0:
+            raise ValueError(f"{self.scheme.name}: rows_per_pair must be an int >= 0")
+        self.max_rows = self.n_pairs * per_pair
+        self.state = TickState(TickDims(n_arm, len(obstacles), self.links.size, per_pair))
+        f, i = self.state.f, self.state.i
+        f[TickF.DH][:] = np.stack([robot.dh.a, robot.dh.alpha, robot.dh.d])
+        f[TickF.TOOL][:] = robot.tool
+        f[TickF.MOUNT][:] = robot.mount
+        f[TickF.ANGLE_LOWER][:] = robot.angle_lower
+        f[TickF.ANGLE_UPPER][:] = robot.angle_upper
+        f[TickF.RATE_LIMITS][:] = robot.rate_limits
         av = self.avoidance
-        f["settings"][:] = [
-            av.d1,
-            av.d2,
-            av.damper_gain,
-            float(av.extended_line),
-            float(av.nu_mode == "latched"),
-        ]
-        f["obstacles"][:] = obstacles.positions
-        f["radii"][:] = obstacles.radii
-        f["task"][6] = self.feedback_gain
-        i["links"][:] = self.links
+        prm = f[TickF.PARAMS]
+        prm[Param.WHEEL_RADIUS] = robot.wheel_radius
+        prm[Param.HALF_TRACK] = robot.half_track
+        prm[Param.P] = self.p
+        prm[Param.FEEDBACK_GAIN] = self.feedback_gain
+        prm[Param.D1], prm[Param.D2], prm[Param.XI] = av.d1, av.d2, av.damper_gain
+        prm[Param.EXTENDED_LINE] = float(av.extended_line)
+        prm[Param.LATCHED] = float(av.nu_mode == "latched")
+        f[TickF.OBSTACLES][:] = obstacles.positions
+        f[TickF.RADII][:] = obstacles.radii
+        i[TickI.LINKS][:] = self.links
         #: state the kernel reads: arm angles, platform pose, wheel angles, reference rate
-        self.theta, self.pose, self.wheels, self.ref = f["theta"], f["pose"], f["wheels"], f["ref"]
-        self.task = f["task"]
-        self.points, self.jacobians = f["points"], f["jacobians"]
-        self.pair_f, self.pair_i = f["pair_f"], i["pair_i"]
+        self.theta, self.pose = f[TickF.THETA], f[TickF.POSE]
+        self.wheels, self.ref = f[TickF.WHEELS], f[TickF.REF]
+        self.points, self.jacobians = f[TickF.POINTS], f[TickF.JACOBIANS]
         # views handed to solvers
         self.P = np.eye(n)
         self.q = np.zeros(n)
-        self.A = f["eq"][:, :n]
-        self.b = f["eq"][:, n]
-        self.G_full = f["G"][:, :n]
-        self.h_full = f["G"][:, n]
-        self.lb = f["bounds"][0]
-        self.ub = f["bounds"][1]
+        self.A, self.b = f[TickF.A], f[TickF.B]
+        self.G_full, self.h_full = f[TickF.G], f[TickF.H]
+        self.lb, self.ub = f[TickF.LB], f[TickF.UB]
         #: ``G`` / ``h`` views per row count (``None`` for no rows), for the problem's fields
         self.G_views = [self.G_full[:k] if k else None for k in range(self.max_rows + 1)]
         self.h_views = [self.h_full[:k] if k else None for k in range(self.max_rows + 1)]
@@ -485,8 +372,8 @@ class ProblemBuilder:
 
     def reset(self) -> None:
         """Forget pair activity (and latched rates): call before a new run."""
-        self.i["was_active"][:] = 0
-        self.f["latched"][:] = 0.0
+        self.state.i[TickI.WAS_ACTIVE][:] = 0
+        self.state.f[TickF.LATCHED][:] = 0.0
         self.n_rows = 0
 
     def build(
@@ -503,14 +390,14 @@ class ProblemBuilder:
         """
         self.theta[:] = theta
         self.pose[:] = pose
-        self.task[0:3] = r_d
-        self.task[3:6] = rdot_d
+        self.state.f[TickF.R_D][:] = r_d
+        self.state.f[TickF.RDOT_D][:] = rdot_d
         self.ref[:] = theta_dot_ref
         return self.build_current()
 
     def build_current(self) -> int:
         """Build from the state, task point and reference rate already in the buffer."""
-        self.n_rows = build_tick(self.scheme.code, self._fbuf, self._flay, self._ibuf, self._ilay)
+        self.n_rows = build_tick(self.scheme.code, *self.state.args)
         return self.n_rows
 
     def build_checked(
@@ -546,16 +433,17 @@ class ProblemBuilder:
         """Pair records of the current tick (copies)."""
         n_links = self.links.size
         idx = np.arange(self.n_pairs)
+        f, i = self.state.f, self.state.i
         return PairInfo(
             obstacle=idx // n_links,
             link=self.links[idx % n_links],
-            distance=self.pair_f[:, 0].copy(),
-            s=self.pair_f[:, 1].copy(),
-            smooth=self.pair_f[:, 2].copy(),
-            critical_point=self.pair_f[:, 3:6].copy(),
-            active=self.pair_i[:, 0].astype(bool),
-            first_row=self.pair_i[:, 1].copy(),
-            n_rows=self.pair_i[:, 2].copy(),
+            distance=f[TickF.DISTANCE].copy(),
+            s=f[TickF.S].copy(),
+            smooth=f[TickF.SMOOTH].copy(),
+            critical_point=f[TickF.CRITICAL_POINT].copy(),
+            active=i[TickI.ACTIVE].astype(bool),
+            first_row=i[TickI.FIRST_ROW].copy(),
+            n_rows=i[TickI.N_ROWS].copy(),
         )
 
 

@@ -24,8 +24,12 @@ def pair_rhs(rates, S, d, d1, d2, xi, h, r0, k) -> None:  # noqa: ANN001 - compi
     h[r0] = xi * (d - d1) / (d2 - d1)
 
 
+#: this scheme's tag in the compiled dispatch of :mod:`voabench.schemes.registry`
+CODE = 4
+
+
 class Damper(Scheme):
     name = "damper"
-    code = 4
+    code = CODE
     rows_per_pair = 1
     summary = "velocity damper: -u^T J_c theta_dot <= xi (d - d1)/(d2 - d1)"

@@ -31,8 +31,12 @@ def pair_rhs(rates, S, d, d1, d2, xi, h, r0, k) -> None:  # noqa: ANN001 - compi
     smoothed_rate_rhs(rates, S, h, r0, k)
 
 
+#: this scheme's tag in the compiled dispatch of :mod:`voabench.schemes.registry`
+CODE = 2
+
+
 class TOA(Scheme):
     name = "toa"
-    code = 2
+    code = CODE
     rows_per_pair = 3
     summary = "traditional scheme II: -sgn(C-O) ⋄ J_c theta_dot <= S(d) max(J_o theta_dot_prev, 0)"

@@ -35,8 +35,12 @@ def pair_rhs(rates, S, d, d1, d2, xi, h, r0, k) -> None:  # noqa: ANN001 - compi
         h[r0 + i] = 0.0
 
 
+#: this scheme's tag in the compiled dispatch of :mod:`voabench.schemes.registry`
+CODE = 1
+
+
 class TOA1(Scheme):
     name = "toa1"
-    code = 1
+    code = CODE
     rows_per_pair = 3
     summary = "traditional scheme I: -sgn(C-O) ⋄ J_c theta_dot <= 0"

@@ -35,8 +35,12 @@ def pair_rhs(rates, S, d, d1, d2, xi, h, r0, k) -> None:  # noqa: ANN001 - compi
     smoothed_rate_rhs(rates, S, h, r0, k)
 
 
+#: this scheme's tag in the compiled dispatch of :mod:`voabench.schemes.registry`
+CODE = 3
+
+
 class VOA(Scheme):
     name = "voa"
-    code = 3
+    code = CODE
     rows_per_pair = 1
     summary = "vector-based: -u^T J_c theta_dot <= S(d) max(-u^T J_c theta_dot_prev, 0)"

@@ -18,8 +18,12 @@ def pair_rhs(rates, S, d, d1, d2, xi, h, r0, k) -> None:  # noqa: ANN001 - compi
     return None
 
 
+#: this scheme's tag in the compiled dispatch of :mod:`voabench.schemes.registry`
+CODE = 0
+
+
 class WOA(Scheme):
     name = "woa"
-    code = 0
+    code = CODE
     rows_per_pair = 0
     summary = "no obstacle avoidance (equality and bounds only)"

@@ -1,0 +1,136 @@
+"""The per-tick compiled state: what the problem builder and the control loop share.
+
+One float buffer (:class:`TickF`) and one integer buffer (:class:`TickI`) hold the robot
+model, the state, the task point, the obstacles, the QP the builder writes and the pair
+records. The builder fills them in one compiled call per tick (``schemes.builder.build_tick``),
+solvers read the QP through views, and the loop's compiled ``sim.finish_tick`` reads the same
+buffers to record the tick and step the state. Scalars live in the ``PARAMS`` field, indexed
+by :class:`Param`.
+
+Dimensions (sizes given when a :class:`TickState` is made): ``n_arm`` arm joints; ``n`` decision
+variables (arm joints and two wheels); ``n_pts`` frame origins (``n_arm + 1``); ``n_eq`` equality
+rows (3, the end-effector position); ``n_obstacles``; ``n_links`` vulnerable links; ``n_pairs``
+(obstacle, link) pairs, ``p = obstacle * n_links + link index``; ``per_pair`` rows a pair may add
+(the scheme's ``rows_per_pair``); ``rows`` capacity of ``G`` (``n_pairs * per_pair``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import IntEnum, auto
+
+import numpy as np
+from numpy.typing import NDArray
+
+from voabench.kernel.layout import Field, Packed
+
+
+class TickF(Field):
+    """Fields of the float buffer."""
+
+    DH = (3, "n_arm")  # D-H rows a, alpha, d
+    TOOL = 3  # tool offset in the last frame [m]
+    MOUNT = 3  # arm mount point P_c in the platform frame [m]
+    ANGLE_LOWER = "n_arm"  # joint angle limits [rad]
+    ANGLE_UPPER = "n_arm"
+    RATE_LIMITS = "n"  # joint and wheel rate limits [rad/s]
+    PARAMS = "n_params"  # scalars, indexed by Param
+    THETA = "n_arm"  # arm joint angles (state)
+    POSE = 3  # platform pose x_o, y_o, heading (state)
+    WHEELS = 2  # wheel angles (state)
+    R_D = 3  # task point r_d(t)
+    RDOT_D = 3  # task velocity rdot_d(t)
+    REF = "n"  # reference rate for nu: the previous tick's solution
+    OBSTACLES = ("n_obstacles", 3)  # obstacle points
+    RADII = "n_obstacles"  # obstacle sphere radii, subtracted from d
+    P_ARM = ("n_pts", 3)  # scratch: arm-frame origins
+    Z_ARM = ("n_pts", 3)  # scratch: arm-frame joint axes
+    JC = (3, "n")  # scratch: the current pair's J_c
+    DIFF = 3  # scratch: the current pair's C - O (or its substitute normal)
+    RATES = "per_pair"  # scratch: the current pair's rows times the reference rate
+    POINTS = ("n_pts", 3)  # frame origins in the world
+    JACOBIANS = ("n_pts", 3, "n")  # whole-body Jacobians of the frame origins
+    A = ("n_eq", "n")  # QP: equality J_W theta_dot = Rdot_W
+    B = "n_eq"
+    G = ("rows", "n")  # QP: inequality rows (the first n_rows are this tick's)
+    H = "rows"
+    LB = "n"  # QP: bounds eta-, eta+ (eq. 11)
+    UB = "n"
+    DISTANCE = "n_pairs"  # pair records: d (minus the obstacle radius)
+    S = "n_pairs"  # critical point parameter on the link
+    SMOOTH = "n_pairs"  # S(d)
+    CRITICAL_POINT = ("n_pairs", 3)  # C
+    LATCHED = ("n_pairs", "per_pair")  # rates latched at the d2 crossing
+
+
+class TickI(Field):
+    """Fields of the integer buffer."""
+
+    LINKS = "n_links"  # vulnerable links, 1-based segment indices
+    ACTIVE = "n_pairs"  # 1 if the pair has rows this tick (d < d2)
+    FIRST_ROW = "n_pairs"  # its first row in G
+    N_ROWS = "n_pairs"  # its row count
+    WAS_ACTIVE = "n_pairs"  # activity of the previous tick (for latching)
+
+
+class Param(IntEnum):
+    """Entries of ``TickF.PARAMS``."""
+
+    @staticmethod
+    def _generate_next_value_(name: str, start: int, count: int, last_values: list) -> int:
+        return count
+
+    WHEEL_RADIUS = auto()  # w_r [m]
+    HALF_TRACK = auto()  # b [m]
+    P = auto()  # gain of eq. 11
+    FEEDBACK_GAIN = auto()  # k_p
+    D1 = auto()  # inner threshold [m]
+    D2 = auto()  # outer threshold [m]
+    XI = auto()  # damper gain [m/s]
+    EXTENDED_LINE = auto()  # 1.0: critical point on the extended line
+    LATCHED = auto()  # 1.0: nu from the rate latched at the d2 crossing
+
+
+@dataclass(frozen=True)
+class TickDims:
+    """Sizes of one tick state."""
+
+    n_arm: int
+    n_obstacles: int
+    n_links: int
+    per_pair: int
+
+    def as_dict(self) -> dict[str, int]:
+        n_pairs = self.n_obstacles * self.n_links
+        return {
+            "n_arm": self.n_arm,
+            "n": self.n_arm + 2,
+            "n_pts": self.n_arm + 1,
+            "n_eq": 3,
+            "n_obstacles": self.n_obstacles,
+            "n_links": self.n_links,
+            "n_pairs": n_pairs,
+            "per_pair": self.per_pair,
+            "rows": n_pairs * self.per_pair,
+            "n_params": len(Param),
+        }
+
+
+class TickState:
+    """The two buffers of one builder: ``f[TickF.X]`` / ``i[TickI.X]`` are the field views.
+
+    Compiled kernels take :attr:`args` = ``(fbuf, flay, ibuf, ilay)``.
+    """
+
+    def __init__(self, dims: TickDims) -> None:
+        self.dims = dims
+        sizes = dims.as_dict()
+        self.f = Packed(TickF, sizes, np.float64)
+        self.i = Packed(TickI, sizes, np.int64)
+        self.args: tuple[
+            NDArray[np.float64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]
+        ] = (self.f.buf, self.f.lay, self.i.buf, self.i.lay)
+
+    @property
+    def params(self) -> NDArray[np.float64]:
+        return self.f[TickF.PARAMS]
