@@ -131,6 +131,14 @@ class RobotSection(Section):
             "robot preset (voabench.robot.PRESETS): the paper's wheelchair carrying a Kinova JACO2"
         ),
     )
+    limits: str | None = Field(
+        None,
+        description=(
+            "named limit set of the preset: jaco2_wheelchair has reproduction (the default: "
+            "the values the paper's figures are reproduced with) and kinova (the manufacturer's "
+            "rate and angle limits, docs/design.md); rate_limits and angle_* still override it"
+        ),
+    )
     wheel_radius: Positive | None = Field(
         None,
         description=(
@@ -184,6 +192,17 @@ class RobotSection(Section):
         if v not in PRESETS:
             raise ValueError(f"unknown preset {v!r}; known: {', '.join(sorted(PRESETS))}")
         return v
+
+    @model_validator(mode="after")
+    def _known_limit_set(self) -> RobotSection:
+        if self.limits is not None:
+            from voabench.robot import PRESETS
+
+            try:
+                PRESETS[self.preset](limits=self.limits)
+            except (TypeError, ValueError) as exc:
+                raise KeyedError(f"robot.limits: {exc}") from None
+        return self
 
     @field_validator("rate_limits")
     @classmethod

@@ -5,7 +5,9 @@
 # Not in the paper, chosen here (docs/design.md, sections 3-4):
 # - platform: w_r = 0.10 m, b = 0.25 m, arm mounted 0.15 m ahead of the axle (the preset's
 #   values, a typical powered wheelchair); mount height auto = the end effector starts at z = 0.7
-# - rate limits 1 rad/s (arm) and 5 rad/s (wheels); no joint-angle limits; p = 2
+# - rate limits 1 rad/s (arm) and 5 rad/s (wheels); no joint-angle limits; p = 2. Kinova's own
+#   limits (robot.limits: kinova) are lower (0.628 / 0.838 rad/s) and exclude the paper's
+#   theta(0); with them no link nears the obstacle, or the QPs are infeasible from the start
 # - heading 5.4 rad and start angle 5.6 rad: the placement, found in a prototype, in which the
 #   circle's path takes a link through the obstacle's zone; the base is placed so the end
 #   effector starts on the path; one revolution counter-clockwise in 10 s

@@ -42,6 +42,8 @@ def build_robot(s: Scenario, path: Path | None = None) -> WMRRM:
     section: RobotSection = s.robot
     factory = PRESETS[section.preset]
     overrides: dict[str, object] = {}
+    if section.limits is not None:
+        overrides["limits"] = section.limits
     for key in ("wheel_radius", "half_track", "tool", "rate_limits", "angle_lower", "angle_upper"):
         value = getattr(section, key)
         if value is not None:
