@@ -42,7 +42,7 @@ LAYERS: dict[str, tuple[int, str]] = {
     "voabench.manifest": (4, "reporting"),
     "voabench.export": (5, "export"),
     "voabench.bench": (5, "bench"),
-    "voabench.view": (5, "view"),
+    "voabench.view": (4, "reporting"),
     "voabench.pipeline": (5, "pipeline"),
     "voabench.cli": (6, "cli"),
     "voabench.__main__": (6, "cli"),

@@ -8,6 +8,7 @@
     voabench export-qps CONFIG --out DIR [--solver NAME] [--schemes ...] [--duration S]
                         [--every K] [--name NAME]
     voabench bench [ARGS ...]
+    voabench view DIR [--runs RUN_ID ...] [--out FILE.html]
 
 CONFIG is a YAML file or the name of an embedded config (``quick``, ``paper_circle``, ...). Exit:
 0 on success, 2 on a bad config or bad arguments (one line on stderr naming the key, no
@@ -145,7 +146,10 @@ def cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
                 f"  {r.run_id:<40} {r.outcome:<10} max err {r.max_pos_err_m:.2e} m  "
                 f"min d {r.min_distance_m:.4f} m  infeasible {r.infeasible_ticks}"
             )
-        print(f"wrote {out}/summary.csv, ticks.parquet, report.md, manifest.json, figures/")
+        print(
+            f"wrote {out}/summary.csv, ticks.parquet, report.md, report.html, manifest.json, "
+            "figures/"
+        )
     return EXIT_OK
 
 
@@ -159,7 +163,7 @@ def cmd_report(args: argparse.Namespace, argv: Sequence[str]) -> int:
         if not (out / name).is_file():
             raise UsageError(f"report: {args.dir}: no {name} (not a voabench run directory)")
     path, figures = write_outputs(out)
-    print(f"wrote {path} and {len(figures)} figure(s) in {out / 'figures'}")
+    print(f"wrote {path}, report.html and {len(figures)} figure(s) in {out / 'figures'}")
     return EXIT_OK
 
 
@@ -238,6 +242,25 @@ def cmd_export(args: argparse.Namespace, argv: Sequence[str]) -> int:
     return EXIT_OK
 
 
+def cmd_view(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from voabench.pipeline import SCENE_MODELS
+    from voabench.view import ViewError, write_view
+
+    out = Path(args.dir)
+    dest = Path(args.out) if args.out else None
+    if dest is not None and dest.is_dir():
+        raise UsageError(f"view: --out {args.out}: is a directory (give a file name)")
+    if dest is not None and not dest.parent.is_dir():
+        raise UsageError(f"view: --out {args.out}: no such directory {dest.parent}")
+    try:
+        path = write_view(out, SCENE_MODELS, args.runs, dest)
+    except ViewError as exc:
+        raise UsageError(f"view: {exc}") from None
+    size = path.stat().st_size / 1e6
+    print(f"wrote {path} ({size:.1f} MB); open it in a browser (works offline)")
+    return EXIT_OK
+
+
 def cmd_bench(args: argparse.Namespace, argv: Sequence[str]) -> int:
     try:
         from voabench import bench
@@ -276,7 +299,7 @@ def build_parser() -> argparse.ArgumentParser:
         "run",
         help="run a config's matrix scenario x scheme x solver",
         description="Run every scenario x scheme x solver (x seed x repeat) of CONFIG "
-        "and write summary.csv, ticks.parquet, report.md, manifest.json "
+        "and write summary.csv, ticks.parquet, report.md, report.html, manifest.json "
         "and figures/ into DIR.",
     )
     p.add_argument("config", metavar="CONFIG", help=config_help)
@@ -297,9 +320,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser(
         "report",
-        help="rewrite report.md and figures/ from a run directory",
+        help="rewrite report.md, report.html and figures/ from a run directory",
         description=(
-            "Regenerate DIR/report.md and DIR/figures/ from DIR's stored tables and manifest."
+            "Regenerate DIR/report.md, DIR/report.html (interactive figures and the replay of "
+            "the default runs) and DIR/figures/ from DIR's stored tables and manifest."
         ),
     )
     p.add_argument("dir", metavar="DIR")
@@ -343,6 +367,27 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--name", metavar="NAME", help="test-set name (default qps_<config name>)")
     p.set_defaults(func=cmd_export)
+
+    p = sub.add_parser(
+        "view",
+        help="write an interactive HTML replay of runs of an output directory",
+        description=(
+            "Write one self-contained HTML file (plotly.js embedded; opens offline from disk) "
+            "replaying up to four runs of DIR side by side from its stored tables: the robot "
+            "in 3-D with the obstacles and their d1/d2 shells, a time slider, and the distance "
+            "and error plots. Default runs: for a study (sweep or sample), the worst run of "
+            "each scheme; otherwise one run per scheme of the first scenario and solver."
+        ),
+    )
+    p.add_argument("dir", metavar="DIR", help="output directory of voabench run")
+    p.add_argument(
+        "--runs",
+        nargs="+",
+        metavar="RUN_ID",
+        help="runs to show, at most four, as in summary.csv's run_id (space-separated)",
+    )
+    p.add_argument("--out", metavar="FILE.html", help="output file (default DIR/replay.html)")
+    p.set_defaults(func=cmd_view)
 
     p = sub.add_parser(
         "bench",

@@ -1,8 +1,9 @@
 """Running an experiment, then writing what is read from its tables.
 
 The harness runs and stores (``summary.csv``, ``ticks.parquet``, ``runs/``); the manifest,
-report and figures modules read stored data and what they are handed. This module is the one
-place that puts them in order, for ``voabench run`` and ``voabench report``.
+report, figures and view (``report.html``) modules read stored data and what they are handed.
+This module is the one place that puts them in order, for ``voabench run`` and ``voabench
+report``.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from voabench.harness import plan, run_experiment
 from voabench.harness.scene import build_path, build_robot
 from voabench.manifest import ManifestRun, write_manifest
 from voabench.report import write_report
+from voabench.view import write_report_html
 
 #: how figures rebuild a scenario's robot and path: exactly as the runs built them
 SCENE_MODELS = SceneModels(robot=build_robot, path=build_path)
@@ -42,8 +44,11 @@ def manifest_runs(experiment: Experiment) -> list[ManifestRun]:
 
 
 def write_outputs(out: Path) -> tuple[Path, list[Path]]:
-    """(Re)write ``report.md`` and ``figures/`` of ``out`` from its stored tables and manifest."""
-    return write_report(out), write_figures(out, SCENE_MODELS)
+    """(Re)write ``report.md``, ``figures/`` and ``report.html`` of ``out`` from its stored
+    tables and manifest; return the report's path and the figures'."""
+    report, figures = write_report(out), write_figures(out, SCENE_MODELS)
+    write_report_html(out, SCENE_MODELS)
+    return report, figures
 
 
 def run_and_report(
@@ -55,7 +60,8 @@ def run_and_report(
     command: Sequence[str] = (),
 ) -> pd.DataFrame:
     """Run ``experiment`` into ``out`` (see :func:`~voabench.harness.run_experiment`), then write
-    ``manifest.json``, ``report.md`` and ``figures/``; return the summary table."""
+    ``manifest.json``, ``report.md``, ``figures/`` and ``report.html``; return the summary
+    table."""
     summary = run_experiment(experiment, out, jobs=jobs, resume=resume, progress=progress)
     write_manifest(out, experiment, command, manifest_runs(experiment))
     write_outputs(out)

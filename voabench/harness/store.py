@@ -28,6 +28,7 @@ SUMMARY_FILE = "summary.csv"
 TICKS_FILE = "ticks.parquet"
 MANIFEST_FILE = "manifest.json"
 REPORT_FILE = "report.md"
+REPORT_HTML_FILE = "report.html"
 FIGURES_DIR = "figures"
 
 _META_SUMMARY = b"voabench.summary"
@@ -111,7 +112,7 @@ def clear(out: Path) -> None:
         for p in runs.iterdir():
             if p.suffix == ".parquet" or ".tmp-" in p.name:
                 p.unlink()
-    for name in (SUMMARY_FILE, TICKS_FILE, REPORT_FILE, MANIFEST_FILE):
+    for name in (SUMMARY_FILE, TICKS_FILE, REPORT_FILE, REPORT_HTML_FILE, MANIFEST_FILE):
         if (out / name).is_file():
             (out / name).unlink()
     figures = out / FIGURES_DIR
