@@ -1,6 +1,6 @@
 """The whole-body model of a wheeled mobile redundant robot manipulator (WMRRM).
 
-State: arm D-H joint variables ``theta`` (n_arm,) and platform ``pose = (x_o, y_o, heading)``
+State: arm joint variables ``theta`` (n_arm,) and platform ``pose = (x_o, y_o, heading)``
 of the axle midpoint ``P_o`` (at z = 0) in the world frame W. The arm's base frame C sits at the
 mount point ``P_c = P_o + Rz(heading) mount`` with the platform's orientation, so a point with
 arm-frame position ``p`` lies at ``P_c + Rz(heading) p`` in W.
@@ -22,27 +22,37 @@ from numpy.typing import ArrayLike, NDArray
 
 from voabench._validate import finite_vector, positive
 from voabench.robot import platform
+from voabench.robot.chain import PRISMATIC, Chain
 from voabench.robot.dh import DHTable
 
 N_WHEELS = 2
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, kw_only=True)
 class WMRRM:
-    """A differential-drive platform carrying a serial arm described by a D-H table.
+    """A differential-drive platform carrying a serial arm.
+
+    The arm is a :class:`~voabench.robot.chain.Chain`; give either ``chain`` or a D-H table
+    ``dh`` (which is turned into its chain).
 
     Attributes:
-        dh: the arm's D-H table.
+        dh: the arm's D-H table (``None`` for an arm described otherwise, e.g. by a URDF).
+        chain: the arm's joint placements and axes, in the arm base frame C.
         wheel_radius: w_r [m].
         half_track: b, distance from ``P_o`` to each driving wheel [m].
-        mount: ``(x_oc, y_oc, z_oc)`` of the arm base ``P_c`` in the platform frame O [m].
-        tool: end-effector point in the last D-H frame [m].
+        mount: ``(x_oc, y_oc, z_oc)`` of the arm base ``P_c`` in the platform frame O [m]
+            (frame C has the platform's orientation; any fixed rotation of the arm's base is
+            part of the chain's first placement).
+        tool: end-effector point in the end-effector frame (the last D-H frame) [m].
         rate_limits: ``(n_arm + 2,)`` symmetric joint and wheel rate limits [rad/s].
-        angle_lower, angle_upper: ``(n_arm,)`` D-H joint-angle limits [rad] (may be infinite).
+        angle_lower, angle_upper: ``(n_arm,)`` joint-variable limits [rad] (may be infinite).
+        collision_radii: ``(n_arm,)`` radius of each link segment's volume [m] where the robot's
+            description gives one (NaN where it does not).
         name: a label for reports.
     """
 
-    dh: DHTable
+    dh: DHTable | None = None
+    chain: Chain | None = None
     wheel_radius: float
     half_track: float
     mount: NDArray[np.float64]
@@ -50,13 +60,22 @@ class WMRRM:
     rate_limits: NDArray[np.float64] | None = None
     angle_lower: NDArray[np.float64] | None = None
     angle_upper: NDArray[np.float64] | None = None
+    collision_radii: NDArray[np.float64] | None = None
     name: str = "wmrrm"
 
     def __post_init__(self) -> None:
-        if not isinstance(self.dh, DHTable):
-            object.__setattr__(self, "dh", DHTable.from_rows(self.dh))
-        n_arm = self.dh.n
         set_ = object.__setattr__
+        if self.dh is not None and not isinstance(self.dh, DHTable):
+            set_(self, "dh", DHTable.from_rows(self.dh))
+        if (self.dh is None) == (self.chain is None) and not (
+            self.dh is not None and self.chain is not None and _same_arm(self.dh, self.chain)
+        ):
+            raise ValueError("robot: give the arm as exactly one of dh or chain")
+        if self.chain is None:
+            set_(self, "chain", Chain.from_dh(self.dh))
+        elif not isinstance(self.chain, Chain):
+            raise ValueError(f"robot: chain must be a Chain, got {type(self.chain).__name__}")
+        n_arm = self.chain.n
         set_(self, "wheel_radius", positive("wheel_radius", self.wheel_radius))
         set_(self, "half_track", positive("half_track", self.half_track))
         set_(self, "mount", finite_vector("mount", self.mount, 3))
@@ -82,23 +101,41 @@ class WMRRM:
             )
         set_(self, "angle_lower", lo)
         set_(self, "angle_upper", hi)
-        for arr in (self.mount, self.tool, rl, lo, hi):
+        radii = np.full(n_arm, np.nan) if self.collision_radii is None else self.collision_radii
+        radii = np.array(radii, dtype=float)
+        if radii.shape != (n_arm,) or np.any(radii[~np.isnan(radii)] < 0):
+            raise ValueError(
+                f"collision_radii must be {n_arm} numbers >= 0 (nan: none), got {radii.tolist()}"
+            )
+        set_(self, "collision_radii", radii)
+        tool_point = self.chain.tool_point(self.tool)
+        set_(self, "_tool_point", tool_point)
+        for arr in (self.mount, self.tool, rl, lo, hi, radii, tool_point):
             arr.setflags(write=False)
 
     # -- sizes -------------------------------------------------------------------------------
     @property
     def n_arm(self) -> int:
-        return self.dh.n
+        return self.chain.n
 
     @property
     def n_joints(self) -> int:
         """Decision-variable size: arm joints plus the two driving wheels."""
-        return self.dh.n + N_WHEELS
+        return self.chain.n + N_WHEELS
 
     @property
     def n_points(self) -> int:
-        """Frame origins 0..n_arm: 0 is the mount point ``P_c``, the last the end effector."""
-        return self.dh.n + 1
+        """Link points 0..n_arm: joint frame origins, then the end effector.
+
+        Point 0 is the mount point ``P_c`` when the first joint sits at the arm base's origin
+        (every preset); segment ``k`` joins points ``k - 1`` and ``k``.
+        """
+        return self.chain.n + 1
+
+    @property
+    def tool_point(self) -> NDArray[np.float64]:
+        """The end-effector point in the last joint frame (what the compiled kernel reads)."""
+        return self._tool_point  # type: ignore[attr-defined]
 
     # -- input checks -------------------------------------------------------------------------
     def check_theta(self, theta: ArrayLike) -> NDArray[np.float64]:
@@ -110,27 +147,32 @@ class WMRRM:
 
     # -- arm-frame kinematics -------------------------------------------------------------------
     def arm_points(self, theta: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Frame origins ``(n+1, 3)`` and joint axes ``z_0..z_n`` ``(n+1, 3)`` in frame C.
+        """Link points ``(n+1, 3)`` and joint axes ``(n, 3)`` in frame C.
 
-        The last origin is replaced by the tool point.
+        Point ``i < n`` is joint ``i``'s frame origin after its motion; point ``n`` the tool
+        point in the end-effector frame.
         """
-        frames = self.dh.frames(self.check_theta(theta))
-        pts = frames[:, :3, 3].copy()
-        pts[-1] = pts[-1] + frames[-1, :3, :3] @ self.tool
-        return pts, frames[:, :3, 2].copy()
+        frames, ee = self.chain.frames(self.check_theta(theta))
+        pts = np.vstack([frames[:, :3, 3], ee[:3, :3] @ self.tool + ee[:3, 3]])
+        axes = np.einsum("kij,kj->ki", frames[:, :3, :3], self.chain.axes)
+        return pts, axes
 
     def arm_jacobians(self, theta: ArrayLike) -> NDArray[np.float64]:
-        """``(n+1, 3, n_arm)`` arm-frame Jacobians of the frame origins w.r.t. arm joint rates.
+        """``(n+1, 3, n_arm)`` arm-frame Jacobians of the link points w.r.t. arm joint rates.
 
-        Joint ``j`` (0-based) turns about ``z_j``; origin ``k`` moves with joints ``j < k`` by
-        ``z_j x (p_k - p_j)``.
+        A revolute joint ``j`` turns point ``k > j`` by ``axis_j x (p_k - p_j)``; a prismatic
+        joint moves every point ``k >= j`` along ``axis_j``.
         """
         pts, axes = self.arm_points(theta)
         n = self.n_arm
         jac = np.zeros((n + 1, 3, n))
-        for k in range(1, n + 1):
-            for j in range(k):
-                jac[k, :, j] = np.cross(axes[j], pts[k] - pts[j])
+        for k in range(n + 1):
+            for j in range(n):
+                if self.chain.kinds[j] == PRISMATIC:
+                    if j <= k:
+                        jac[k, :, j] = axes[j]
+                elif j < k:
+                    jac[k, :, j] = np.cross(axes[j], pts[k] - pts[j])
         return jac
 
     # -- whole body -------------------------------------------------------------------------
@@ -194,3 +236,12 @@ class WMRRM:
         mount = self.mount.copy()
         mount[2] = float(ee_height) - pts[-1, 2]
         return replace(self, mount=mount)
+
+
+def _same_arm(dh: DHTable, chain: Chain) -> bool:
+    """Whether ``chain`` is ``dh``'s own chain (what :func:`dataclasses.replace` passes back)."""
+    ref = Chain.from_dh(dh)
+    return chain.n == ref.n and all(
+        np.array_equal(getattr(chain, k), getattr(ref, k))
+        for k in ("rotations", "translations", "axes", "kinds", "tool")
+    )

@@ -8,6 +8,7 @@ import numpy as np
 
 from voabench.robot.dh import DHTable
 from voabench.robot.model import WMRRM
+from voabench.robot.tiago import tiago
 
 # Kinova JACO2 6-DOF, non-spherical 60-degree wrist (j2n6s300), classic D-H, lengths in metres.
 # Source: Kinova's published D-H table (also used by their ROS driver's arm kinematics).
@@ -115,4 +116,4 @@ def jaco2_wheelchair(limits: str = "reproduction", **overrides: Any) -> WMRRM:
     return WMRRM(**params)
 
 
-PRESETS = {"jaco2_wheelchair": jaco2_wheelchair}
+PRESETS = {"jaco2_wheelchair": jaco2_wheelchair, "tiago": tiago}

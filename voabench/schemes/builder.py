@@ -201,15 +201,13 @@ def build_tick(
     ``POINTS``, ``JACOBIANS``, the QP (``A``, ``B``, ``G``, ``H``, ``LB``, ``UB``) and the
     pair records.
     """
-    dh = view2(fbuf, flay, TickF.DH)
+    chain = view2(fbuf, flay, TickF.CHAIN)
     prm = view1(fbuf, flay, TickF.PARAMS)
     theta = view1(fbuf, flay, TickF.THETA)
     pts = view2(fbuf, flay, TickF.POINTS)
     jac = view3(fbuf, flay, TickF.JACOBIANS)
     whole_body_kinematics(
-        dh[0],
-        dh[1],
-        dh[2],
+        chain,
         view1(fbuf, flay, TickF.TOOL),
         view1(fbuf, flay, TickF.MOUNT),
         prm[Param.WHEEL_RADIUS],
@@ -336,8 +334,8 @@ class ProblemBuilder:
         self.max_rows = self.n_pairs * per_pair
         self.state = TickState(TickDims(n_arm, len(obstacles), self.links.size, per_pair))
         f, i = self.state.f, self.state.i
-        f[TickF.DH][:] = np.stack([robot.dh.a, robot.dh.alpha, robot.dh.d])
-        f[TickF.TOOL][:] = robot.tool
+        f[TickF.CHAIN][:] = robot.chain.packed()
+        f[TickF.TOOL][:] = robot.tool_point
         f[TickF.MOUNT][:] = robot.mount
         f[TickF.ANGLE_LOWER][:] = robot.angle_lower
         f[TickF.ANGLE_UPPER][:] = robot.angle_upper
