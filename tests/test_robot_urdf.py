@@ -11,8 +11,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from voabench.kernel.tick import TickF
 from voabench.robot import JACO2_DH, PRESETS, Chain, DHTable, jaco2_wheelchair
-from voabench.robot.chain import PRISMATIC, REVOLUTE
+from voabench.robot.chain import PACKED_WIDTH, PRISMATIC, REVOLUTE
 from voabench.robot.kernels import KinematicsWorkspace
 from voabench.robot.model import WMRRM
 from voabench.robot.tiago import TIAGO_ARM_JOINTS, TIAGO_URDF, tiago
@@ -243,6 +244,11 @@ def test_loader_rejects_a_broken_chain(tmp_path):
 
 
 # --- the D-H path is one way to write a chain ---------------------------------------------
+
+
+def test_tick_state_holds_a_packed_chain():
+    assert TickF.CHAIN.shape == ("n_arm", PACKED_WIDTH)
+    assert Chain.from_dh(JACO2_DH).packed().shape == (6, PACKED_WIDTH)
 
 
 def test_dh_chain_is_the_dh_table(rng):

@@ -23,13 +23,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from voabench.kernel.layout import Field, Packed
-from voabench.robot.chain import PACKED_WIDTH
 
 
 class TickF(Field):
     """Fields of the float buffer."""
 
-    CHAIN = ("n_arm", PACKED_WIDTH)  # the arm's joints: robot.chain.Chain.packed()
+    CHAIN = ("n_arm", 16)  # the arm's joints, a row each: Chain.packed() (robot.chain)
     TOOL = 3  # end-effector point in the last joint frame [m]
     MOUNT = 3  # arm mount point P_c in the platform frame [m]
     ANGLE_LOWER = "n_arm"  # joint angle limits [rad]
