@@ -22,13 +22,20 @@ ROBUSTNESS = ROOT / "results" / "robustness_circle"
 CONFIGS = ROOT / "voabench" / "configs"
 
 
+#: summary columns added after the committed results were written (none of them can differ
+#: on those runs: one obstacle never reaches the per-link cap)
+NEWER_COLUMNS = {"pruned_pairs", "pruned_inside_d1_ticks"}
+
+
 def assert_same_outcomes(committed: Path, out: Path, expected_runs: int) -> None:
     """Every deterministic summary column of the runs in ``out`` equals the committed one."""
     new = read_summary(str(out / "summary.csv")).set_index("run_id")
     old = read_summary(str(committed / "summary.csv")).set_index("run_id").loc[new.index]
     assert len(new) == expected_runs
+    for col in NEWER_COLUMNS - set(old.columns):
+        assert (new[col] == 0).all(), col
     for col in DETERMINISTIC_COLUMNS:
-        if col == "run_id":
+        if col == "run_id" or (col in NEWER_COLUMNS and col not in old.columns):
             continue
         a, b = old[col], new[col]
         if pd.api.types.is_float_dtype(a) and pd.api.types.is_float_dtype(b):

@@ -46,6 +46,8 @@ class RunSummary:
         collided: ``min_distance_m < d1``.
         infeasible_ticks: ticks whose QP the solver did not solve (``found`` false).
         relaxed_ticks, hold_ticks: ticks the infeasibility policy relaxed or held.
+        pruned_pairs: pairs within d2 whose rows the per-link cap dropped, summed over ticks;
+            pruned_inside_d1_ticks: ticks on which a dropped pair lay inside d1.
         max_eq_residual, max_ineq_violation, max_bound_violation: worst violation of the
             applied velocity against the tick's QP.
         iterations_median: median solver iterations (-1 when the backend does not report them).
@@ -82,6 +84,8 @@ class RunSummary:
     infeasible_ticks: int
     relaxed_ticks: int
     hold_ticks: int
+    pruned_pairs: int
+    pruned_inside_d1_ticks: int
     max_eq_residual: float
     max_ineq_violation: float
     max_bound_violation: float
@@ -218,6 +222,10 @@ def summarize(
         infeasible_ticks=int((~found).sum()),
         relaxed_ticks=int((status_col == "relaxed").sum()),
         hold_ticks=int((status_col == "hold").sum()),
+        pruned_pairs=int(col("pruned_pairs").sum()) if has("pruned_pairs") else 0,
+        pruned_inside_d1_ticks=(
+            int((col("pruned_inside_d1") > 0).sum()) if has("pruned_inside_d1") else 0
+        ),
         max_eq_residual=_max(col("eq_residual")),
         max_ineq_violation=_max(col("ineq_violation")),
         max_bound_violation=_max(col("bound_violation")),

@@ -43,8 +43,9 @@ InfeasiblePolicy = Literal["relax", "hold", "fail"]
 #: Per-tick status codes and their names in the tick table.
 SOLVED, RELAXED, HOLD, FAILED = 0, 1, 2, 3
 STATUS_NAMES = ("solved", "relaxed", "hold", "failed")
-#: integer columns of a tick record: active rows, status, iterations, build, solve, tick ns
-_N_INT_COLS = 6
+#: integer columns of a tick record: active rows, status, iterations, build ns, solve ns,
+#: pairs within d2, pairs dropped by the per-link cap, of them inside d1, tick ns (last)
+_N_INT_COLS = 9
 
 
 @dataclass(frozen=True)
@@ -203,6 +204,7 @@ def finish_tick(
     ub = view1(fbuf, flay, TickF.UB)
     distance = view1(fbuf, flay, TickF.DISTANCE)
     prm = view1(fbuf, flay, TickF.PARAMS)
+    stats = view1(fbuf, flay, TickF.STATS)
     n_arm = theta.shape[0]
     n = x.shape[0]
     ee = pts.shape[0] - 1
@@ -257,6 +259,7 @@ def finish_tick(
         build_ns,
         solve_ns,
     )
+    row[c + 5], row[c + 6], row[c + 7] = stats[0], stats[1], stats[2]
     c += _N_INT_COLS
     for p in range(distance.shape[0]):
         row[c + p] = distance[p]
@@ -270,7 +273,9 @@ def finish_tick(
 
 
 def _pair_labels(builder: ProblemBuilder) -> list[str]:
-    return [f"o{k}_l{link}" for k in range(len(builder.obstacles)) for link in builder.links]
+    listed = [f"o{k}_l{link}" for k in range(len(builder.obstacles)) for link in builder.links]
+    cloud = [f"cloud_l{link}" for link in builder.links] if builder.obstacles.n_cloud else []
+    return listed + cloud
 
 
 def run_closed_loop(
@@ -296,7 +301,7 @@ def run_closed_loop(
     n_ticks = control.n_ticks
     dt = control.dt
     times = np.arange(n_ticks) * dt
-    traj = np.ascontiguousarray(np.hstack([path.position(times), path.velocity(times)]))
+    traj = builder.tick_table(np.hstack([path.position(times), path.velocity(times)]), times)
 
     builder.reset()
     builder.theta[:] = theta
@@ -393,7 +398,10 @@ def _tick_table(cols: list[str], rec: NDArray[np.float64]) -> pd.DataFrame:
     df["found"] = ints[:, 1] == SOLVED
     df["build_us"] = ints[:, 3] / 1e3
     df["solve_us"] = ints[:, 4] / 1e3
-    df["tick_us"] = ints[:, 5] / 1e3
+    df["pairs_within_d2"] = ints[:, 5]
+    df["pruned_pairs"] = ints[:, 6]
+    df["pruned_inside_d1"] = ints[:, 7]
+    df["tick_us"] = ints[:, 8] / 1e3
     return df
 
 

@@ -27,14 +27,15 @@ def dotted(loc: Sequence[Any], union_tags: Mapping[str, Collection[str]] | None 
     """``('obstacles', 0, 'position')`` -> ``obstacles[0].position``.
 
     pydantic puts a tagged union member's tag after the field name (``('task', 'circle',
-    'radius')``); ``union_tags`` maps such a field to its tags, which are dropped from the key.
+    'radius')``, ``('obstacles', 0, 'motion', 'linear', 'velocity')``); ``union_tags`` maps
+    such a field name to its tags, which are dropped from the key.
     """
     tags = union_tags or {}
     out = ""
     for i, part in enumerate(loc):
         if isinstance(part, int):
             out += f"[{part}]"
-        elif i == 1 and part in tags.get(str(loc[0]), ()):
+        elif i > 0 and part in tags.get(str(loc[i - 1]), ()):
             continue
         else:
             out += ("." if out else "") + str(part)

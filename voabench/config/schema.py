@@ -32,6 +32,10 @@ from pydantic import (
 
 from voabench.config.errors import KeyedError
 from voabench.constants import RELAX_WEIGHT
+from voabench.obstacles.motion import Circular, Linear, Waypoints
+from voabench.obstacles.motion import Motion as ObstacleMotion
+from voabench.obstacles.shapes import Shape as ObstacleShape
+from voabench.obstacles.shapes import load_points
 from voabench.tasks import Circle, Line, Lissajous, Path
 
 # --- building blocks ------------------------------------------------------------------------
@@ -383,7 +387,10 @@ TASK_MODELS: tuple[type[_TaskBase], ...] = (CircleTask, LissajousTask, LineTask)
 TASK_TAGS: tuple[str, ...] = tuple(m.tag() for m in TASK_MODELS)
 Task = Annotated[functools.reduce(operator.or_, TASK_MODELS), Field(discriminator="path")]
 #: tags pydantic puts in the error location of a tagged union field, by field
-UNION_TAGS: dict[str, frozenset[str]] = {"task": frozenset(TASK_TAGS)}
+UNION_TAGS: dict[str, frozenset[str]] = {
+    "task": frozenset(TASK_TAGS),
+    "motion": frozenset(MOTION_TAGS),
+}
 
 
 def task_model(data: Mapping[str, Any]) -> _TaskBase:
@@ -396,13 +403,154 @@ _TASK_ADAPTER: TypeAdapter[Any] = TypeAdapter(Task)
 # --- obstacles, avoidance, limits, control ----------------------------------------------------
 
 
-class ObstacleSection(Section):
-    """An obstacle point, or a sphere when radius > 0 ([x, y, z] or {position, radius})."""
+class LinearMotion(Section):
+    """Constant velocity from the obstacle's position."""
 
-    position: Vec3 = Field(description="[x, y, z] [m]")
-    radius: NonNegative = Field(
-        0.0, description="sphere radius subtracted from d [m] (paper: a point)"
+    type: Literal["linear"] = Field(description="motion kind")
+    velocity: Vec3 = Field(description="[vx, vy, vz] [m/s]")
+
+    def to_motion(self) -> ObstacleMotion:
+        return Linear(np.asarray(self.velocity, dtype=float))
+
+
+class CircularMotion(Section):
+    """A horizontal circle; the obstacle starts at angle ``phase``."""
+
+    type: Literal["circular"] = Field(description="motion kind")
+    center: Vec3 = Field(description="centre of the circle [m]")
+    radius: Positive = Field(description="radius [m]")
+    period: Positive = Field(description="time of one turn [s]")
+    phase: Finite = Field(0.0, description="angle at t = 0 [rad]")
+    direction: Literal[1, -1] = Field(1, description="1: counter-clockwise seen from +z")
+
+    def to_motion(self) -> ObstacleMotion:
+        c = np.asarray(self.center, dtype=float)
+        return Circular(c, self.radius, self.period, self.phase, self.direction)
+
+
+class WaypointMotion(Section):
+    """Straight legs between points reached at the given times; waits before and after."""
+
+    type: Literal["waypoints"] = Field(description="motion kind")
+    times: Annotated[list[Finite], Field(min_length=2)] = Field(description="increasing [s]")
+    points: list[Vec3] = Field(description="one [x, y, z] per time [m]")
+
+    @model_validator(mode="after")
+    def _consistent(self) -> WaypointMotion:
+        if len(self.points) != len(self.times):
+            raise ValueError(
+                f"needs one point per time ({len(self.times)} times, {len(self.points)} points)"
+            )
+        if any(b <= a for a, b in zip(self.times, self.times[1:], strict=False)):
+            raise ValueError(f"times must increase, got {self.times}")
+        return self
+
+    def to_motion(self) -> ObstacleMotion:
+        return Waypoints(np.asarray(self.times, dtype=float), np.asarray(self.points, dtype=float))
+
+
+#: every obstacle motion, one model each (tag: ``type``); each builds its
+#: :class:`voabench.obstacles.motion.Motion` with ``to_motion``
+MOTION_MODELS = (LinearMotion, CircularMotion, WaypointMotion)
+MOTION_TAGS: tuple[str, ...] = tuple(
+    str(get_args(m.model_fields["type"].annotation)[0]) for m in MOTION_MODELS
+)
+Motion = Annotated[functools.reduce(operator.or_, MOTION_MODELS), Field(discriminator="type")]
+
+
+class ObstacleSection(Section):
+    """An obstacle: a point, sphere, capsule or axis-aligned box, optionally moving.
+
+    ``[x, y, z]`` is a point; ``{position, radius}`` a sphere when radius > 0. ``velocity`` is
+    short for a linear motion. A circular or waypoint motion gives the position at t = 0.
+    """
+
+    shape: Literal["point", "sphere", "capsule", "box"] | None = Field(
+        None, description="default: sphere if radius > 0, else point"
     )
+    position: Vec3 = Field(
+        description="[x, y, z] [m]: centre (point, sphere, box) or first end (capsule)"
+    )
+    radius: NonNegative = Field(
+        0.0, description="sphere or capsule radius subtracted from d [m] (paper: a point)"
+    )
+    end: Vec3 | None = Field(None, description="capsule: second end of its segment [m]")
+    half_extents: Vec3 | None = Field(None, description="box: half sizes along x, y, z [m]")
+    velocity: Vec3 | None = Field(None, description="constant velocity [m/s] (a linear motion)")
+    motion: Motion | None = Field(None, description="linear | circular | waypoints")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _start_from_motion(cls, v: Any) -> Any:
+        if isinstance(v, dict) and "position" not in v and isinstance(v.get("motion"), dict):
+            m = v["motion"]
+            try:
+                if m.get("type") == "circular":
+                    ang = float(m.get("phase", 0.0))
+                    c, r = m["center"], float(m["radius"])
+                    start = [c[0] + r * math.cos(ang), c[1] + r * math.sin(ang), c[2]]
+                    v = {**v, "position": start}
+                elif m.get("type") == "waypoints":
+                    v = {**v, "position": list(m["points"][0])}
+            except (KeyError, TypeError, IndexError, ValueError):
+                pass  # the motion's own validation names the problem
+        return v
+
+    @model_validator(mode="after")
+    def _shape_keys(self) -> ObstacleSection:
+        kind = self.kind
+        if kind == "capsule" and self.end is None:
+            raise ValueError("a capsule needs 'end' (its segment's second end)")
+        if kind == "box" and self.half_extents is None:
+            raise ValueError("a box needs 'half_extents'")
+        if kind != "capsule" and self.end is not None:
+            raise ValueError(f"'end' is for capsules, not a {kind}")
+        if kind != "box" and self.half_extents is not None:
+            raise ValueError(f"'half_extents' is for boxes, not a {kind}")
+        if kind in ("point", "box") and self.radius > 0:
+            raise ValueError(f"a {kind} has no radius (got {self.radius})")
+        if self.velocity is not None and self.motion is not None:
+            raise ValueError("give either 'velocity' or 'motion', not both")
+        return self
+
+    @property
+    def kind(self) -> str:
+        if self.shape is not None:
+            return self.shape
+        return "sphere" if self.radius > 0 else "point"
+
+    def to_shape(self) -> ObstacleShape:
+        """The obstacle as :class:`voabench.obstacles.shapes.Shape` (with its motion)."""
+        def arr(v: list[float] | None) -> np.ndarray | None:
+            return None if v is None else np.asarray(v, dtype=float)
+
+        motion = self.motion.to_motion() if self.motion is not None else None
+        if self.velocity is not None:
+            motion = Linear(np.asarray(self.velocity, dtype=float))
+        return ObstacleShape(
+            self.kind,
+            np.asarray(self.position, dtype=float),
+            self.radius,
+            end=arr(self.end),
+            half_extents=arr(self.half_extents),
+            motion=motion,
+        )
+
+
+class PointCloudSection(Section):
+    """A static point cloud from an (N, 3) ``.npy`` file or a ``.parquet`` file with x, y, z."""
+
+    file: str = Field(description="path of the points file (relative to the working directory)")
+    radius: NonNegative = Field(0.0, description="radius of every point [m] (0: bare points)")
+
+    @field_validator("file")
+    @classmethod
+    def _loadable(cls, v: str) -> str:
+        load_points(v)
+        return v
+
+    def points(self) -> np.ndarray:
+        return load_points(self.file)
 
 
 def _obstacle_items(v: Any) -> Any:
@@ -434,6 +582,27 @@ class AvoidanceSection(Section):
     )
     damper_gain: NonNegative = Field(
         1.0, description="xi of the velocity damper [m/s] (the gain Robotics Toolbox's NEO uses)"
+    )
+    obstacle_velocity: bool = Field(
+        True,
+        description=(
+            "rows of a moving obstacle use the critical point's velocity relative to it "
+            "(false: the paper's static rows at its current place)"
+        ),
+    )
+    max_pairs_per_link: Annotated[int, Field(ge=1)] = Field(
+        8,
+        description=(
+            "rows kept per link: its k nearest pairs within d2 (8: a few tangent planes per "
+            "link; one cloud surface gives many nearly parallel ones)"
+        ),
+    )
+    link_radius: NonNegative | list[NonNegative] | Literal["robot"] = Field(
+        0.0,
+        description=(
+            "capsule radius of each vulnerable link [m], one number or one per link; robot: "
+            "the robot's collision radii (0: bare segments, the paper's links)"
+        ),
     )
 
     @model_validator(mode="after")
@@ -576,6 +745,9 @@ class Scenario(Section):
         default_factory=_default_obstacles,
         description="obstacle points (paper's circle: [0.45, -0.05, 0.85])",
     )
+    point_cloud: PointCloudSection | None = Field(
+        None, description="static point-cloud obstacles beside the listed ones"
+    )
     links: Literal["all"] | list[int] = Field(
         "all", description="vulnerable links, 1-based (paper: all six)"
     )
@@ -696,6 +868,15 @@ class Scenario(Section):
             raise KeyedError(f"robot.angle_lower must be below robot.angle_upper ({lo} / {hi})")
         if isinstance(self.links, list) and (min(self.links) < 1 or max(self.links) > n_arm):
             raise KeyedError(f"links: must be 1-based link numbers in 1..{n_arm}, got {self.links}")
+        radius = self.avoidance.link_radius
+        n_links = n_arm if self.links == "all" else len(self.links)
+        if isinstance(radius, list) and len(radius) not in (1, n_links):
+            raise KeyedError(
+                f"avoidance.link_radius: must have one entry per vulnerable link ({n_links}), "
+                f"got {len(radius)}"
+            )
+        if self.point_cloud is not None and self.avoidance.nu_mode == "latched":
+            raise KeyedError("avoidance.nu_mode: 'latched' is not available with a point_cloud")
         if self.control.dt > self.duration:
             raise KeyedError(
                 f"control.dt must not exceed the duration ({self.control.dt} > {self.duration})"
@@ -726,6 +907,10 @@ def section_models() -> list[type[BaseModel]]:
         JitterSection,
         *TASK_MODELS,
         ObstacleSection,
+        LinearMotion,
+        CircularMotion,
+        WaypointMotion,
+        PointCloudSection,
         AvoidanceSection,
         LimitsSection,
         ControlSection,

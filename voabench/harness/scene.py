@@ -67,20 +67,36 @@ def build_robot(s: Scenario, path: Path | None = None) -> WMRRM:
 
 
 def build_obstacles(s: Scenario) -> Obstacles:
-    positions = np.array([o.position for o in s.obstacles], dtype=float).reshape(-1, 3)
-    return Obstacles.from_points(positions, [o.radius for o in s.obstacles])
+    shapes = tuple(o.to_shape() for o in s.obstacles)
+    pc = s.point_cloud
+    if pc is None:
+        return Obstacles(shapes)
+    return Obstacles(shapes, pc.points(), pc.radius)
 
 
 def build_builder(s: Scenario, robot: WMRRM, scheme: str) -> ProblemBuilder:
     av = s.avoidance
+    if av.link_radius == "robot" and getattr(robot, "link_radii", None) is None:
+        raise ValueError(
+            f"avoidance.link_radius: robot {s.robot.preset!r} has no link collision radii"
+        )
     return ProblemBuilder(
         robot,
         scheme,
         build_obstacles(s),
         links=None if s.links == "all" else s.links,
-        avoidance=AvoidanceSettings(av.d1, av.d2, av.nu_mode, av.extended_line, av.damper_gain),
+        avoidance=AvoidanceSettings(
+            av.d1,
+            av.d2,
+            av.nu_mode,
+            av.extended_line,
+            av.damper_gain,
+            av.obstacle_velocity,
+            av.max_pairs_per_link,
+        ),
         p=s.limits.p,
         feedback_gain=s.control.feedback_gain,
+        link_radii=None if av.link_radius == "robot" else av.link_radius,
     )
 
 

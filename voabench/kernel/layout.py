@@ -97,11 +97,18 @@ def view1(buf: np.ndarray, lay: np.ndarray, i: int) -> np.ndarray:
     return buf[o : o + lay[i, 1]]
 
 
+# The 2-D and 3-D views set their strides by hand: numba's generic ``reshape`` costs about
+# 100 ns a call (measured here in a compiled loop: 131 ns against 0.7 ns for ``as_strided``),
+# and a tick takes some thirty views.
 @njit(cache=True)
 def view2(buf: np.ndarray, lay: np.ndarray, i: int) -> np.ndarray:
     """Field ``i`` of ``buf`` as a 2-D view."""
     o = lay[i, 0]
-    return buf[o : o + lay[i, 1] * lay[i, 2]].reshape((lay[i, 1], lay[i, 2]))
+    n0, n1 = lay[i, 1], lay[i, 2]
+    item = buf.itemsize
+    return np.lib.stride_tricks.as_strided(
+        buf[o : o + n0 * n1], shape=(n0, n1), strides=(n1 * item, item)
+    )
 
 
 @njit(cache=True)
@@ -109,4 +116,9 @@ def view3(buf: np.ndarray, lay: np.ndarray, i: int) -> np.ndarray:
     """Field ``i`` of ``buf`` as a 3-D view."""
     o = lay[i, 0]
     n0, n1, n2 = lay[i, 1], lay[i, 2], lay[i, 3]
-    return buf[o : o + n0 * n1 * n2].reshape((n0, n1, n2))
+    item = buf.itemsize
+    return np.lib.stride_tricks.as_strided(
+        buf[o : o + n0 * n1 * n2],
+        shape=(n0, n1, n2),
+        strides=(n1 * n2 * item, n2 * item, item),
+    )

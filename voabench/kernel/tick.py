@@ -9,9 +9,12 @@ by :class:`Param`.
 
 Dimensions (sizes given when a :class:`TickState` is made): ``n_arm`` arm joints; ``n`` decision
 variables (arm joints and two wheels); ``n_pts`` frame origins (``n_arm + 1``); ``n_eq`` equality
-rows (3, the end-effector position); ``n_obstacles``; ``n_links`` vulnerable links; ``n_pairs``
-(obstacle, link) pairs, ``p = obstacle * n_links + link index``; ``per_pair`` rows a pair may add
-(the scheme's ``rows_per_pair``); ``rows`` capacity of ``G`` (``n_pairs * per_pair``).
+rows (3, the end-effector position); ``n_obstacles`` listed obstacles; ``n_links`` vulnerable
+links; ``n_listed`` (listed obstacle, link) pairs, ``p = obstacle * n_links + link index``;
+``n_pairs`` recorded pairs (the listed ones, then with a point cloud one per link for its nearest
+cloud point); ``per_pair`` rows a pair may add (the scheme's ``rows_per_pair``); ``k`` pairs kept
+per link; ``rows`` capacity of ``G`` (``min(k, n_obstacles + n_cloud) * n_links * per_pair``);
+``n_cloud`` cloud points, ``n_cells`` cells of their grid; ``n_moving`` moving obstacles.
 """
 
 from __future__ import annotations
@@ -41,13 +44,24 @@ class TickF(Field):
     R_D = 3  # task point r_d(t)
     RDOT_D = 3  # task velocity rdot_d(t)
     REF = "n"  # reference rate for nu: the previous tick's solution
-    OBSTACLES = ("n_obstacles", 3)  # obstacle points
-    RADII = "n_obstacles"  # obstacle sphere radii, subtracted from d
+    OBSTACLES = ("n_obstacles", 3)  # obstacle reference points (now; moving ones move)
+    RADII = "n_obstacles"  # obstacle sphere / capsule radii, subtracted from d
+    OBST_EXTRA = ("n_obstacles", 3)  # a capsule's second end, a box's half extents
+    OBST_START = ("n_obstacles", 6)  # OBSTACLES and OBST_EXTRA at t = 0
+    OBST_VEL = ("n_obstacles_1", 3)  # obstacle velocities (now)
+    LINK_RADII = "n_links"  # capsule radius of each vulnerable link, subtracted from d
+    CLOUD = ("n_cloud", 3)  # point-cloud points, sorted by grid cell
+    CLOUD_META = 7  # grid origin, cell size, cells along x, y, z
     P_ARM = ("n_pts", 3)  # scratch: arm-frame origins
     Z_ARM = ("n_pts", 3)  # scratch: arm-frame joint axes
     JC = (3, "n")  # scratch: the current pair's J_c
     DIFF = 3  # scratch: the current pair's C - O (or its substitute normal)
     RATES = "per_pair"  # scratch: the current pair's rows times the reference rate
+    NEG_VEL = (3, 1)  # scratch: -v_o as a one-column "Jacobian"
+    VEL_TERM = ("per_pair", 1)  # scratch: each row's obstacle-velocity term
+    BREAKS = 8  # scratch: breakpoints of a segment-box distance
+    TOPD = ("n_links", "k")  # scratch: each link's k nearest distances, sorted
+    STATS = 3  # pairs within d2, pairs the per-link cap dropped, of them inside d1
     POINTS = ("n_pts", 3)  # frame origins in the world
     JACOBIANS = ("n_pts", 3, "n")  # whole-body Jacobians of the frame origins
     A = ("n_eq", "n")  # QP: equality J_W theta_dot = Rdot_W
@@ -60,7 +74,7 @@ class TickF(Field):
     S = "n_pairs"  # critical point parameter on the link
     SMOOTH = "n_pairs"  # S(d)
     CRITICAL_POINT = ("n_pairs", 3)  # C
-    LATCHED = ("n_pairs", "per_pair")  # rates latched at the d2 crossing
+    LATCHED = ("n_pairs_1", "per_pair")  # rates latched at the d2 crossing
 
 
 class TickI(Field):
@@ -71,6 +85,13 @@ class TickI(Field):
     FIRST_ROW = "n_pairs"  # its first row in G
     N_ROWS = "n_pairs"  # its row count
     WAS_ACTIVE = "n_pairs"  # activity of the previous tick (for latching)
+    KINDS = "n_obstacles"  # shape code of each listed obstacle (voabench.obstacles.shapes)
+    MOVING = "n_moving"  # the moving obstacles' indices
+    CLOUD_START = "n_cells_1"  # cell c's cloud points: CLOUD[CLOUD_START[c]:CLOUD_START[c + 1]]
+    CAND = "n_cloud_1"  # scratch: cloud points near the current link
+    TOPI = ("n_links", "k")  # scratch: the pairs of TOPD
+    CNT = "n_links"  # scratch: how many pairs each link keeps
+    KEPT = "n_pairs"  # scratch: 1 if the listed pair keeps its rows
 
 
 class Param(IntEnum):
@@ -89,6 +110,8 @@ class Param(IntEnum):
     XI = auto()  # damper gain [m/s]
     EXTENDED_LINE = auto()  # 1.0: critical point on the extended line
     LATCHED = auto()  # 1.0: nu from the rate latched at the d2 crossing
+    OBSTACLE_VELOCITY = auto()  # 1.0: rows on the velocity relative to a moving obstacle
+    CLOUD_RADIUS = auto()  # radius of every cloud point [m]
 
 
 @dataclass(frozen=True)
@@ -99,20 +122,33 @@ class TickDims:
     n_obstacles: int
     n_links: int
     per_pair: int
+    k: int = 8
+    n_cloud: int = 0
+    n_cells: int = 1
+    n_moving: int = 0
 
     def as_dict(self) -> dict[str, int]:
-        n_pairs = self.n_obstacles * self.n_links
+        n_listed = self.n_obstacles * self.n_links
+        n_pairs = n_listed + (self.n_links if self.n_cloud else 0)
         return {
             "n_arm": self.n_arm,
             "n": self.n_arm + 2,
             "n_pts": self.n_arm + 1,
             "n_eq": 3,
             "n_obstacles": self.n_obstacles,
+            "n_obstacles_1": max(self.n_obstacles, 1),
             "n_links": self.n_links,
+            "n_listed": n_listed,
             "n_pairs": n_pairs,
+            "n_pairs_1": max(n_pairs, 1),
             "per_pair": self.per_pair,
-            "rows": n_pairs * self.per_pair,
+            "k": self.k,
+            "rows": min(self.k, self.n_obstacles + self.n_cloud) * self.n_links * self.per_pair,
             "n_params": len(Param),
+            "n_cloud": self.n_cloud,
+            "n_cloud_1": max(self.n_cloud, 1),
+            "n_cells_1": self.n_cells + 1,
+            "n_moving": self.n_moving,
         }
 
 

@@ -39,6 +39,11 @@ class AvoidanceSettings:
         extended_line: critical point on the link's extended line instead of the segment.
         damper_gain: xi of the velocity damper [m/s]: the approach speed allowed at ``d = d2``
             (1.0, the gain Robotics Toolbox's NEO uses).
+        obstacle_velocity: rows of a moving obstacle constrain the critical point's velocity
+            relative to it (true: a controller that knows the motion uses it); false gives the
+            paper's static rows at the obstacle's current place.
+        max_pairs_per_link: rows are kept for the k nearest pairs within d2 of each link
+            (8: see ``DEFAULT_MAX_PAIRS_PER_LINK``).
     """
 
     d1: float = 0.05
@@ -46,6 +51,8 @@ class AvoidanceSettings:
     nu_mode: NuMode = "previous"
     extended_line: bool = False
     damper_gain: float = 1.0
+    obstacle_velocity: bool = True
+    max_pairs_per_link: int = 8
 
     def __post_init__(self) -> None:
         for name in ("d1", "d2", "damper_gain"):
@@ -55,6 +62,11 @@ class AvoidanceSettings:
         if self.d1 >= self.d2:
             raise ValueError(
                 f"avoidance.d1 must be below avoidance.d2, got d1={self.d1}, d2={self.d2}"
+            )
+        if int(self.max_pairs_per_link) != self.max_pairs_per_link or self.max_pairs_per_link < 1:
+            raise ValueError(
+                "avoidance.max_pairs_per_link must be an integer >= 1, "
+                f"got {self.max_pairs_per_link!r}"
             )
         if self.nu_mode not in ("previous", "latched"):
             raise ValueError(

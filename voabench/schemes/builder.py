@@ -6,7 +6,8 @@ Every scheme's QP is
     subject to J_W theta_dot = Rdot_W,   G theta_dot <= h,   eta- <= theta_dot <= eta+
 
 with ``Rdot_W = rdot_d + k_p (r_d - r)`` (eq. 1 with position feedback), ``G, h`` the stacked
-rows of every (obstacle, link) pair with ``d < d2`` (eqs. 7-9) and ``eta`` the physical-limit
+rows of the (obstacle, link) pairs with ``d < d2``, at most the k nearest per link (eqs. 7-9;
+:mod:`voabench.schemes.pairs`) and ``eta`` the physical-limit
 bounds of eq. 11. One compiled call per tick computes the kinematics, every pair's critical
 point, the rows, the equality and the bounds into the builder's tick state
 (:mod:`voabench.kernel.tick`); :meth:`ProblemBuilder.problem` wraps them, without copying, in a
@@ -27,37 +28,19 @@ from voabench._validate import finite_vector, positive
 from voabench.constants import RELAX_WEIGHT
 from voabench.kernel import view1, view2, view3
 from voabench.kernel.tick import Param, TickDims, TickF, TickI, TickState
+from voabench.obstacles.grid import build_grid
+from voabench.obstacles.shapes import CAPSULE, ObstacleSet
 from voabench.robot.kernels import whole_body_kinematics
 from voabench.robot.model import WMRRM
-from voabench.schemes.base import MIN_DIRECTION_NORM, AvoidanceSettings, smooth_factor
-from voabench.schemes.registry import get_scheme, scheme_rhs, scheme_rows
+from voabench.schemes.base import AvoidanceSettings
+from voabench.schemes.pairs import build_pairs_and_rows
+from voabench.schemes.registry import get_scheme
 
+#: The obstacle set a builder takes (listed shapes and an optional point cloud).
+Obstacles = ObstacleSet
 
-@dataclass(frozen=True)
-class Obstacles:
-    """Obstacle points ``(k, 3)`` [m] with optional sphere radii ``(k,)`` subtracted from d."""
-
-    positions: NDArray[np.float64]
-    radii: NDArray[np.float64]
-
-    @classmethod
-    def from_points(cls, points: ArrayLike, radii: ArrayLike | None = None) -> Obstacles:
-        pos = (
-            np.asarray(points, dtype=float).reshape(-1, 3) if np.size(points) else np.zeros((0, 3))
-        )
-        if not np.all(np.isfinite(pos)):
-            raise ValueError(f"obstacles must be finite, got {pos.tolist()}")
-        rad = (
-            np.zeros(pos.shape[0]) if radii is None else np.asarray(radii, dtype=float).reshape(-1)
-        )
-        if rad.shape != (pos.shape[0],) or np.any(~np.isfinite(rad)) or np.any(rad < 0):
-            raise ValueError(
-                f"obstacle radii must be {pos.shape[0]} numbers >= 0, got {rad.tolist()}"
-            )
-        return cls(np.ascontiguousarray(pos), np.ascontiguousarray(rad))
-
-    def __len__(self) -> int:
-        return int(self.positions.shape[0])
+#: Rows kept per link (see :class:`~voabench.schemes.base.AvoidanceSettings`).
+DEFAULT_MAX_PAIRS_PER_LINK = AvoidanceSettings.max_pairs_per_link
 
 
 @njit(cache=True)
@@ -89,105 +72,6 @@ def eta_bounds(
                     lo = hi
         lb[i] = lo
         ub[i] = hi
-
-
-@njit(cache=True)
-def build_pairs_and_rows(
-    code: int, fbuf: np.ndarray, flay: np.ndarray, ibuf: np.ndarray, ilay: np.ndarray
-) -> int:
-    """Loop over (obstacle, link) pairs; write rows of active pairs; return the row count.
-
-    Reads the frame origins and Jacobians, the obstacles, the reference rate and the avoidance
-    parameters of the tick state; writes ``G``, ``h`` and the pair records, and updates
-    ``WAS_ACTIVE`` to this tick's activity. Pair ``p = obstacle * n_links + link index``.
-    """
-    pts = view2(fbuf, flay, TickF.POINTS)
-    jac = view3(fbuf, flay, TickF.JACOBIANS)
-    obstacles = view2(fbuf, flay, TickF.OBSTACLES)
-    radii = view1(fbuf, flay, TickF.RADII)
-    prm = view1(fbuf, flay, TickF.PARAMS)
-    theta_dot_ref = view1(fbuf, flay, TickF.REF)
-    jc = view2(fbuf, flay, TickF.JC)
-    diff = view1(fbuf, flay, TickF.DIFF)
-    rates = view1(fbuf, flay, TickF.RATES)
-    G = view2(fbuf, flay, TickF.G)
-    h = view1(fbuf, flay, TickF.H)
-    distance = view1(fbuf, flay, TickF.DISTANCE)
-    s_param = view1(fbuf, flay, TickF.S)
-    smooth = view1(fbuf, flay, TickF.SMOOTH)
-    critical = view2(fbuf, flay, TickF.CRITICAL_POINT)
-    latched_rates = view2(fbuf, flay, TickF.LATCHED)
-    links = view1(ibuf, ilay, TickI.LINKS)
-    active_of = view1(ibuf, ilay, TickI.ACTIVE)
-    first_row = view1(ibuf, ilay, TickI.FIRST_ROW)
-    n_rows_of = view1(ibuf, ilay, TickI.N_ROWS)
-    was_active = view1(ibuf, ilay, TickI.WAS_ACTIVE)
-    d1, d2, xi = prm[Param.D1], prm[Param.D2], prm[Param.XI]
-    extended = prm[Param.EXTENDED_LINE] != 0.0
-    latched = prm[Param.LATCHED] != 0.0
-    per_pair = rates.shape[0]
-    n = jac.shape[2]
-    n_links = links.shape[0]
-    row = 0
-    for k in range(obstacles.shape[0]):
-        ox, oy, oz = obstacles[k, 0], obstacles[k, 1], obstacles[k, 2]
-        for li in range(n_links):
-            p = k * n_links + li
-            link = links[li]
-            a0, a1 = pts[link - 1], pts[link]
-            sx, sy, sz = a1[0] - a0[0], a1[1] - a0[1], a1[2] - a0[2]
-            ll = sx * sx + sy * sy + sz * sz
-            if ll < 1e-24:
-                s = 0.0
-            else:
-                s = ((ox - a0[0]) * sx + (oy - a0[1]) * sy + (oz - a0[2]) * sz) / ll
-                if not extended:
-                    s = min(1.0, max(0.0, s))
-            cx, cy, cz = a0[0] + s * sx, a0[1] + s * sy, a0[2] + s * sz
-            diff[0], diff[1], diff[2] = cx - ox, cy - oy, cz - oz
-            dc = np.sqrt(diff[0] ** 2 + diff[1] ** 2 + diff[2] ** 2)
-            d = dc - radii[k]
-            S = smooth_factor(d, d1, d2)
-            distance[p], s_param[p], smooth[p] = d, s, S
-            critical[p, 0], critical[p, 1], critical[p, 2] = cx, cy, cz
-            active = d < d2
-            active_of[p] = 1 if active else 0
-            first_row[p] = row
-            n_rows_of[p] = 0
-            if not active or per_pair == 0:
-                was_active[p] = active
-                continue
-            if dc < MIN_DIRECTION_NORM:
-                # obstacle on the link: no direction from C to O; use a fixed normal of the
-                # link (link x z, or link x x when the link is vertical) so rows stay finite
-                nx, ny, nz = sy, -sx, 0.0
-                if nx * nx + ny * ny < 1e-24:
-                    nx, ny, nz = 0.0, sz, -sy
-                nn = np.sqrt(nx * nx + ny * ny + nz * nz)
-                if nn < 1e-12:
-                    nx, ny, nz, nn = 0.0, 0.0, 1.0, 1.0
-                diff[0], diff[1], diff[2] = nx / nn, ny / nn, nz / nn
-                dc = 1.0
-            for r in range(3):
-                for j in range(n):
-                    jc[r, j] = (1.0 - s) * jac[link - 1, r, j] + s * jac[link, r, j]
-            nrows = scheme_rows(code, jc, diff, dc, G, row)
-            if nrows > per_pair:
-                raise ValueError("a scheme wrote more rows than its rows_per_pair")
-            for r in range(nrows):
-                acc = 0.0
-                for j in range(n):
-                    acc += G[row + r, j] * theta_dot_ref[j]
-                if latched:
-                    if not was_active[p]:
-                        latched_rates[p, r] = acc
-                    acc = latched_rates[p, r]
-                rates[r] = acc
-            scheme_rhs(code, rates, S, d, d1, d2, xi, h, row, nrows)
-            n_rows_of[p] = nrows
-            was_active[p] = True
-            row += nrows
-    return row
 
 
 @njit(cache=True)
@@ -252,18 +136,51 @@ def build_tick_from(
     traj: np.ndarray,
     k: int,
 ) -> int:
-    """:func:`build_tick` with the task point taken from row ``k`` of ``traj`` (T, 6)."""
+    """:func:`build_tick` with the task point (and moving obstacles) from row ``k`` of ``traj``.
+
+    ``traj`` is (T, 6 + 6 M): ``r_d``, ``rdot_d``, then each moving obstacle's position and
+    velocity (see :meth:`ProblemBuilder.tick_table`).
+    """
     r_d = view1(fbuf, flay, TickF.R_D)
     rdot_d = view1(fbuf, flay, TickF.RDOT_D)
     for i in range(3):
         r_d[i] = traj[k, i]
         rdot_d[i] = traj[k, 3 + i]
+    if traj.shape[1] > 6:
+        place_moving_obstacles(fbuf, flay, ibuf, ilay, traj, k)
     return build_tick(code, fbuf, flay, ibuf, ilay)
+
+
+@njit(cache=True)
+def place_moving_obstacles(
+    fbuf: np.ndarray, flay: np.ndarray, ibuf: np.ndarray, ilay: np.ndarray, traj: np.ndarray, k: int
+) -> None:
+    """Moving obstacles to row ``k`` of ``traj``: columns 6 + 6 j .. 6 + 6 j + 5 hold the j-th
+    moving obstacle's reference point and velocity (a capsule's second end moves with it)."""
+    moving = view1(ibuf, ilay, TickI.MOVING)
+    kinds = view1(ibuf, ilay, TickI.KINDS)
+    pos = view2(fbuf, flay, TickF.OBSTACLES)
+    extra = view2(fbuf, flay, TickF.OBST_EXTRA)
+    start = view2(fbuf, flay, TickF.OBST_START)
+    vel = view2(fbuf, flay, TickF.OBST_VEL)
+    for j in range(moving.shape[0]):
+        m = moving[j]
+        c = 6 + 6 * j
+        for i in range(3):
+            pos[m, i] = traj[k, c + i]
+            vel[m, i] = traj[k, c + 3 + i]
+            if kinds[m] == CAPSULE:
+                extra[m, i] = start[m, 3 + i] + (traj[k, c + i] - start[m, i])
 
 
 @dataclass(frozen=True)
 class PairInfo:
-    """Which pair produced which rows, with its geometry (one tick)."""
+    """Which pair produced which rows, with its geometry (one tick).
+
+    Listed obstacles first (``obstacle`` = its index); with a point cloud, one record per link
+    for its nearest cloud point (``obstacle`` = the number of listed obstacles), whose rows are
+    all that link's cloud rows.
+    """
 
     obstacle: NDArray[np.int64]
     link: NDArray[np.int64]
@@ -282,9 +199,12 @@ class ProblemBuilder:
     Args:
         robot: the whole-body model.
         scheme: ``"woa" | "toa1" | "toa" | "voa" | "damper"``.
-        obstacles: obstacle points (and radii).
+        obstacles: listed obstacle shapes (some moving) and an optional static point cloud.
         links: vulnerable links, 1-based segment indices (segment ``link`` joins frame
             origins ``link - 1`` and ``link``); default all.
+        link_radii: each vulnerable link's capsule radius [m], one number for all or one per
+            link; default the robot's ``link_radii`` where it has them, else 0 (bare segments,
+            the paper's links).
         avoidance: thresholds and options of the avoidance rows.
         p: the gain of eq. 11 turning angle limits into rate bounds (paper: "a positive number";
             2.0 by default, enough to stop a joint at 1 rad/s within half a radian).
@@ -305,6 +225,7 @@ class ProblemBuilder:
         avoidance: AvoidanceSettings | None = None,
         p: float = 2.0,
         feedback_gain: float = 5.0,
+        link_radii: ArrayLike | float | None = None,
     ) -> None:
         self.robot = robot
         self.scheme = get_scheme(scheme)
@@ -325,14 +246,36 @@ class ProblemBuilder:
             raise ValueError(f"feedback_gain must be a finite number >= 0, got {feedback_gain!r}")
         self.feedback_gain = float(feedback_gain)
         self.n, self.n_eq = n, 3
-        self.n_pairs = len(obstacles) * self.links.size
+        self.link_radii = self._link_radii(link_radii)
+        av = self.avoidance
+        n_links, n_obst, n_cloud = self.links.size, len(obstacles), obstacles.n_cloud
+        if n_cloud and av.nu_mode == "latched":
+            raise ValueError("avoidance.nu_mode 'latched' is not available with a point cloud")
         per_pair = self.scheme.rows_per_pair
         # G, the rates and the latched rates are sized from this; the kernel stops a scheme
         # that writes more rows than it declares
         if not isinstance(per_pair, int) or per_pair < 0:
             raise ValueError(f"{self.scheme.name}: rows_per_pair must be an int >= 0")
-        self.max_rows = self.n_pairs * per_pair
-        self.state = TickState(TickDims(n_arm, len(obstacles), self.links.size, per_pair))
+        grid = build_grid(obstacles.cloud, av.d2)
+        moving = np.array(obstacles.moving, dtype=np.int64)
+        dims = TickDims(
+            n_arm,
+            n_obst,
+            n_links,
+            per_pair,
+            k=av.max_pairs_per_link,
+            n_cloud=n_cloud,
+            n_cells=grid.start.size - 1,
+            n_moving=moving.size,
+        )
+        sizes = dims.as_dict()
+        #: recorded pairs: every (listed obstacle, link), then each link's nearest cloud point
+        self.n_listed, self.n_pairs, self.max_rows = (
+            sizes["n_listed"],
+            sizes["n_pairs"],
+            sizes["rows"],
+        )
+        self.state = TickState(dims)
         f, i = self.state.f, self.state.i
         f[TickF.CHAIN][:] = robot.chain.packed()
         f[TickF.TOOL][:] = robot.tool_point
@@ -349,9 +292,23 @@ class ProblemBuilder:
         prm[Param.D1], prm[Param.D2], prm[Param.XI] = av.d1, av.d2, av.damper_gain
         prm[Param.EXTENDED_LINE] = float(av.extended_line)
         prm[Param.LATCHED] = float(av.nu_mode == "latched")
+        prm[Param.OBSTACLE_VELOCITY] = float(av.obstacle_velocity)
+        prm[Param.CLOUD_RADIUS] = obstacles.cloud_radius
         f[TickF.OBSTACLES][:] = obstacles.positions
         f[TickF.RADII][:] = obstacles.radii
+        f[TickF.OBST_EXTRA][:] = obstacles.extras
+        f[TickF.OBST_START][:] = np.hstack([obstacles.positions, obstacles.extras])
+        f[TickF.LINK_RADII][:] = self.link_radii
+        f[TickF.CLOUD][:] = grid.points
+        f[TickF.CLOUD_META][:] = grid.meta
+        i[TickI.CLOUD_START][: grid.start.size] = grid.start
+        i[TickI.KINDS][:] = obstacles.kinds()
+        i[TickI.MOVING][:] = moving
         i[TickI.LINKS][:] = self.links
+        #: cloud row of each grid-sorted point (the grid's order is not the input's)
+        self.cloud_index = grid.index
+        #: this tick's pair counts: within d2, dropped by the per-link cap, of them inside d1
+        self.stats = f[TickF.STATS]
         #: state the kernel reads: arm angles, platform pose, wheel angles, reference rate
         self.theta, self.pose = f[TickF.THETA], f[TickF.POSE]
         self.wheels, self.ref = f[TickF.WHEELS], f[TickF.REF]
@@ -368,11 +325,48 @@ class ProblemBuilder:
         self._problem = Problem(self.P, self.q, None, None, self.A, self.b, self.lb, self.ub)
         self.n_rows = 0
 
+    def _link_radii(self, link_radii: ArrayLike | float | None) -> NDArray[np.float64]:
+        n_links = self.links.size
+        if link_radii is None:
+            robot_radii = getattr(self.robot, "link_radii", None)
+            if robot_radii is None:
+                return np.zeros(n_links)
+            link_radii = np.asarray(robot_radii, dtype=float).reshape(-1)[self.links - 1]
+        r = np.asarray(link_radii, dtype=float).reshape(-1)
+        if r.size == 1:
+            r = np.full(n_links, float(r[0]))
+        if r.shape != (n_links,) or not np.all(np.isfinite(r)) or np.any(r < 0):
+            raise ValueError(
+                f"link radii must be one number >= 0 or one per vulnerable link ({n_links}), "
+                f"got {np.asarray(link_radii).tolist()}"
+            )
+        return np.ascontiguousarray(r)
+
     def reset(self) -> None:
-        """Forget pair activity (and latched rates): call before a new run."""
+        """Forget pair activity (and latched rates), put moving obstacles at their t = 0
+        place: call before a new run."""
+        f = self.state.f
         self.state.i[TickI.WAS_ACTIVE][:] = 0
-        self.state.f[TickF.LATCHED][:] = 0.0
+        f[TickF.LATCHED][:] = 0.0
+        f[TickF.OBSTACLES][:] = f[TickF.OBST_START][:, :3]
+        f[TickF.OBST_EXTRA][:] = f[TickF.OBST_START][:, 3:]
+        f[TickF.OBST_VEL][:] = 0.0
         self.n_rows = 0
+
+    def tick_table(
+        self, path_table: NDArray[np.float64], times: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """``[r_d, rdot_d]`` rows (T, 6) extended by the moving obstacles' positions and
+        velocities at ``times`` (what :func:`build_tick_from` reads)."""
+        motion = self.obstacles.motion_table(times)
+        table = np.hstack([path_table, motion]) if motion.size else path_table
+        return np.ascontiguousarray(table, dtype=float)
+
+    def place_obstacles(self, t: float) -> None:
+        """Moving obstacles to their place and velocity at time ``t`` (outside a run)."""
+        table = self.tick_table(np.zeros((1, 6)), np.array([t]))
+        if table.shape[1] > 6:
+            place_moving_obstacles(*self.state.args, table, 0)
 
     def build(
         self,
@@ -433,7 +427,7 @@ class ProblemBuilder:
         idx = np.arange(self.n_pairs)
         f, i = self.state.f, self.state.i
         return PairInfo(
-            obstacle=idx // n_links,
+            obstacle=np.minimum(idx // n_links, len(self.obstacles)),
             link=self.links[idx % n_links],
             distance=f[TickF.DISTANCE].copy(),
             s=f[TickF.S].copy(),

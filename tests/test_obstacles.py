@@ -1,0 +1,309 @@
+"""Obstacle shapes, link volumes, point clouds, per-link pruning and moving obstacles."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from voabench.geometry import critical_point
+from voabench.obstacles.distance import segment_box, segment_segment
+from voabench.obstacles.grid import build_grid, points_near_segment
+from voabench.obstacles.motion import Circular, Linear, Waypoints
+from voabench.obstacles.shapes import ObstacleSet, Shape, load_points
+from voabench.robot import PRESETS
+from voabench.schemes import AvoidanceSettings, ProblemBuilder, smooth_factor
+from voabench.sim import ControlSettings, InitialState, run_closed_loop
+from voabench.solvers import make_adapter
+from voabench.tasks import Circle
+
+DATA = Path(__file__).parent / "data"
+ROBOT = PRESETS["jaco2_wheelchair"]()
+THETA = np.pi * np.array([-1.46, 1.44, 0.48, 1.27, 0.58, 0.77])
+POSE = np.array([0.1, -0.2, 5.4])
+
+
+def _near_link(link: int, s: float, offset: np.ndarray) -> np.ndarray:
+    pts = ROBOT.link_points(THETA, POSE)
+    return pts[link - 1] + s * (pts[link] - pts[link - 1]) + offset
+
+
+def _rows(b: ProblemBuilder) -> tuple[np.ndarray, np.ndarray]:
+    p = b.problem()
+    if p.G is None:
+        return np.zeros((0, b.n)), np.zeros(0)
+    return p.G.copy(), p.h.copy()
+
+
+# --- point obstacles and bare segments: the rows the builder has always written -------------
+
+
+def test_point_obstacles_give_the_earlier_builders_rows_bit_for_bit() -> None:
+    snap = np.load(DATA / "point_obstacle_rows.npz")
+    n_rows = 0
+    for case in range(12):
+        c = f"c{case}"
+        nu_mode = "latched" if case % 4 == 3 else "previous"
+        theta, pose, ref = snap[f"{c}_theta"], snap[f"{c}_pose"], snap[f"{c}_ref"]
+        task = snap[f"{c}_task"]
+        obst = ObstacleSet.from_points(snap[f"{c}_obst"], snap[f"{c}_radii"])
+        for scheme in ("toa1", "toa", "voa", "damper"):
+            b = ProblemBuilder(ROBOT, scheme, obst, avoidance=AvoidanceSettings(nu_mode=nu_mode))
+            b.build(theta, pose, task[:3], task[3:], ref)
+            G, h = _rows(b)
+            np.testing.assert_array_equal(G, snap[f"{c}_{scheme}_G"])
+            np.testing.assert_array_equal(h, snap[f"{c}_{scheme}_h"])
+            np.testing.assert_array_equal(b.pairs().distance, snap[f"{c}_{scheme}_d"])
+            b.build(theta + 0.001, pose, task[:3], task[3:], ref * 0.5)
+            G, h = _rows(b)
+            np.testing.assert_array_equal(G, snap[f"{c}_{scheme}_G2"])
+            np.testing.assert_array_equal(h, snap[f"{c}_{scheme}_h2"])
+            n_rows += G.shape[0]
+    assert n_rows > 100
+
+
+# --- link volumes and shapes in the builder -------------------------------------------------
+
+
+def test_link_radius_shifts_d_by_the_radius_and_keeps_the_direction() -> None:
+    o = _near_link(3, 0.4, np.array([0.0, 0.06, 0.03]))
+    bare = ProblemBuilder(ROBOT, "voa", ObstacleSet.from_points([o]), links=[3])
+    fat = ProblemBuilder(ROBOT, "voa", ObstacleSet.from_points([o]), links=[3], link_radii=0.02)
+    ref = np.full(8, -0.3)
+    for b in (bare, fat):
+        b.build(THETA, POSE, np.zeros(3), np.zeros(3), ref)
+    d0, d1 = bare.pairs().distance[0], fat.pairs().distance[0]
+    assert d1 == pytest.approx(d0 - 0.02, abs=1e-15)
+    np.testing.assert_array_equal(bare.problem().G, fat.problem().G)
+    # the smoothing factor follows the surface distance
+    S = smooth_factor(d1, 0.05, 0.10)
+    rate = float(fat.problem().G[0] @ ref)
+    assert fat.problem().h[0] == pytest.approx(S * max(rate, 0.0), abs=1e-15)
+
+
+@pytest.mark.parametrize("kind", ["capsule", "box"])
+def test_capsule_and_box_rows_use_the_exact_witness_points(kind: str) -> None:
+    pts = ROBOT.link_points(THETA, POSE)
+    jac = ROBOT.link_jacobians(THETA, POSE)
+    link = 4
+    c = _near_link(link, 0.5, np.array([0.05, -0.04, 0.02]))
+    if kind == "capsule":
+        shape = Shape("capsule", c, 0.01, end=c + np.array([0.0, 0.2, 0.1]))
+    else:
+        shape = Shape(
+            "box", c + np.array([0.0, 0.0, 0.03]), half_extents=np.array([0.02, 0.03, 0.02])
+        )
+    b = ProblemBuilder(ROBOT, "voa", ObstacleSet((shape,)), links=[link])
+    ref = np.linspace(-0.5, 0.5, 8)
+    b.build(THETA, POSE, np.zeros(3), np.zeros(3), ref)
+    out = np.empty(7)
+    if kind == "capsule":
+        core = segment_segment(pts[link - 1], pts[link], shape.position, shape.end, out)
+        d = core - 0.01
+    else:
+        center, half = shape.position, shape.half_extents
+        d = segment_box(pts[link - 1], pts[link], center, half, out)
+    assert 0 < d < 0.1
+    assert b.pairs().distance[0] == pytest.approx(d, abs=1e-15)
+    s = out[0]
+    jc = (1 - s) * jac[link - 1] + s * jac[link]
+    u = (out[1:4] - out[4:7]) / np.linalg.norm(out[1:4] - out[4:7])
+    np.testing.assert_allclose(b.problem().G[0], -u @ jc, atol=1e-14)
+    rate = float(-u @ jc @ ref)
+    assert b.problem().h[0] == pytest.approx(smooth_factor(d, 0.05, 0.1) * max(rate, 0), abs=1e-14)
+
+
+# --- many obstacles: the per-link cap ---------------------------------------------------------
+
+
+def test_per_link_cap_keeps_the_k_nearest_and_counts_what_it_drops() -> None:
+    rng = np.random.default_rng(5)
+    obst = [_near_link(3, rng.uniform(0.1, 0.9), rng.normal(0, 0.04, 3)) for _ in range(30)]
+    k = 4
+    b = ProblemBuilder(
+        ROBOT,
+        "voa",
+        ObstacleSet.from_points(obst),
+        avoidance=AvoidanceSettings(max_pairs_per_link=k),
+    )
+    b.build(THETA, POSE, np.zeros(3), np.zeros(3), np.zeros(8))
+    pts = ROBOT.link_points(THETA, POSE)
+    dist = np.array(
+        [[critical_point(pts[li - 1], pts[li], o)[2] for li in range(1, 7)] for o in obst]
+    )
+    info = b.pairs()
+    np.testing.assert_allclose(info.distance.reshape(30, 6), dist, atol=1e-15)
+    within = dist < 0.1
+    kept = info.n_rows.reshape(30, 6) > 0
+    for li in range(6):
+        expect = np.sort(dist[within[:, li], li])[:k]
+        np.testing.assert_allclose(np.sort(dist[kept[:, li], li]), expect, atol=0)
+    assert b.n_rows == kept.sum() <= 6 * k
+    assert b.stats[0] == within.sum()
+    dropped = within & ~kept
+    assert b.stats[1] == dropped.sum() > 0
+    assert b.stats[2] == (dropped & (dist < 0.05)).sum() > 0
+
+
+def test_point_cloud_through_the_grid_equals_the_listed_points() -> None:
+    """Same pairs, same rows (as sets: cloud rows come link by link) as brute force."""
+    rng = np.random.default_rng(6)
+    pts = ROBOT.link_points(THETA, POSE)
+    cloud = np.concatenate(
+        [
+            rng.uniform(pts.min(0) - 0.3, pts.max(0) + 0.3, (3000, 3)),
+            np.array([_near_link(li, rng.uniform(), rng.normal(0, 0.05, 3)) for li in range(1, 7)]),
+        ]
+    )
+    av = AvoidanceSettings(max_pairs_per_link=5000)
+    grid_b = ProblemBuilder(
+        ROBOT, "voa", ObstacleSet(cloud=cloud, cloud_radius=0.005), avoidance=av
+    )
+    listed = ProblemBuilder(
+        ROBOT, "voa", ObstacleSet.from_points(cloud, np.full(len(cloud), 0.005)), avoidance=av
+    )
+    ref = rng.normal(0, 0.5, 8)
+    for b in (grid_b, listed):
+        b.build(THETA, POSE, np.zeros(3), np.zeros(3), ref)
+    assert grid_b.stats[0] == listed.stats[0] > 50
+    Gg, hg = _rows(grid_b)
+    Gl, hl = _rows(listed)
+    assert Gg.shape == Gl.shape
+    key = lambda G, h: np.lexsort(np.column_stack([G, h]).T)  # noqa: E731
+    np.testing.assert_allclose(Gg[key(Gg, hg)], Gl[key(Gl, hl)], atol=1e-15)
+    np.testing.assert_allclose(np.sort(hg), np.sort(hl), atol=1e-15)
+    # the per-link records hold the nearest cloud point of each link
+    nearest = listed.pairs().distance.reshape(len(cloud), 6).min(axis=0)
+    np.testing.assert_allclose(grid_b.pairs().distance, nearest, atol=1e-15)
+
+
+def test_grid_query_finds_every_point_within_the_margin() -> None:
+    rng = np.random.default_rng(7)
+    pts = rng.uniform(-1, 1, (5000, 3))
+    grid = build_grid(pts, 0.1)
+    out = np.empty(len(pts), dtype=np.int64)
+    for _ in range(20):
+        a, b = rng.uniform(-1, 1, 3), rng.uniform(-1, 1, 3)
+        margin = rng.uniform(0.05, 0.3)
+        n = points_near_segment(grid.meta, grid.start, *a, *b, margin, out)
+        found = set(grid.index[out[:n]].tolist())
+        dist = np.array([critical_point(a, b, p)[2] for p in pts])
+        assert set(np.flatnonzero(dist < margin).tolist()) <= found
+        assert n < len(pts)
+
+
+def test_point_cloud_files(tmp_path: Path) -> None:
+    pts = np.random.default_rng(8).normal(size=(10, 3))
+    np.save(tmp_path / "c.npy", pts)
+    pd.DataFrame(pts, columns=["x", "y", "z"]).to_parquet(tmp_path / "c.parquet")
+    np.testing.assert_array_equal(load_points(tmp_path / "c.npy"), pts)
+    np.testing.assert_array_equal(load_points(tmp_path / "c.parquet"), pts)
+    np.save(tmp_path / "bad.npy", pts[:, :2])
+    with pytest.raises(ValueError, match=r"\(N, 3\)"):
+        load_points(tmp_path / "bad.npy")
+    with pytest.raises(ValueError, match="does not exist"):
+        load_points(tmp_path / "none.npy")
+
+
+# --- moving obstacles ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "motion",
+    [
+        Linear(np.array([0.1, -0.2, 0.05])),
+        Circular(np.array([0.2, 0.1, 0.7]), 0.3, 4.0, 0.5, -1),
+        Waypoints(np.array([0.5, 1.0, 2.5]), np.array([[0, 0, 0], [0.1, 0.2, 0], [0.4, 0, 0.1]])),
+    ],
+)
+def test_motion_velocity_is_the_derivative_of_its_position(motion) -> None:  # noqa: ANN001
+    t = np.linspace(0.0, 3.0, 301)
+    t = t[np.all(np.abs(t[:, None] - np.array([0.5, 1.0, 2.5])) > 1e-3, axis=1)]
+    origin = np.array([0.3, 0.2, 0.1])
+    h = 1e-6
+    p_plus, _ = motion.sample(t + h, origin)
+    p_minus, _ = motion.sample(t - h, origin)
+    _, v = motion.sample(t, origin)
+    np.testing.assert_allclose(v, (p_plus - p_minus) / (2 * h), atol=1e-7)
+
+
+def test_waypoints_pass_through_their_points() -> None:
+    w = Waypoints(np.array([1.0, 2.0, 4.0]), np.array([[0, 0, 0], [1, 0, 0], [1, 2, 0]]))
+    p, v = w.sample(np.array([0.0, 1.0, 2.0, 3.0, 4.0, 5.0]), None)
+    np.testing.assert_allclose(
+        p, [[0, 0, 0], [0, 0, 0], [1, 0, 0], [1, 1, 0], [1, 2, 0], [1, 2, 0]]
+    )
+    np.testing.assert_allclose(
+        v, [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 1, 0], [0, 0, 0], [0, 0, 0]]
+    )
+
+
+@pytest.mark.parametrize("scheme", ["toa1", "toa", "voa", "damper"])
+def test_zero_obstacle_velocity_gives_exactly_the_static_rows(scheme: str) -> None:
+    o = _near_link(2, 0.6, np.array([0.03, -0.05, 0.02]))
+    still = Shape("sphere", o, 0.01, motion=Linear(np.zeros(3)))
+    moving = ObstacleSet((still,))
+    static = ObstacleSet((Shape("sphere", o, 0.01),))
+    ref = np.linspace(-0.4, 0.6, 8)
+    out = []
+    for obst, use in ((moving, True), (static, False), (static, True)):
+        b = ProblemBuilder(ROBOT, scheme, obst, avoidance=AvoidanceSettings(obstacle_velocity=use))
+        b.place_obstacles(0.7)
+        b.build(THETA, POSE, np.zeros(3), np.zeros(3), ref)
+        out.append(_rows(b))
+    assert out[0][0].shape[0] > 0
+    for G, h in out[1:]:
+        np.testing.assert_array_equal(G, out[0][0])
+        np.testing.assert_array_equal(h, out[0][1])
+
+
+@pytest.mark.parametrize("scheme", ["toa", "voa", "damper"])
+def test_moving_obstacle_rows_use_the_relative_velocity(scheme: str) -> None:
+    pts = ROBOT.link_points(THETA, POSE)
+    jac = ROBOT.link_jacobians(THETA, POSE)
+    link, t = 5, 0.4
+    v_o = np.array([0.3, -0.1, 0.2])
+    o_t = _near_link(link, 0.3, np.array([0.0, 0.04, -0.03]))
+    shape = Shape("point", o_t - t * v_o, motion=Linear(v_o))
+    ref = np.linspace(0.5, -0.5, 8)
+    b = ProblemBuilder(ROBOT, scheme, ObstacleSet((shape,)), links=[link])
+    b.place_obstacles(t)
+    b.build(THETA, POSE, np.zeros(3), np.zeros(3), ref)
+    c, s, d = critical_point(pts[link - 1], pts[link], o_t)
+    jc = (1 - s) * jac[link - 1] + s * jac[link]
+    diff = c - o_t
+    if scheme == "toa":
+        W = -np.diag(np.sign(diff))
+    else:
+        W = -(diff / np.linalg.norm(diff))[None, :]
+    G, h = _rows(b)
+    np.testing.assert_allclose(G, W @ jc, atol=1e-14)
+    rel_ref = W @ (jc @ ref - v_o)
+    if scheme == "damper":
+        nu = np.full(1, (d - 0.05) / 0.05)
+    else:
+        nu = smooth_factor(d, 0.05, 0.1) * np.maximum(rel_ref, 0.0)
+    # constraint on the relative velocity: W (J_c x - v_o) <= nu
+    np.testing.assert_allclose(h, nu + W @ v_o, atol=1e-14)
+
+
+def test_closed_loop_moves_the_obstacle_along_its_motion() -> None:
+    path = Circle((0.0, 0.0, 0.7), 0.5, 5.6, 10.0, 1)
+    motion = Circular(np.array([0.3, -0.1, 0.8]), 0.2, 1.0)
+    obst = ObstacleSet((Shape("sphere", np.zeros(3), 0.02, motion=motion),))
+    b = ProblemBuilder(ROBOT, "voa", obst)
+    ee = ROBOT.link_points(THETA, [0.0, 0.0, 5.4])[-1]
+    start = path.position(0.0)
+    pose = np.array([start[0] - ee[0], start[1] - ee[1], 5.4])
+    control = ControlSettings(dt=1e-3, duration=0.2)
+    run = run_closed_loop(b, path, make_adapter("daqp"), InitialState(THETA, pose), control)
+    ticks = run.ticks
+    for k in (0, 57, 199):
+        row = ticks.iloc[k]
+        theta = row[[f"theta_{i}" for i in range(1, 7)]].to_numpy(dtype=float)
+        p = ROBOT.link_points(theta, row[["x_o", "y_o", "heading"]].to_numpy(dtype=float))
+        o = motion.sample(np.array([row.t]))[0][0]
+        d = [critical_point(p[li - 1], p[li], o)[2] - 0.02 for li in range(1, 7)]
+        np.testing.assert_allclose(run.pair_distances[k], d, atol=1e-12)

@@ -1,0 +1,193 @@
+"""The obstacle set of a scene: listed shapes (some of them moving) and a static point cloud.
+
+Listed obstacles are points, spheres, capsules or axis-aligned boxes, each optionally moving
+(:mod:`voabench.obstacles.motion`); they are few, and every (obstacle, link) pair is evaluated
+and recorded each tick. A point cloud is an ``(N, 3)`` array of points sharing one radius, read
+from a ``.npy`` or ``.parquet`` file or given directly; it is static, indexed once by a uniform
+grid (:mod:`voabench.obstacles.grid`), and only its points near a link are looked at.
+
+The compiled builder reads the packed form: ``kind (N,)`` shape codes and ``geom (N, 7)`` rows
+``[x, y, z, radius, x1, y1, z1]`` (``x1..z1``: a capsule's second end, a box's half extents).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path as FsPath
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from voabench.obstacles.motion import Motion
+
+#: Shape codes of the packed obstacle table, as the compiled distances read them.
+POINT, SPHERE, CAPSULE, BOX = 0, 1, 2, 3
+SHAPE_CODES = {"point": POINT, "sphere": SPHERE, "capsule": CAPSULE, "box": BOX}
+
+
+@dataclass(frozen=True)
+class Shape:
+    """One listed obstacle.
+
+    Attributes:
+        kind: ``point | sphere | capsule | box``.
+        position: a point's or sphere's centre, a capsule's first end, a box's centre [m].
+        radius: sphere or capsule radius [m] (0 for points and boxes).
+        end: a capsule's second end [m] (moves with ``position``).
+        half_extents: a box's half sizes along x, y, z [m].
+        motion: how ``position`` moves (None: static).
+    """
+
+    kind: str
+    position: NDArray[np.float64]
+    radius: float = 0.0
+    end: NDArray[np.float64] | None = None
+    half_extents: NDArray[np.float64] | None = None
+    motion: Motion | None = None
+
+    def __post_init__(self) -> None:
+        if self.kind not in SHAPE_CODES:
+            raise ValueError(
+                f"obstacle shape must be one of {sorted(SHAPE_CODES)}, got {self.kind!r}"
+            )
+        pos = np.asarray(self.position, dtype=float).reshape(-1)
+        if pos.shape != (3,) or not np.all(np.isfinite(pos)):
+            raise ValueError(f"obstacles must be finite, got position {pos.tolist()}")
+        object.__setattr__(self, "position", pos)
+        if not (np.isfinite(self.radius) and self.radius >= 0):
+            raise ValueError(f"obstacle radius must be a number >= 0, got {self.radius!r}")
+        if self.kind == "capsule":
+            if self.end is None:
+                raise ValueError("a capsule obstacle needs its second end ('end')")
+            object.__setattr__(self, "end", np.asarray(self.end, dtype=float).reshape(3))
+        if self.kind == "box":
+            if self.half_extents is None:
+                raise ValueError("a box obstacle needs its half_extents")
+            half = np.asarray(self.half_extents, dtype=float).reshape(3)
+            if not (np.all(np.isfinite(half)) and np.all(half >= 0)):
+                raise ValueError(f"box half_extents must be >= 0, got {half.tolist()}")
+            object.__setattr__(self, "half_extents", half)
+        if self.kind in ("point", "box") and self.radius != 0.0:
+            raise ValueError(f"a {self.kind} obstacle has no radius (got {self.radius})")
+
+    @property
+    def code(self) -> int:
+        return SHAPE_CODES[self.kind]
+
+    def packed(self) -> NDArray[np.float64]:
+        """``[x, y, z, radius, x1, y1, z1]`` at t = 0."""
+        g = np.zeros(7)
+        g[0:3] = self.position
+        g[3] = self.radius
+        if self.end is not None:
+            g[4:7] = self.end
+        if self.half_extents is not None:
+            g[4:7] = self.half_extents
+        return g
+
+
+def load_points(path: str | FsPath) -> NDArray[np.float64]:
+    """An ``(N, 3)`` point array from ``.npy`` or ``.parquet`` (columns x, y, z) [m]."""
+    p = FsPath(path)
+    if not p.is_file():
+        raise ValueError(f"point cloud file {str(p)!r} does not exist")
+    if p.suffix == ".npy":
+        pts = np.load(p, allow_pickle=False)
+    elif p.suffix == ".parquet":
+        import pandas as pd
+
+        df = pd.read_parquet(p)
+        missing = [c for c in ("x", "y", "z") if c not in df.columns]
+        if missing:
+            raise ValueError(f"point cloud {str(p)!r}: no column(s) {missing} (need x, y, z)")
+        pts = df[["x", "y", "z"]].to_numpy(dtype=float)
+    else:
+        raise ValueError(f"point cloud {str(p)!r}: expected a .npy or .parquet file")
+    return check_points(pts, str(p))
+
+
+def check_points(points: ArrayLike, what: str = "point cloud") -> NDArray[np.float64]:
+    pts = np.asarray(points, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        raise ValueError(f"{what}: expected an (N, 3) array, got shape {pts.shape}")
+    if not np.all(np.isfinite(pts)):
+        raise ValueError(f"{what}: contains non-finite coordinates")
+    return np.ascontiguousarray(pts)
+
+
+@dataclass(frozen=True)
+class ObstacleSet:
+    """Listed shapes plus an optional static point cloud (all points share ``cloud_radius``)."""
+
+    shapes: tuple[Shape, ...] = ()
+    cloud: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 3)))
+    cloud_radius: float = 0.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "shapes", tuple(self.shapes))
+        object.__setattr__(self, "cloud", check_points(np.reshape(self.cloud, (-1, 3))))
+        if not (np.isfinite(self.cloud_radius) and self.cloud_radius >= 0):
+            raise ValueError(f"cloud radius must be a number >= 0, got {self.cloud_radius!r}")
+
+    def __len__(self) -> int:
+        """Listed shapes (the pairs recorded per tick); the cloud is counted apart."""
+        return len(self.shapes)
+
+    @property
+    def positions(self) -> NDArray[np.float64]:
+        """``(len, 3)`` reference points of the listed shapes at t = 0."""
+        return np.array([s.position for s in self.shapes], dtype=float).reshape(-1, 3)
+
+    @property
+    def radii(self) -> NDArray[np.float64]:
+        return np.array([s.radius for s in self.shapes], dtype=float)
+
+    @property
+    def extras(self) -> NDArray[np.float64]:
+        """``(len, 3)``: a capsule's second end, a box's half extents (else 0)."""
+        return self.packed()[:, 4:7]
+
+    @property
+    def n_cloud(self) -> int:
+        return int(self.cloud.shape[0])
+
+    @property
+    def n_total(self) -> int:
+        return len(self.shapes) + self.n_cloud
+
+    @property
+    def moving(self) -> list[int]:
+        return [i for i, s in enumerate(self.shapes) if s.motion is not None]
+
+    def kinds(self) -> NDArray[np.int64]:
+        return np.array([s.code for s in self.shapes], dtype=np.int64)
+
+    def packed(self) -> NDArray[np.float64]:
+        return np.array([s.packed() for s in self.shapes], dtype=float).reshape(-1, 7)
+
+    def motion_table(self, times: ArrayLike) -> NDArray[np.float64]:
+        """``(T, 6 M)``: position and velocity of each moving shape's reference point."""
+        t = np.asarray(times, dtype=float).reshape(-1)
+        cols = []
+        for i in self.moving:
+            shape = self.shapes[i]
+            assert shape.motion is not None
+            p, v = shape.motion.sample(t, shape.position)
+            cols += [p, v]
+        return np.hstack(cols) if cols else np.zeros((t.size, 0))
+
+    @classmethod
+    def from_points(cls, points: ArrayLike, radii: ArrayLike | None = None) -> ObstacleSet:
+        """Points (radius 0) or spheres, as listed shapes."""
+        pos = (
+            np.asarray(points, dtype=float).reshape(-1, 3) if np.size(points) else np.zeros((0, 3))
+        )
+        rad = np.zeros(len(pos)) if radii is None else np.asarray(radii, dtype=float).reshape(-1)
+        if rad.shape != (len(pos),):
+            raise ValueError(f"obstacle radii must be {len(pos)} numbers, got {rad.tolist()}")
+        return cls(
+            tuple(
+                Shape("sphere" if r > 0 else "point", p, float(r))
+                for p, r in zip(pos, rad, strict=True)
+            )
+        )
