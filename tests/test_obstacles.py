@@ -307,3 +307,89 @@ def test_closed_loop_moves_the_obstacle_along_its_motion() -> None:
         o = motion.sample(np.array([row.t]))[0][0]
         d = [critical_point(p[li - 1], p[li], o)[2] - 0.02 for li in range(1, 7)]
         np.testing.assert_allclose(run.pair_distances[k], d, atol=1e-12)
+
+
+# --- configuration ----------------------------------------------------------------------------
+
+
+def _expand(raw: dict):  # noqa: ANN202
+    from voabench.config.expand import expand
+
+    return list(expand(raw, "t").scenarios)
+
+
+def _config_error(raw: dict) -> str:
+    from voabench.config import ConfigError
+    from voabench.config.expand import expand
+
+    with pytest.raises(ConfigError) as info:
+        expand(raw, "t")
+    text = str(info.value)
+    assert "\n" not in text
+    return text
+
+
+def test_config_obstacle_shapes_motions_and_cloud(tmp_path: Path) -> None:
+    from voabench.harness.scene import build_obstacles
+
+    np.save(tmp_path / "c.npy", np.zeros((4, 3)))
+    (s,) = _expand(
+        {
+            "obstacles": [
+                [0.45, -0.05, 0.85],
+                {"position": [0, 0, 1], "radius": 0.1, "velocity": [0.1, 0, 0]},
+                {"shape": "capsule", "position": [0, 0, 0], "end": [0, 0, 1], "radius": 0.02},
+                {"shape": "box", "position": [1, 1, 0.5], "half_extents": [0.1, 0.2, 0.5]},
+                {"radius": 0.05, "motion": {"type": "circular", "center": [0, 0, 1],
+                                            "radius": 0.5, "period": 2.0, "phase": np.pi / 2}},
+                {"motion": {"type": "waypoints", "times": [0, 1], "points": [[1, 2, 3], [1, 2, 4]]}},
+            ],
+            "point_cloud": {"file": str(tmp_path / "c.npy"), "radius": 0.01},
+            "avoidance": {"obstacle_velocity": False, "max_pairs_per_link": 3, "link_radius": 0.04},
+        }
+    )  # fmt: skip
+    obst = build_obstacles(s)
+    assert [sh.kind for sh in obst.shapes] == [
+        "point",
+        "sphere",
+        "capsule",
+        "box",
+        "sphere",
+        "point",
+    ]
+    assert obst.moving == [1, 4, 5]
+    np.testing.assert_allclose(obst.shapes[4].position, [0.0, 0.5, 1.0], atol=1e-15)
+    np.testing.assert_allclose(obst.shapes[5].position, [1, 2, 3])
+    assert obst.n_cloud == 4 and obst.cloud_radius == 0.01
+    assert s.avoidance.obstacle_velocity is False and s.avoidance.max_pairs_per_link == 3
+
+
+@pytest.mark.parametrize(
+    ("obstacle", "message"),
+    [
+        ({"shape": "capsule", "position": [0, 0, 0]}, "obstacles[0]: a capsule needs 'end'"),
+        ({"shape": "box", "position": [0, 0, 0]}, "obstacles[0]: a box needs 'half_extents'"),
+        ({"shape": "point", "position": [0, 0, 0], "radius": 0.1}, "has no radius"),
+        (
+            {"position": [0, 0, 0], "motion": {"type": "circular", "center": [0, 0, 0]}},
+            "obstacles[0].motion.radius: required key is missing",
+        ),
+        (
+            {"position": [0, 0, 0], "motion": {"type": "spiral"}},
+            "obstacles[0].motion.type: unknown value 'spiral'",
+        ),
+        (
+            {"motion": {"type": "waypoints", "times": [0, 1], "points": [[0, 0, 0]]}},
+            "needs one point per time",
+        ),
+    ],
+)
+def test_config_obstacle_errors_name_the_key(obstacle: dict, message: str) -> None:
+    assert message in _config_error({"obstacles": [obstacle]})
+
+
+def test_config_point_cloud_and_radius_errors(tmp_path: Path) -> None:
+    msg = _config_error({"point_cloud": {"file": str(tmp_path / "none.npy")}})
+    assert msg.startswith("point_cloud.file:") and "does not exist" in msg
+    msg = _config_error({"avoidance": {"link_radius": [0.1, 0.2]}})
+    assert msg.startswith("avoidance.link_radius: must have one entry per vulnerable link (6)")

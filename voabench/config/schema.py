@@ -387,10 +387,7 @@ TASK_MODELS: tuple[type[_TaskBase], ...] = (CircleTask, LissajousTask, LineTask)
 TASK_TAGS: tuple[str, ...] = tuple(m.tag() for m in TASK_MODELS)
 Task = Annotated[functools.reduce(operator.or_, TASK_MODELS), Field(discriminator="path")]
 #: tags pydantic puts in the error location of a tagged union field, by field
-UNION_TAGS: dict[str, frozenset[str]] = {
-    "task": frozenset(TASK_TAGS),
-    "motion": frozenset(MOTION_TAGS),
-}
+UNION_TAGS: dict[str, frozenset[str]] = {"task": frozenset(TASK_TAGS)}
 
 
 def task_model(data: Mapping[str, Any]) -> _TaskBase:
@@ -456,6 +453,7 @@ MOTION_TAGS: tuple[str, ...] = tuple(
     str(get_args(m.model_fields["type"].annotation)[0]) for m in MOTION_MODELS
 )
 Motion = Annotated[functools.reduce(operator.or_, MOTION_MODELS), Field(discriminator="type")]
+UNION_TAGS["motion"] = frozenset(MOTION_TAGS)
 
 
 class ObstacleSection(Section):
