@@ -1,4 +1,4 @@
-"""The pair stage of a tick: which (obstacle, link) pairs get rows, and their rows (DESIGN §5).
+"""The pair stage of a tick: which (obstacle, link) pairs get rows, and their rows (docs/design.md).
 
 Compiled, allocation-free. Links are capsules (segment plus radius), obstacles the shapes of
 :mod:`voabench.obstacles`; ``d`` is surface to surface (:mod:`voabench.obstacles.distance`).
