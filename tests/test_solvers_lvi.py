@@ -9,7 +9,7 @@ import pytest
 from qpsolvers import Problem
 
 from voabench.qpset import read_problem_list
-from voabench.solvers import _lvi_kernels as K
+from voabench.solvers import _lvi as K
 from voabench.solvers import make_adapter
 
 DATA = Path(__file__).with_name("data") / "snapshots.parquet"
@@ -30,6 +30,11 @@ def small_qp() -> Problem:
     )
 
 
+def qp_tuple(p: Problem, P: np.ndarray | None = None) -> tuple:
+    """``p`` as the kernels take it: ``(P, q, G, h, A, b, lb, ub)``."""
+    return (p.P if P is None else P, p.q, p.G, p.h, p.A, p.b, p.lb, p.ub)
+
+
 def raw_lvi(p: Problem) -> tuple:
     """The raw LVI data of ``p``: blocks, ``chi`` bounds, dense ``M`` and ``q_chi``."""
     n, m, k = p.q.size, p.A.shape[0], p.G.shape[0]
@@ -37,7 +42,7 @@ def raw_lvi(p: Problem) -> tuple:
     lo, hi = np.empty(N), np.empty(N)
     K.box_bounds(p.lb, p.ub, n, m, k, 1e10, lo, hi)
     M = np.zeros((N, N))
-    K.fill_M(p.P, p.A, m, p.G, k, M)
+    K.fill_M(qp_tuple(p), M)
     return n, m, k, N, lo, hi, M, np.concatenate([p.q, -p.b, p.h])
 
 
@@ -71,8 +76,7 @@ def test_distance_to_the_solution_decreases_every_update(step: float) -> None:
     work, W, piv = np.zeros((11, N)), np.zeros((N, N)), np.zeros(N, dtype=np.int64)
     dist = [np.linalg.norm(chi - cs)]
     for _ in range(300):  # one update per call, no Newton trial
-        K.projection_contraction(p.P, p.q, p.A, p.b, m, p.G, p.h, k, chi, lo, hi, work, W, piv,
-                                 1.9, step, 0.0, 1, 0)
+        K.projection_contraction(qp_tuple(p), chi, lo, hi, work, W, piv, (1.9, step, 0.0, 1, 0))
         dist.append(np.linalg.norm(chi - cs))
     d = np.array(dist)
     assert np.all(np.diff(d) < 0.0)
@@ -178,25 +182,21 @@ def test_preconditioning_maps_points_back_exactly(cholesky: bool,
     p = small_qp()
     n, m, k = 4, 1, 2
     P = p.P + (5.0 * np.outer([1, 1, 0, 0], [1, 1, 0, 0]) if cholesky else 0.0)
-    kk = k + 2 * n
-    buf = dict(P2=np.zeros((n, n)), q2=np.zeros(n), A2=np.zeros((m, n)), b2=np.zeros(m),
-               G2=np.zeros((kk, n)), h2=np.zeros(kk), lbx=np.zeros(n), ubx=np.zeros(n),
-               T=np.zeros((n, n)), Lp=np.zeros((n, n)), Le=np.zeros((m, m)), rs=np.ones(kk),
-               S=np.zeros((n, n)))
-    mode, k2, eq_ok = K.precondition(P, p.q, p.A, p.b, m, p.G, p.h, k, p.lb, p.ub, True,
-                                     *buf.values())
+    ws = K.Workspace(n, m, k)
+    fbuf, flay = ws.args[:2]
+    qp = qp_tuple(p, P)
+    mode, k2, eq_ok = K.precondition(qp, True, fbuf, flay)
     assert mode == (K.CHOLESKY if cholesky else K.DIAGONAL)
     assert k2 == (k + 8 if cholesky else k)
-    assert np.allclose(buf["P2"], np.eye(n) if cholesky else buf["P2"])
-    assert np.allclose(buf["A2"] @ buf["A2"].T, np.eye(m))  # orthonormalized equality rows
+    P2, A2 = ws.f[K.LviF.P2], ws.f[K.LviF.A2]
+    assert np.allclose(P2, np.eye(n) if cholesky else P2)
+    assert np.allclose(A2 @ A2.T, np.eye(m))  # orthonormalized equality rows
     x, y, z = rng.normal(size=n), rng.normal(size=m), np.abs(rng.normal(size=k))
     zb = np.zeros(n) if not cholesky else np.where(rng.random(n) < 0.5, -1.0, 1.0)
     chi = np.zeros(n + m + k2)
-    K.to_chi(mode, n, m, k, buf["T"], buf["Lp"], buf["Le"], eq_ok, buf["rs"], p.ub, p.lb, x, y,
-             True, z, zb, chi)
-    out = [np.zeros(n), np.zeros(m), np.zeros(k), np.zeros(n)]
-    K.from_chi(mode, n, m, k, buf["T"], buf["Le"], eq_ok, buf["rs"], p.ub, p.lb, buf["P2"],
-               buf["q2"], buf["A2"], buf["G2"], k2, chi, *out, np.zeros(max(m, kk)))
+    K.to_chi(fbuf, flay, mode, eq_ok, qp, (x, y, z, zb), True, chi)
+    out = (np.zeros(n), np.zeros(m), np.zeros(k), np.zeros(n))
+    K.from_chi(fbuf, flay, mode, eq_ok, qp, ws.transformed_qp(m, k2), chi, out)
     assert np.allclose(out[0], x) and np.allclose(out[1], y) and np.allclose(out[2], z)
     if cholesky:
         assert np.allclose(out[3], zb)

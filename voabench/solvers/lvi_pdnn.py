@@ -39,7 +39,7 @@ is clipped to ``0.99`` times that bound, per tick, and the status says so. Itera
 ``||e||_inf <= tol`` (the returned point is ``P_Omega(u - F(u))``) or after ``max_iter`` updates
 (``found = False``, status ``max_iter``). On an infeasible QP the multipliers diverge; every 50
 updates their growth is tested as a Farkas certificate of infeasibility (exact by construction,
-see :func:`_lvi_kernels.farkas_certificate`), which ends the solve with ``found = False``, status
+see :func:`_lvi.farkas_certificate`), which ends the solve with ``found = False``, status
 ``primal infeasible``.
 
 **Conditioning (option ``precondition``, default on).** The contraction rate is governed by the
@@ -77,7 +77,7 @@ point satisfies the same LVI stopping test. ``newton=False`` is the pure network
 
 **Warm start:** yes. Each tick starts from the previous converged tick's primal-dual point; the
 inequality multipliers, whose count changes from tick to tick, are carried row by row to the new
-row nearest in coefficients (see :func:`_lvi_kernels.match_rows`); the rest start at 0.
+row nearest in coefficients (see :func:`_lvi.match_rows`); the rest start at 0.
 
 **Continuous mode** (``mode="continuous"``, ``lam=1e4``): the paper-faithful network running in
 real time beside the robot. Per tick, the ODE is integrated over exactly ``dt`` seconds (from
@@ -109,8 +109,9 @@ import numpy as np
 from numpy.typing import NDArray
 from qpsolvers import Problem
 
-from voabench.solvers import _lvi_kernels as K
+from voabench.solvers import _lvi as K
 from voabench.solvers._common import EMPTY_1D, EMPTY_2D, error_result, failed, make_result
+from voabench.solvers._lvi import LviF, LviI, Workspace
 from voabench.solvers.base import SolverAdapter, SolveResult
 from voabench.solvers.profiles import lvi_tolerance
 
@@ -191,63 +192,23 @@ class LVIPDNNAdapter(SolverAdapter):
         self._allocate(n, n_eq, max_ineq)
 
     def _allocate(self, n: int, m: int, k: int) -> None:
-        kk = k + 2 * n  # inequality rows plus the bound rows of the Cholesky change of variables
-        N = n + m + kk
         self._cap = (n, m, k)
-        self._st_x = np.zeros(n)
-        self._st_y = np.zeros(max(m, 1))
-        self._st_z = np.zeros(max(kk, 1))
-        self._st_zb = np.zeros(n)
-        self._st_G = np.zeros((max(k, 1), n))
-        self._istate = np.zeros(3, dtype=np.int64)
-        self._hstate = np.zeros(2)
-        self._P2 = np.zeros((n, n))
-        self._q2 = np.zeros(n)
-        self._A2 = np.zeros((max(m, 1), n))
-        self._b2 = np.zeros(max(m, 1))
-        self._G2 = np.zeros((max(kk, 1), n))
-        self._h2 = np.zeros(max(kk, 1))
-        self._lbx = np.zeros(n)
-        self._ubx = np.zeros(n)
-        self._T = np.zeros((n, n))
-        self._Lp = np.zeros((n, n))
-        self._Le = np.zeros((max(m, 1), max(m, 1)))
-        self._rs = np.ones(max(kk, 1))
-        self._S = np.zeros((max(n, m, 1), max(n, m, 1)))
-        self._chi = np.zeros(N)
-        self._lo = np.zeros(N)
-        self._hi = np.zeros(N)
-        self._work = np.zeros((11, N))
-        self._W = np.zeros((N, N))
-        self._piv = np.zeros(N, dtype=np.int64)
-        self._used = np.zeros(max(k, 1), dtype=np.bool_)
-        self._ztmp = np.zeros(max(kk, m, 1))
-        self._Mat = np.zeros((N, N))
-        self._B = np.zeros((N, N))
-        self._Jac = np.zeros((N, N))
+        self._ws = Workspace(n, m, k)
         self._ninf = np.full(n, -np.inf)
         self._pinf = np.full(n, np.inf)
 
     def reset(self) -> None:
-        if hasattr(self, "_istate"):
-            self._istate[:] = 0
-            self._hstate[:] = 0.0
+        if hasattr(self, "_ws"):
+            self._ws.i[LviI.ISTATE][:] = 0
+            self._ws.f[LviF.HSTATE][:] = 0.0
 
     def _fit(self, n: int, m: int, k: int) -> None:
         cn, cm, ck = self._cap
         if n != cn or m > cm or k > ck:
-            old = (self._st_x, self._st_y, self._st_z, self._st_zb, self._st_G, self._istate,
-                   self._hstate) if n == cn else None
+            old = self._ws if n == cn else None
             self._allocate(n, max(m, cm if n == cn else 0), max(k, ck if n == cn else 0))
             if old is not None:  # keep the warm-start state across a growth
-                x, y, z, zb, G, ist, hst = old
-                self._st_x[:] = x
-                self._st_y[: y.shape[0]] = y
-                self._st_z[: z.shape[0]] = z
-                self._st_zb[:] = zb
-                self._st_G[: G.shape[0]] = G
-                self._istate[:] = ist
-                self._hstate[:] = hst
+                self._ws.keep_state_of(old)
 
     # -- solve ----------------------------------------------------------------------------------
     def solve(self, problem: Problem, warm_start: bool = True) -> SolveResult:
@@ -268,46 +229,37 @@ class LVIPDNNAdapter(SolverAdapter):
             self._fit(n, m, k)
             lb = self._ninf if problem.lb is None else _as_f64(problem.lb)
             ub = self._pinf if problem.ub is None else _as_f64(problem.ub)
+            qp = (P, q, G, h, A, b, lb, ub)
             if self.mode == "discrete":
-                return self._solve_discrete(problem, P, q, A, b, m, G, h, k, lb, ub, warm_start)
-            return self._solve_continuous(problem, P, q, A, b, m, G, h, k, lb, ub, warm_start)
+                return self._solve_discrete(problem, qp, warm_start)
+            return self._solve_continuous(problem, qp, warm_start)
         except Exception as exc:
             self.reset()
             return error_result(problem, exc)
 
-    def _step_for(self, P, A, m, G, k) -> tuple[float, str]:  # noqa: ANN001
+    def _step_for(self, qp2: tuple) -> tuple[float, str]:
         """The fixed step, clipped to 0.99 * 2 / ||I + M^T||^2 for this tick's (transformed) M."""
         assert self.step is not None
-        n = P.shape[0]
-        N = n + m + k
+        N = qp2[1].shape[0] + qp2[4].shape[0] + qp2[2].shape[0]
         M = np.zeros((N, N))
-        K.fill_M(P, A, m, G, k, M)
+        K.fill_M(qp2, M)
         bound = 2.0 / np.linalg.norm(np.eye(N) + M.T, 2) ** 2
         if self.step < bound:
             return self.step, ""
         return 0.99 * bound, f"; step {self.step:g} clipped to {0.99 * bound:.4g} (< 2/||I+M^T||^2)"
 
-    def _solve_discrete(self, problem, P, q, A, b, m, G, h, k, lb, ub, warm):  # noqa: ANN001
-        n = q.shape[0]
-        out_x, out_y, out_z, out_zb = np.empty(n), np.empty(m), np.empty(k), np.empty(n)
+    def _solve_discrete(self, problem: Problem, qp: tuple, warm: bool) -> SolveResult:
+        n, m, k = qp[1].shape[0], qp[4].shape[0], qp[2].shape[0]
+        out = (np.empty(n), np.empty(m), np.empty(k), np.empty(n))
         step, note = 0.0, ""
         if self.step is not None:
-            _, k2, _ = K.precondition(
-                P, q, A, b, m, G, h, k, lb, ub, self.precondition, self._P2, self._q2, self._A2,
-                self._b2, self._G2, self._h2, self._lbx, self._ubx, self._T, self._Lp, self._Le,
-                self._rs, self._S,
-            )
-            step, note = self._step_for(self._P2, self._A2, m, self._G2, k2)
+            _, k2, _ = K.precondition(qp, self.precondition, *self._ws.args[:2])
+            step, note = self._step_for(self._ws.transformed_qp(m, k2))
+        opts = (self.precondition, self.gamma, step, self.tol, self.max_iter,
+                self.newton_every, self.varpi)
         t0 = time.perf_counter_ns()
-        it, emax, code, trials, acc, pmode = K.solve_discrete(
-            P, q, A, b, m, G, h, k, lb, ub, bool(warm), self.precondition, self.gamma, step,
-            self.tol, self.max_iter, self.newton_every, self.varpi,
-            self._st_x, self._st_y, self._st_z, self._st_zb, self._st_G, self._istate,
-            self._P2, self._q2, self._A2, self._b2, self._G2, self._h2, self._lbx, self._ubx,
-            self._T, self._Lp, self._Le, self._rs, self._S, self._chi, self._lo, self._hi,
-            self._work, self._W, self._piv, self._used, self._ztmp,
-            out_x, out_y, out_z, out_zb,
-        )
+        it, emax, code, trials, acc, pmode = K.solve_discrete(qp, bool(warm), opts,
+                                                              *self._ws.args, out)
         solve_ns = time.perf_counter_ns() - t0
         extras = {"residual": emax, "updates": it, "newton_trials": trials,
                   "newton_accepted": acc, "precondition_mode": int(pmode)}
@@ -320,62 +272,59 @@ class LVIPDNNAdapter(SolverAdapter):
                           f"{note}", solve_ns, iterations, extras)
         if code != K.CONVERGED:
             return failed(problem, f"non-finite state{note}", solve_ns, iterations, extras)
-        return make_result(problem, out_x, out_y, out_z, out_zb, f"converged{note}", iterations,
-                           solve_ns, extras=extras)
+        return make_result(problem, *out, f"converged{note}", iterations, solve_ns,
+                           extras=extras)
 
-    def _solve_continuous(self, problem, P, q, A, b, m, G, h, k, lb, ub, warm):  # noqa: ANN001
+    def _solve_continuous(self, problem: Problem, qp: tuple, warm: bool) -> SolveResult:
         if not self.dt > 0.0:
             return failed(problem, "error: continuous mode needs setup(..., dt > 0)")
-        n = q.shape[0]
+        n, m, k = qp[1].shape[0], qp[4].shape[0], qp[2].shape[0]
         span = self.lam * self.dt
-        out_x, out_y, out_z, out_zb = np.empty(n), np.empty(m), np.empty(k), np.empty(n)
         if self.integrator == "radau":
-            return self._solve_radau(problem, P, q, A, b, m, G, h, k, lb, ub, warm, span)
+            return self._solve_radau(problem, qp, warm, span)
+        out = (np.empty(n), np.empty(m), np.empty(k), np.empty(n))
+        opts = (self.varpi, span, self.rtol, self.atol, self.max_steps,
+                _INTEGRATORS[self.integrator], self.stiff_limit)
         t0 = time.perf_counter_ns()
-        acc, rej, emax, code, which = K.solve_continuous(
-            P, q, A, b, m, G, h, k, lb, ub, bool(warm), self.varpi, span, self.rtol, self.atol,
-            self.max_steps, _INTEGRATORS[self.integrator], self.stiff_limit,
-            self._st_x, self._st_y, self._st_z, self._st_zb, self._st_G, self._istate,
-            self._hstate, self._P2, self._q2, self._A2, self._b2, self._G2, self._h2, self._lbx,
-            self._ubx, self._T, self._Lp, self._Le, self._rs, self._S, self._chi, self._lo,
-            self._hi, self._work, self._W, self._piv, self._used, self._ztmp, self._Mat,
-            self._B, self._Jac, out_x, out_y, out_z, out_zb,
-        )
+        acc, rej, emax, code, which = K.solve_continuous(qp, bool(warm), opts, *self._ws.args,
+                                                         out)
         solve_ns = time.perf_counter_ns() - t0
-        used = "dopri5" if which == 1 else "rosenbrock"
+        used = "dopri5" if which == K.DOPRI5 else "rosenbrock"
         extras = {"residual": emax, "rejected_steps": rej, "integrator": used}
-        return self._continuous_result(problem, code, emax, acc, solve_ns, extras,
-                                       out_x, out_y, out_z, out_zb)
+        return self._continuous_result(problem, code, emax, acc, solve_ns, extras, out)
 
-    def _continuous_result(self, problem, code, emax, steps, solve_ns, extras,  # noqa: ANN001
-                           x, y, z, zb) -> SolveResult:
+    def _continuous_result(self, problem: Problem, code: int, emax: float, steps: int,
+                           solve_ns: int, extras: dict[str, Any], out: tuple) -> SolveResult:
         if code == K.NOT_FINITE:
             return failed(problem, "non-finite network state", solve_ns, steps, extras)
         status = "converged" if emax <= self.tol else f"unconverged (||e||_inf = {emax:.3g})"
         if code == K.MAX_ITER:
             status += f"; integration stopped after {self.max_steps} steps"
-        return make_result(problem, x, y, z, zb, status, steps, solve_ns, extras=extras)
+        return make_result(problem, *out, status, steps, solve_ns, extras=extras)
 
-    def _solve_radau(self, problem, P, q, A, b, m, G, h, k, lb, ub, warm, span):  # noqa: ANN001
+    def _solve_radau(self, problem: Problem, qp: tuple, warm: bool,
+                     span: float) -> SolveResult:
         """The same tick with scipy's Radau (analytic Jacobian): slow, a reference for tests."""
         from scipy.integrate import solve_ivp
 
-        n = q.shape[0]
-        K.precondition(P, q, A, b, m, G, h, k, lb, ub, False, self._P2, self._q2, self._A2,
-                       self._b2, self._G2, self._h2, self._lbx, self._ubx, self._T, self._Lp,
-                       self._Le, self._rs, self._S)
+        P, q, G, h, A, b, lb, ub = qp
+        n, m, k = q.shape[0], A.shape[0], G.shape[0]
+        ws = self._ws
+        fbuf, flay = ws.args[:2]
+        K.precondition(qp, False, fbuf, flay)
         N = n + m + k
         chi = np.zeros(N)
-        if warm and self._istate[0] == 1:
-            K.match_rows(G, k, self._st_G, int(self._istate[2]), self._st_z, self._used,
-                         self._ztmp)
-            K.to_chi(0, n, m, k, self._T, self._Lp, self._Le, False, self._rs, ub, lb,
-                     self._st_x, self._st_y, int(self._istate[1]) == m, self._ztmp, self._st_zb,
-                     chi)
+        istate = ws.i[LviI.ISTATE]
+        if warm and istate[0] == 1:
+            ztmp = ws.f[LviF.ZTMP]
+            K.match_rows(G, k, ws.f[LviF.ST_G], int(istate[2]), ws.f[LviF.ST_Z],
+                         ws.i[LviI.USED], ztmp)
+            stored = (ws.f[LviF.ST_X], ws.f[LviF.ST_Y], ztmp, ws.f[LviF.ST_ZB])
+            K.to_chi(fbuf, flay, 0, False, qp, stored, int(istate[1]) == m, chi)
         lo, hi = np.empty(N), np.empty(N)
         K.box_bounds(lb, ub, n, m, k, self.varpi, lo, hi)
         M = np.zeros((N, N))
-        K.fill_M(P, A, m, G, k, M)
+        K.fill_M(qp, M)
         qc = np.concatenate([q, -b[:m], h[:k]])
         IMt = np.eye(N) + M.T
 
@@ -394,19 +343,12 @@ class LVIPDNNAdapter(SolverAdapter):
         solve_ns = time.perf_counter_ns() - t0
         chi = sol.y[:, -1].copy()
         r, e = np.empty(N), np.empty(N)
-        emax, _ = K.residual_map(P, q, A, b, m, G, h, k, chi, lo, hi, r, e)
-        x, y, z, zb = np.empty(n), np.empty(m), np.empty(k), np.empty(n)
-        K.from_chi(0, n, m, k, self._T, self._Le, False, self._rs, ub, lb, self._P2, self._q2,
-                   self._A2, self._G2, k, chi, x, y, z, zb, self._ztmp)
+        emax, _ = K.residual_map(qp, chi, lo, hi, r, e)
+        out = (np.empty(n), np.empty(m), np.empty(k), np.empty(n))
+        K.from_chi(fbuf, flay, 0, False, qp, ws.transformed_qp(m, k), chi, out)
         code = K.NOT_FINITE if not np.all(np.isfinite(chi)) else K.CONVERGED
         if code == K.CONVERGED:
-            self._st_x[:] = x
-            self._st_y[:m] = y
-            self._st_z[:k] = z
-            self._st_zb[:] = zb
-            if k:
-                self._st_G[:k] = G
-            self._istate[:] = (1, m, k)
+            K.store_state(qp, out, *ws.args)
         extras = {"residual": emax, "integrator": "radau", "nfev": sol.nfev}
         return self._continuous_result(problem, code, emax, int(sol.t.size - 1), solve_ns,
-                                       extras, x, y, z, zb)
+                                       extras, out)
