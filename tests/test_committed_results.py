@@ -67,3 +67,16 @@ def test_robustness_placements_match_the_committed_summary(tmp_path: Path) -> No
     out = tmp_path / "rob"
     assert main(["run", str(cfg), "--out", str(out), "--quiet"]) == 0
     assert_same_outcomes(ROBUSTNESS, out, 8)
+
+
+@pytest.mark.skipif("daqp" not in available_adapters(), reason="daqp not installed")
+def test_tiago_circle_woa_collides_voa_avoids_as_committed(tmp_path: Path) -> None:
+    """TIAGo from its URDF on the circle: WOA collides, TOA loses the path, VOA succeeds."""
+    out = tmp_path / "tiago"
+    args = ["run", "tiago_circle", "--out", str(out), "--solvers", "daqp", "--quiet"]
+    assert main(args) == 0
+    assert_same_outcomes(ROOT / "results" / "tiago_circle", out, 3)
+    new = read_summary(str(out / "summary.csv")).set_index("scheme")
+    assert new.loc["woa", "outcome"] == "collided" and new.loc["woa", "min_distance_m"] < 0.05
+    assert new.loc["voa", "outcome"] == "success" and new.loc["voa", "min_distance_m"] > 0.09
+    assert new.loc["voa", "max_pos_err_m"] < 1e-4

@@ -358,3 +358,39 @@ def test_an_unknown_path_names_every_tag_of_the_table_and_errors_drop_the_tag() 
         with pytest.raises(ConfigError) as info:
             ok({"task": {"path": tag, **TASK_EXAMPLES[tag], "duration": -1}})
         assert str(info.value).startswith("task.duration:"), str(info.value)
+
+
+TIAGO_THETA = [0.6, 0.1, -1.3, 1.7, 0.0, 0.0, 0.0]
+
+
+@pytest.mark.parametrize(
+    ("robot", "expected"),
+    [
+        (
+            {"preset": "tiago", "torso_lift": 0.5},
+            "robot.torso_lift: torso_lift_joint: 0.5 is outside",
+        ),
+        ({"preset": "tiago", "torso_lift": -0.1}, "robot.torso_lift"),
+        (
+            {"preset": "jaco2_wheelchair", "torso_lift": 0.1},
+            "robot.torso_lift: the jaco2_wheelchair",
+        ),
+        ({"preset": "tiago", "limits": "kinova"}, "robot.limits: the tiago preset has no limits"),
+        ({"preset": "tiago", "dh": {"a": [0], "alpha": [0], "d": [0]}}, "robot.dh: the tiago"),
+        ({"preset": "tiago", "rate_limits": [1] * 8}, "robot.rate_limits: must have 9 entries"),
+    ],
+)
+def test_tiago_robot_keys_are_checked(robot: dict, expected: str) -> None:
+    assert expected in error({"robot": robot, "initial": {"theta": TIAGO_THETA}})
+
+
+def test_tiago_needs_its_seven_joint_values_and_takes_a_torso_lift() -> None:
+    from voabench.harness.scene import build_robot
+
+    assert "initial.theta: required for a robot with 7 joints" in error(
+        {"robot": {"preset": "tiago"}}
+    )
+    (s,) = ok({"robot": {"preset": "tiago", "torso_lift": 0.3}, "initial": {"theta": TIAGO_THETA}})
+    robot = build_robot(s)
+    # the URDF's arm base at the lift (no auto height for tiago): 0.7375 m + lift
+    assert robot.n_arm == 7 and robot.mount[2] == pytest.approx(0.7375 + 0.3, abs=1e-12)

@@ -316,9 +316,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     ticks, dt_ms = case.control.n_ticks, case.control.dt * 1e3
     print(f"# voabench bench: {case.name}, {ticks} ticks of {dt_ms:g} ms")
+    load = ""
+    if hasattr(os, "getloadavg"):  # the machine may be shared: say how busy it was
+        load = ", load average " + " ".join(f"{x:.2f}" for x in os.getloadavg())
     print(
         f"machine: {platform.machine()} {platform.processor() or ''} {os.cpu_count()} CPUs, "
-        f"Python {platform.python_version()}"
+        f"Python {platform.python_version()}{load}"
     )
     tables: dict[str, pd.DataFrame] = {}
     if "closed_loop" not in args.skip:

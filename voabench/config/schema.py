@@ -132,7 +132,16 @@ class RobotSection(Section):
     preset: str = Field(
         "jaco2_wheelchair",
         description=(
-            "robot preset (voabench.robot.PRESETS): the paper's wheelchair carrying a Kinova JACO2"
+            "robot preset (voabench.robot.PRESETS): jaco2_wheelchair, the paper's wheelchair "
+            "carrying a Kinova JACO2 (D-H table); tiago, PAL's TIAGo from its URDF (needs the "
+            "robots extra)"
+        ),
+    )
+    torso_lift: NonNegative | None = Field(
+        None,
+        description=(
+            "tiago only: the torso lift joint's value, held fixed [m] (URDF range 0..0.35); "
+            "default the preset's (0.175, mid-stroke)"
         ),
     )
     limits: str | None = Field(
@@ -159,34 +168,39 @@ class RobotSection(Section):
         None,
         description=(
             "P_c in the platform frame [x, y, z] [m]; z = auto puts the end effector on the path's "
-            "start point at t = 0; default the preset's x, y "
-            "with z = auto, so the run starts on the path"
+            "start point at t = 0; default jaco2_wheelchair: the preset's x, y "
+            "with z = auto, so the run starts on the path; tiago: the URDF's arm base at the "
+            "torso lift"
         ),
     )
     tool: Vec3 | None = Field(
         None,
         description=(
-            "end-effector point in the last D-H frame [m]; default the preset's (the frame origin)"
+            "end-effector point in the end-effector frame (jaco2_wheelchair: the last D-H frame; "
+            "tiago: arm_tool_link) [m]; default the preset's (the frame origin)"
         ),
     )
     rate_limits: Limits | None = Field(
         None,
         description=(
             "arm and wheel rate limits [rad/s], one per joint "
-            "then two wheels; default the preset's (1 and 5)"
+            "then two wheels; default the preset's (jaco2_wheelchair: 1 and 5; tiago: the URDF's "
+            "velocity limits)"
         ),
     )
     angle_lower: Limits | None = Field(
         None,
         description=(
             "D-H joint-angle lower limits [rad] (-.inf: none); "
-            "default the preset's (none: the paper gives none)"
+            "default the preset's (jaco2_wheelchair: none, the paper gives none; tiago: the URDF's)"
         ),
     )
     angle_upper: Limits | None = Field(
         None, description="D-H joint-angle upper limits [rad] (.inf: none); default the preset's"
     )
-    dh: DHSection | None = Field(None, description="D-H table replacing the preset's arm")
+    dh: DHSection | None = Field(
+        None, description="jaco2_wheelchair only: a D-H table replacing the preset's arm"
+    )
 
     @field_validator("preset")
     @classmethod
@@ -195,7 +209,26 @@ class RobotSection(Section):
 
         if v not in PRESETS:
             raise ValueError(f"unknown preset {v!r}; known: {', '.join(sorted(PRESETS))}")
+        try:
+            _preset_n_arm(v)
+        except ImportError as err:  # an optional extra is missing
+            raise ValueError(str(err)) from None
         return v
+
+    @model_validator(mode="after")
+    def _preset_keys(self) -> RobotSection:
+        from voabench.robot import PRESETS
+        from voabench.robot.presets import PRESET_KEYS
+
+        for key in sorted(set().union(*PRESET_KEYS.values())):
+            if getattr(self, key) is not None and key not in PRESET_KEYS.get(self.preset, ()):
+                raise KeyedError(f"robot.{key}: the {self.preset} preset has no {key}")
+        if self.torso_lift is not None:
+            try:
+                PRESETS[self.preset](torso_lift=self.torso_lift)
+            except ValueError as err:
+                raise KeyedError(f"robot.{err}") from None
+        return self
 
     @model_validator(mode="after")
     def _known_limit_set(self) -> RobotSection:
@@ -243,7 +276,13 @@ class JitterSection(Section):
 class InitialSection(Section):
     """The state at t = 0: arm angles, platform pose, wheel angles."""
 
-    theta: Vector | None = Field(None, description="arm D-H angles [rad]; give theta or theta_pi")
+    theta: Vector | None = Field(
+        None,
+        description=(
+            "arm joint values [rad] (jaco2_wheelchair: D-H angles; tiago: URDF joint values); "
+            "give theta or theta_pi"
+        ),
+    )
     theta_pi: Vector | None = Field(
         None, description="arm D-H angles in units of pi; default the paper's theta(0)"
     )

@@ -15,6 +15,7 @@ from voabench.config import Scenario
 from voabench.config.schema import RobotSection
 from voabench.robot import PRESETS, WMRRM
 from voabench.robot.dh import DHTable
+from voabench.robot.presets import AUTO_MOUNT_HEIGHT
 from voabench.schemes import AvoidanceSettings, Obstacles, ProblemBuilder
 from voabench.sim import ControlSettings, InitialState, place_base_on_path
 from voabench.tasks import Path
@@ -51,8 +52,10 @@ def build_robot(s: Scenario, path: Path | None = None) -> WMRRM:
     if section.dh is not None:
         dh = section.dh
         overrides["dh"] = DHTable(dh.a, dh.alpha, dh.d, dh.offset, dh.sign)
+    if section.torso_lift is not None:
+        overrides["torso_lift"] = float(section.torso_lift)
     mount = section.mount
-    auto = mount is None or mount[2] == "auto"
+    auto = mount[2] == "auto" if mount is not None else section.preset in AUTO_MOUNT_HEIGHT
     if mount is not None and not auto:
         overrides["mount"] = np.asarray(mount, dtype=float)
     robot = factory(**overrides)

@@ -117,3 +117,13 @@ def jaco2_wheelchair(limits: str = "reproduction", **overrides: Any) -> WMRRM:
 
 
 PRESETS = {"jaco2_wheelchair": jaco2_wheelchair, "tiago": tiago}
+
+#: Parameters only some presets take (a config naming one for another preset is an error).
+PRESET_KEYS: dict[str, frozenset[str]] = {
+    "jaco2_wheelchair": frozenset({"dh", "limits"}),
+    "tiago": frozenset({"torso_lift"}),
+}
+
+#: Presets whose mount height defaults to auto (end effector on the path's start): the paper
+#: gives no mount height for its wheelchair; TIAGo's comes from its URDF and torso lift.
+AUTO_MOUNT_HEIGHT = frozenset({"jaco2_wheelchair"})
