@@ -185,22 +185,38 @@ def test_play_advances_robot_time(replay: Page) -> None:
     assert replay.errors == []
 
 
-def test_capsules_and_a_url_time(browser, circle_dir: Path, tmp_path: Path) -> None:
-    """Links with radii are drawn as capsules; #t=SECONDS opens at that time."""
+def test_capsules_a_box_obstacle_and_a_url_time(browser, circle_dir: Path, tmp_path: Path):
+    """Links with radii are drawn as capsules, a box obstacle as a box with grown boxes for its
+    shells; #t=SECONDS opens at that time."""
     summary = read_summary(str(circle_dir / "summary.csv"))
     (run,) = load_replays(
         circle_dir, summary, read_manifest(circle_dir), SCENE_MODELS, [summary.run_id[2]]
     )
-    thick = dataclasses.replace(run, link_radii=np.full(run.link_radii.shape, 0.04))
+    thick = dataclasses.replace(
+        run,
+        link_radii=np.full(run.link_radii.shape, 0.04),
+        obstacle_kinds=("box",),
+        obstacle_extra=np.array([[0.05, 0.03, 0.02]]),
+    )
     path = tmp_path / "capsules.html"
     path.write_text(replay_page([thick], "capsules", "test"), encoding="utf-8")
     page = Page(browser, path, "#t=5")
     assert page.errors == [] and page.remote == []
     assert page.page.evaluate("window.voabenchView.time") == pytest.approx(5.0, abs=1e-6)
-    vertices = page.page.evaluate(
-        "document.getElementById('vb-scene-0').data.find(d => d.name === 'link capsules').x.length"
+    sizes = page.page.evaluate(
+        "Object.fromEntries(document.getElementById('vb-scene-0').data"
+        ".filter(d => d.type === 'mesh3d').map(d => [d.name, [d.x.length, d.i.length]]))"
     )
-    assert vertices == 6 * 10 * 12  # six links, ten rings of twelve vertices each
+    assert sizes["link capsules"] == [6 * 10 * 12, 6 * 9 * 12 * 2]  # 10 rings of 12 per link
+    for name in ("obstacle volume", "d1 shell", "d2 shell"):
+        assert sizes[name] == [8, 12], name  # a box: 8 corners, 6 faces of 2 triangles
+    box = page.page.evaluate(
+        "(() => { const d = document.getElementById('vb-scene-0').data"
+        ".find(t => t.name === 'd2 shell'); return [Math.min(...d.x), Math.max(...d.x)]; })()"
+    )
+    centre_x = float(run.obstacles[0, 0, 0])
+    assert box[0] == pytest.approx(centre_x - 0.05 - run.d2, abs=1e-6)
+    assert box[1] == pytest.approx(centre_x + 0.05 + run.d2, abs=1e-6)
     assert drawn(page.pixels(".vb-scene")) > 0.02
     page.page.close()
 

@@ -53,6 +53,7 @@ ARRAYS = (
     "pose_x",
     "pose_y",
     "link_radii",
+    "nearest",
 )
 
 # Camera of the 3-D views: seen from above the floor, a little from the side (plotly's units).
@@ -130,7 +131,14 @@ def _ranges(replays: Sequence[RunReplay]) -> dict[str, list[float]]:
         pts += [r.links.reshape(-1, 3), r.desired, r.ee, r.footprint.reshape(-1, 3)]
         if r.obstacles.size:
             reach = (r.obstacle_radii + r.d2)[None, :, None]
-            pts += [(r.obstacles - reach).reshape(-1, 3), (r.obstacles + reach).reshape(-1, 3)]
+            extra = np.zeros_like(r.obstacles[0]) if r.obstacle_extra is None else r.obstacle_extra
+            kinds = r.obstacle_kinds or ("point",) * r.obstacles.shape[1]
+            is_box = np.array([k == "box" for k in kinds])[:, None]
+            is_capsule = np.array([k == "capsule" for k in kinds])[:, None]
+            grow, far = np.where(is_box, extra, 0.0), np.where(is_capsule, extra, 0.0)
+            lo_o = np.minimum(r.obstacles, r.obstacles + far) - grow - reach
+            hi_o = np.maximum(r.obstacles, r.obstacles + far) + grow + reach
+            pts += [lo_o.reshape(-1, 3), hi_o.reshape(-1, 3)]
     allp = np.vstack(pts)
     lo, hi = np.nanmin(allp, axis=0), np.nanmax(allp, axis=0)
     pad = 0.04 * float((hi - lo).max()) + 1e-3
@@ -180,6 +188,7 @@ def replay_payload(replays: Sequence[RunReplay]) -> dict[str, Any]:
             "pose_x": r.pose[:, 0],
             "pose_y": r.pose[:, 1],
             "link_radii": r.link_radii,
+            "nearest": r.critical * 0 if r.nearest is None else r.nearest,
         }
         entry: dict[str, Any] = {key: _b64(arrays[key]) for key in ARRAYS}
         entry.update(
@@ -201,8 +210,15 @@ def replay_payload(replays: Sequence[RunReplay]) -> dict[str, Any]:
             event_label=label,
         )
         runs.append(entry)
-    radii = replays[0].obstacle_radii if replays else np.zeros(0)
+    first = replays[0] if replays else None
+    radii = first.obstacle_radii if first else np.zeros(0)
+    kinds = list(first.obstacle_kinds) if first and first.obstacle_kinds else []
+    kinds = kinds or ["sphere" if r > 0 else "point" for r in radii]
+    extra = first.obstacle_extra if first and first.obstacle_extra is not None else None
+    extra = np.zeros((len(radii), 3)) if extra is None else extra
     return {
+        "obstacle_kinds": kinds,
+        "obstacle_extra": [[float(v) for v in row] for row in extra],
         "arrays": list(ARRAYS),
         "runs": runs,
         "n_obstacles": int(n_obstacles),

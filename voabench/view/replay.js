@@ -63,35 +63,60 @@
 
   // --- geometry helpers ----------------------------------------------------------------------
   function point(arr, i) { return [arr[3 * i], arr[3 * i + 1], arr[3 * i + 2]]; }
-  function sphere(n) {
-    const lat = 10, lon = 18, x = [], y = [], z = [], I = [], J = [], K = [];
-    for (let k = 0; k < n; k++) {
-      const base = x.length;
-      for (let a = 0; a <= lat; a++) {
-        const th = Math.PI * a / lat;
-        for (let b = 0; b < lon; b++) {
-          const ph = 2 * Math.PI * b / lon;
-          x.push(Math.sin(th) * Math.cos(ph)); y.push(Math.sin(th) * Math.sin(ph)); z.push(Math.cos(th));
-        }
-      }
-      for (let a = 0; a < lat; a++) {
-        for (let b = 0; b < lon; b++) {
-          const p = base + a * lon + b, q = base + a * lon + (b + 1) % lon;
-          I.push(p, q); J.push(p + lon, q + lon); K.push(q + lon, p);
-        }
+  // triangle meshes, accumulated: spheres, capsules and boxes
+  function mesh() { return { x: [], y: [], z: [], i: [], j: [], k: [] }; }
+  function addSphere(m, c, r) {
+    const lat = 10, lon = 18, base = m.x.length;
+    for (let a = 0; a <= lat; a++) {
+      const th = Math.PI * a / lat;
+      for (let b = 0; b < lon; b++) {
+        const ph = 2 * Math.PI * b / lon;
+        m.x.push(c[0] + r * Math.sin(th) * Math.cos(ph));
+        m.y.push(c[1] + r * Math.sin(th) * Math.sin(ph));
+        m.z.push(c[2] + r * Math.cos(th));
       }
     }
-    return { x: x, y: y, z: z, i: I, j: J, k: K, per: (lat + 1) * lon };
+    for (let a = 0; a < lat; a++) {
+      for (let b = 0; b < lon; b++) {
+        const p = base + a * lon + b, q = base + a * lon + (b + 1) % lon;
+        m.i.push(p, q); m.j.push(p + lon, q + lon); m.k.push(q + lon, p);
+      }
+    }
   }
-  function placeSpheres(unit, centres, radii) {
-    const x = new Array(unit.x.length), y = new Array(unit.x.length), z = new Array(unit.x.length);
-    for (let v = 0; v < unit.x.length; v++) {
-      const k = Math.floor(v / unit.per);
-      x[v] = centres[3 * k] + radii[k] * unit.x[v];
-      y[v] = centres[3 * k + 1] + radii[k] * unit.y[v];
-      z[v] = centres[3 * k + 2] + radii[k] * unit.z[v];
+  function addBox(m, c, h) {
+    const base = m.x.length;
+    for (let v = 0; v < 8; v++) {
+      m.x.push(c[0] + (v & 1 ? h[0] : -h[0]));
+      m.y.push(c[1] + (v & 2 ? h[1] : -h[1]));
+      m.z.push(c[2] + (v & 4 ? h[2] : -h[2]));
     }
-    return { x: x, y: y, z: z };
+    const faces = [[0, 1, 3, 2], [4, 5, 7, 6], [0, 1, 5, 4], [2, 3, 7, 6], [0, 2, 6, 4], [1, 3, 7, 5]];
+    for (const f of faces) {
+      m.i.push(base + f[0], base + f[0]); m.j.push(base + f[1], base + f[2]); m.k.push(base + f[2], base + f[3]);
+    }
+  }
+  function addCapsule(m, a, b, r) {
+    const c = capsules([[a, b, r]]), base = m.x.length;
+    for (let v = 0; v < c.x.length; v++) { m.x.push(c.x[v]); m.y.push(c.y[v]); m.z.push(c.z[v]); }
+    for (let t = 0; t < c.i.length; t++) { m.i.push(base + c.i[t]); m.j.push(base + c.j[t]); m.k.push(base + c.k[t]); }
+  }
+  // an obstacle's volume grown by `grow`: a point or sphere -> sphere, a capsule -> capsule, a
+  // box -> the box grown by `grow` on every side (the true d-shell of a box has rounded edges)
+  function addObstacle(m, kind, c, extra, r, grow) {
+    if (kind === "capsule") addCapsule(m, c, [c[0] + extra[0], c[1] + extra[1], c[2] + extra[2]], r + grow);
+    else if (kind === "box") addBox(m, c, [extra[0] + grow, extra[1] + grow, extra[2] + grow]);
+    else if (r + grow > 0) addSphere(m, c, r + grow);
+  }
+  function obstacleMeshes(centres, d1, d2) {
+    const out = { core: mesh(), s1: mesh(), s2: mesh() };
+    for (let k = 0; k < DATA.n_obstacles; k++) {
+      const c = [centres[3 * k], centres[3 * k + 1], centres[3 * k + 2]];
+      const kind = DATA.obstacle_kinds[k], extra = DATA.obstacle_extra[k], r = DATA.obstacle_radii[k];
+      if (kind !== "point") addObstacle(out.core, kind, c, extra, r, 0);
+      addObstacle(out.s1, kind, c, extra, r, d1);
+      addObstacle(out.s2, kind, c, extra, r, d2);
+    }
+    return out;
   }
   // capsule of radius r around segment a -> b: rings of a cylinder with hemispherical caps
   function capsules(segments) {
@@ -203,8 +228,6 @@
     aspectratio: { x: span[0] / big * 1.6, y: span[1] / big * 1.6, z: span[2] / big * 1.6 },
     camera: DATA.camera,
   };
-  const unitSphere = sphere(DATA.n_obstacles);
-  function shellRadii(extra) { return DATA.obstacle_radii.map(function (r) { return r + extra; }); }
 
   function panelTraces(r, f) {
     const nP = r.n_points;
@@ -224,7 +247,7 @@
       const a = point(r.links, f * nP + link - 1), b = point(r.links, f * nP + link);
       hx.push(a[0], b[0], null); hy.push(a[1], b[1], null); hz.push(a[2], b[2], null); hc.push(d, d, d);
       const c = point(r.critical, f * nPairs + j);
-      const o = point(r.obstacles, obsOff + r.pair_obstacle[j]);
+      const o = point(r.nearest, f * nPairs + j);
       cx.push(c[0], o[0], null); cy.push(c[1], o[1], null); cz.push(c[2], o[2], null); cc.push(d, d, d);
       mx.push(c[0]); my.push(c[1]); mz.push(c[2]); mc.push(d);
       active.push([d, link, r.pair_obstacle[j]]);
@@ -244,10 +267,10 @@
     // static obstacles keep the same arrays, so a re-render leaves their meshes alone
     let shells = r.obstacles_moving ? null : r.shellCache;
     if (!shells) {
-      shells = [placeSpheres(unitSphere, centres, shellRadii(r.d1)), placeSpheres(unitSphere, centres, shellRadii(r.d2))];
+      shells = obstacleMeshes(centres, r.d1, r.d2);
       if (!r.obstacles_moving) r.shellCache = shells;
     }
-    const s1 = shells[0], s2 = shells[1];
+    const s1 = shells.s1, s2 = shells.s2, core = shells.core;
     const dist = { cmin: r.d1, cmax: r.d2, colorscale: DIST_SCALE };
     const traces = [
       { type: "scatter3d", mode: "lines", name: "desired path", x: r.desired_x, y: r.desired_y, z: r.desired_z,
@@ -268,10 +291,12 @@
         marker: Object.assign({ size: 5, color: mc, symbol: "circle" }, dist), hoverinfo: "skip" },
       { type: "scatter3d", mode: "markers", name: "obstacle", x: [], y: [], z: [],
         marker: { size: 5, color: D1_COLOUR, symbol: "diamond" }, hoverinfo: "skip" },
-      { type: "mesh3d", name: "d1 shell", x: s1.x, y: s1.y, z: s1.z, i: unitSphere.i, j: unitSphere.j, k: unitSphere.k,
+      { type: "mesh3d", name: "d1 shell", x: s1.x, y: s1.y, z: s1.z, i: s1.i, j: s1.j, k: s1.k,
         color: D1_COLOUR, opacity: 0.28, hoverinfo: "skip", showlegend: true, flatshading: true },
-      { type: "mesh3d", name: "d2 shell", x: s2.x, y: s2.y, z: s2.z, i: unitSphere.i, j: unitSphere.j, k: unitSphere.k,
+      { type: "mesh3d", name: "d2 shell", x: s2.x, y: s2.y, z: s2.z, i: s2.i, j: s2.j, k: s2.k,
         color: D2_COLOUR, opacity: 0.1, hoverinfo: "skip", showlegend: true },
+      { type: "mesh3d", name: "obstacle volume", x: core.x, y: core.y, z: core.z, i: core.i, j: core.j, k: core.k,
+        color: "#7f3f3f", opacity: 0.7, hoverinfo: "skip", showlegend: true },
     ];
     const ox = [], oy = [], oz = [];
     for (let k = 0; k < DATA.n_obstacles; k++) { ox.push(centres[3 * k]); oy.push(centres[3 * k + 1]); oz.push(centres[3 * k + 2]); }

@@ -73,9 +73,13 @@ class RunReplay:
         ee, desired: ``(frames, 3)`` end-effector and desired positions.
         footprint: ``(frames, 5, 3)`` closed outline of the platform on the floor.
         wheels: ``(frames, 2, 2, 3)`` the two drive wheels as floor segments.
-        obstacles: ``(frames, k, 3)`` obstacle centres; obstacle_radii: ``(k,)``.
+        obstacles: ``(frames, k, 3)`` obstacle reference points (a point's or sphere's centre,
+            a capsule's first end, a box's centre); obstacle_radii: ``(k,)``;
+            obstacle_kinds: ``point | sphere | capsule | box`` each; obstacle_extra: ``(k, 3)``
+            a capsule's second end minus its first, a box's half extents (else 0).
         pairs: the (obstacle, link) pairs; pair_distance: ``(frames, pairs)`` d [m];
-            critical: ``(frames, pairs, 3)`` critical points.
+            critical: ``(frames, pairs, 3)`` critical points C on the links; nearest: the
+            obstacle's core point nearest C (the other end of the drawn segment).
         min_time, min_link: time [s] and segment of the smallest distance (nan / 0 if none).
         collision_time: first stored time with a distance below d1 (nan if none).
         collision_links: the segments that came closer than d1, in the order they did.
@@ -109,6 +113,9 @@ class RunReplay:
     min_link: int
     collision_time: float
     collision_links: tuple[int, ...] = ()
+    obstacle_kinds: tuple[str, ...] = ()
+    obstacle_extra: NDArray[np.float64] | None = None
+    nearest: NDArray[np.float64] | None = None
 
     @property
     def frame_t(self) -> NDArray[np.float64]:
@@ -166,12 +173,17 @@ def vulnerable_links(scenario: Any, n_arm: int) -> list[int]:
     )
 
 
-def link_radii(robot: Any) -> NDArray[np.float64]:
-    """Capsule radius of each arm segment: the model's ``link_radii`` where it has them, else 0."""
-    radii = getattr(robot, "link_radii", None)
-    if radii is None:
-        return np.zeros(robot.n_arm)
-    return np.asarray(radii, dtype=float).reshape(robot.n_arm)
+def link_radii(robot: Any, scenario: Any) -> NDArray[np.float64]:
+    """Capsule radius of each arm segment as the avoidance used it: the config's
+    ``avoidance.link_radius`` (a number, or ``robot`` for the model's collision radii); 0 (a bare
+    segment, the paper's links) where neither gives one."""
+    value = getattr(scenario.avoidance, "link_radius", 0.0)
+    if value == "robot":
+        value = getattr(robot, "link_radii", None)
+        if value is None:
+            value = getattr(robot, "collision_radii", None)
+    radii = np.broadcast_to(np.asarray(0.0 if value is None else value, dtype=float), robot.n_arm)
+    return np.nan_to_num(radii.astype(float), nan=0.0)
 
 
 def obstacle_track(scenario: Any, t: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
@@ -248,6 +260,7 @@ def build_replay(
     segments = vulnerable_links(scenario, n)
     pairs = tuple(Pair(k, link) for k in range(obstacles.shape[1]) for link in segments)
     extended = bool(scenario.avoidance.extended_line)
+    radii = link_radii(robot, scenario)
     critical = np.zeros((len(rows), len(pairs), 3))
     computed = np.zeros((len(rows), len(pairs)))
     for f in range(len(rows)):
@@ -256,7 +269,7 @@ def build_replay(
                 links[f, pair.link - 1], links[f, pair.link], obstacles[f, pair.obstacle], extended
             )
             critical[f, j] = c
-            computed[f, j] = d - obstacle_radii[pair.obstacle]
+            computed[f, j] = d - obstacle_radii[pair.obstacle] - radii[pair.link - 1]
     pair_distance = _pair_distances(ticks, rows, pairs, computed)
     d1, d2 = float(scenario.avoidance.d1), float(scenario.avoidance.d2)
     min_distance = ticks["min_distance_m"].to_numpy(dtype=float)
@@ -290,7 +303,7 @@ def build_replay(
         frame_rows=rows,
         frame_bin=bins,
         links=links,
-        link_radii=link_radii(robot),
+        link_radii=radii,
         pose=pose,
         ee=ticks[["r_x", "r_y", "r_z"]].to_numpy(dtype=float)[rows],
         desired=ticks[["rd_x", "rd_y", "rd_z"]].to_numpy(dtype=float)[rows],
@@ -305,6 +318,9 @@ def build_replay(
         min_link=int(min_link),
         collision_time=collision_time,
         collision_links=tuple(collision_links),
+        obstacle_kinds=tuple("sphere" if r > 0 else "point" for r in obstacle_radii),
+        obstacle_extra=np.zeros((obstacles.shape[1], 3)),
+        nearest=obstacles[:, [p.obstacle for p in pairs]] if pairs else np.zeros((len(rows), 0, 3)),
     )
 
 
