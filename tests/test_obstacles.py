@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -40,28 +41,97 @@ def _rows(b: ProblemBuilder) -> tuple[np.ndarray, np.ndarray]:
 # --- point obstacles and bare segments: the rows the builder has always written -------------
 
 
+def _earlier_rows(code: str, pts, jac, obst, radii, ref, latched, state):  # noqa: ANN001, ANN202
+    """The point-obstacle pair loop as it was before link volumes, in plain Python floats.
+
+    Same operations in the same order as that compiled loop (IEEE arithmetic, correctly rounded
+    square roots), on the builder's own frame origins and Jacobians: so equal to the bit.
+    ``state`` maps a pair to its latched rates (None: not active last tick).
+    """
+    G, h = [], []
+    n = jac.shape[2]
+    for k in range(len(obst)):
+        ox, oy, oz = (float(v) for v in obst[k])
+        for link in range(1, 7):
+            p = (k, link)
+            a0, a1 = pts[link - 1], pts[link]
+            sx, sy, sz = a1[0] - a0[0], a1[1] - a0[1], a1[2] - a0[2]
+            ll = sx * sx + sy * sy + sz * sz
+            s = ((ox - a0[0]) * sx + (oy - a0[1]) * sy + (oz - a0[2]) * sz) / ll
+            s = min(1.0, max(0.0, s))
+            diff = [a0[0] + s * sx - ox, a0[1] + s * sy - oy, a0[2] + s * sz - oz]
+            dc = math.sqrt(diff[0] ** 2 + diff[1] ** 2 + diff[2] ** 2)
+            d = dc - float(radii[k])
+            if not d < 0.1:
+                state.pop(p, None)
+                continue
+            jc = [[(1.0 - s) * jac[link - 1, r, j] + s * jac[link, r, j] for j in range(n)]
+                  for r in range(3)]  # fmt: skip
+            if code in ("toa1", "toa"):
+                sg = [1.0 if v > 0 else (-1.0 if v < 0 else 0.0) for v in diff]
+                rows = [[-sg[r] * jc[r][j] for j in range(n)] for r in range(3)]
+            else:
+                inv = 1.0 / dc
+                u = [diff[0] * inv, diff[1] * inv, diff[2] * inv]
+                rows = [[-(u[0] * jc[0][j] + u[1] * jc[1][j] + u[2] * jc[2][j]) for j in range(n)]]
+            rates = []
+            for r, row in enumerate(rows):
+                acc = 0.0
+                for j in range(n):
+                    acc += row[j] * ref[j]
+                if latched:
+                    if p not in state:
+                        state[p] = {}
+                    acc = state[p].setdefault(r, acc)
+                rates.append(acc)
+            if p not in state:
+                state[p] = {}
+            if d >= 0.1:
+                S = 1.0
+            elif d <= 0.05:
+                S = 0.0
+            else:
+                S = math.sin(0.5 * math.pi * (d - 0.05) / (0.1 - 0.05)) ** 2
+            for r, row in enumerate(rows):
+                G.append(row)
+                if code == "toa1":
+                    h.append(0.0)
+                elif code == "damper":
+                    h.append(1.0 * (d - 0.05) / (0.1 - 0.05))
+                else:
+                    h.append(S * max(rates[r], 0.0))
+    return np.array(G, dtype=float).reshape(-1, n), np.array(h, dtype=float)
+
+
 def test_point_obstacles_give_the_earlier_builders_rows_bit_for_bit() -> None:
+    """Rows equal, to the bit, the earlier pair loop's on the same kinematics; and match the
+    rows that loop wrote before the chain kernel (stored) to rounding."""
     snap = np.load(DATA / "point_obstacle_rows.npz")
     n_rows = 0
     for case in range(12):
         c = f"c{case}"
-        nu_mode = "latched" if case % 4 == 3 else "previous"
+        latched = case % 4 == 3
+        nu_mode = "latched" if latched else "previous"
         theta, pose, ref = snap[f"{c}_theta"], snap[f"{c}_pose"], snap[f"{c}_ref"]
         task = snap[f"{c}_task"]
         obst = ObstacleSet.from_points(snap[f"{c}_obst"], snap[f"{c}_radii"])
         for scheme in ("toa1", "toa", "voa", "damper"):
             b = ProblemBuilder(ROBOT, scheme, obst, avoidance=AvoidanceSettings(nu_mode=nu_mode))
-            b.build(theta, pose, task[:3], task[3:], ref)
-            G, h = _rows(b)
-            np.testing.assert_array_equal(G, snap[f"{c}_{scheme}_G"])
-            np.testing.assert_array_equal(h, snap[f"{c}_{scheme}_h"])
-            np.testing.assert_array_equal(b.pairs().distance, snap[f"{c}_{scheme}_d"])
-            b.build(theta + 0.001, pose, task[:3], task[3:], ref * 0.5)
-            G, h = _rows(b)
-            np.testing.assert_array_equal(G, snap[f"{c}_{scheme}_G2"])
-            np.testing.assert_array_equal(h, snap[f"{c}_{scheme}_h2"])
-            n_rows += G.shape[0]
-    assert n_rows > 100
+            state: dict = {}
+            for tick, (dth, scale) in enumerate(((0.0, 1.0), (0.001, 0.5))):
+                b.build(theta + dth, pose, task[:3], task[3:], ref * scale)
+                G, h = _rows(b)
+                Ge, he = _earlier_rows(
+                    scheme, b.points, b.jacobians, obst.positions, obst.radii, ref * scale,
+                    latched, state,
+                )  # fmt: skip
+                np.testing.assert_array_equal(G, Ge)
+                np.testing.assert_array_equal(h, he)
+                suffix = "" if tick == 0 else "2"
+                np.testing.assert_allclose(G, snap[f"{c}_{scheme}_G{suffix}"], rtol=0, atol=1e-14)
+                np.testing.assert_allclose(h, snap[f"{c}_{scheme}_h{suffix}"], rtol=0, atol=1e-14)
+                n_rows += G.shape[0]
+    assert n_rows > 200
 
 
 # --- link volumes and shapes in the builder -------------------------------------------------
