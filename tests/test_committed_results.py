@@ -80,3 +80,20 @@ def test_tiago_circle_woa_collides_voa_avoids_as_committed(tmp_path: Path) -> No
     assert new.loc["woa", "outcome"] == "collided" and new.loc["woa", "min_distance_m"] < 0.05
     assert new.loc["voa", "outcome"] == "success" and new.loc["voa", "min_distance_m"] > 0.09
     assert new.loc["voa", "max_pos_err_m"] < 1e-4
+
+
+@pytest.mark.skipif("daqp" not in available_adapters(), reason="daqp not installed")
+def test_moving_obstacle_relative_rows_avoid_static_rows_collide_as_committed(
+    tmp_path: Path,
+) -> None:
+    """A sphere crossing the circle's path: WOA collides; VOA avoids it on the path with the
+    obstacle's velocity in its rows and collides with the paper's static rows."""
+    out = tmp_path / "moving"
+    assert main(["run", "moving_obstacle", "--out", str(out), "--quiet"]) == 0
+    assert_same_outcomes(ROOT / "results" / "moving_obstacle", out, 4)
+    new = read_summary(str(out / "summary.csv")).set_index("run_id")
+    for scenario in ("relative_rows", "static_rows"):
+        assert new.loc[f"{scenario}/woa/daqp", "outcome"] == "collided"
+    voa = new.loc["relative_rows/voa/daqp"]
+    assert voa.outcome == "success" and voa.min_distance_m > 0.09 and voa.max_pos_err_m < 1e-4
+    assert new.loc["static_rows/voa/daqp", "min_distance_m"] < 0.0
