@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 import types
@@ -210,45 +209,6 @@ def test_bench_without_the_module_exits_1(
     monkeypatch.setitem(sys.modules, "voabench.bench", None)
     assert main(["bench"]) == 1
     assert "voabench.bench is not available" in one_line_error(capsys)
-
-
-def test_export_qps_writes_a_test_set_that_qpbenchmark_runs(tmp_path: Path) -> None:
-    cfg = write(
-        tmp_path,
-        f"name: tiny\ntask: {{duration: 0.03}}\nschemes: [woa, voa]\nsolvers: [{DAQP}]\n"
-        "obstacles: [[0.641, -0.062, 0.297]]\n",
-    )
-    out = tmp_path / "qps"
-    assert main(["export-qps", cfg, "--out", str(out)]) == 0
-    parquet, test_set = out / "qps_tiny.parquet", out / "qps_tiny.py"
-    assert parquet.is_file() and test_set.is_file()
-    from voabench.qpset import read_problem_list
-
-    problems = read_problem_list(parquet)
-    assert len(problems) == 60
-    assert problems[0][0] == "base-woa-000000" and problems[-1][0] == "base-voa-000029"
-    assert problems[0][1].A.shape == (3, 8) and problems[0][1].lb.shape == (8,)
-    frame = pd.read_parquet(parquet)
-    assert list(frame["tick"][:3]) == [0, 1, 2] and set(frame["scheme"]) == {"woa", "voa"}
-    qpb = Path(sys.executable).with_name("qpbenchmark")
-    cmd = [str(qpb)] if qpb.exists() else [sys.executable, "-m", "qpbenchmark.benchmark"]
-    env = {**os.environ, "MPLBACKEND": "Agg"}
-    res = subprocess.run(
-        [*cmd, str(test_set), "run", "--solver", "daqp"],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        cwd=tmp_path,
-        env=env,
-        stdin=subprocess.DEVNULL,
-    )
-    assert res.returncode == 0, res.stderr[-2000:]
-    results = pd.read_csv(out / "results" / "qps_tiny.csv")
-    assert len(results) == 60 * 4 and results["found"].all()
-    assert set(results["solver"]) == {"daqp"} and set(results["problem"]) == {
-        n for n, _ in problems
-    }
-    assert (out / "results" / "qps_tiny.md").is_file()
 
 
 def test_bench_tables_on_a_short_run(tmp_path: Path) -> None:

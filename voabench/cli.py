@@ -238,7 +238,10 @@ def cmd_export(args: argparse.Namespace, argv: Sequence[str]) -> int:
     out = _out_dir(args.out)
     result = export_qps(experiment, out, solver=args.solver, name=args.name, every=args.every)
     print(f"wrote {result.n_problems} QPs to {result.parquet} and the test set {result.test_set}")
-    print(f"run it with: qpbenchmark {result.test_set} run")
+    print(
+        f"run it with: python {result.test_set} run --solver daqp --author YOUR_GITHUB_NAME "
+        "(qpbenchmark >= 2.7.1: pip install 'voabench[qpbenchmark]')"
+    )
     return EXIT_OK
 
 

@@ -5,14 +5,19 @@ records the QP of every tick and writes two files into the output directory:
 
 - ``<name>.parquet``: the problems in qpbenchmark's Parquet ``ProblemList`` layout (see
   :mod:`voabench.qpset`), named ``<scenario>-<scheme>-<tick>``, with the extra columns
-  ``scenario``, ``scheme``, ``tick`` and ``t``;
+  ``scenario``, ``scheme``, ``tick``, ``t`` and the labels ``driver`` (the driving solver),
+  ``found`` (whether it solved the tick's QP: false on an infeasible QP), ``status`` (what
+  voabench did on the tick: solved, relaxed, hold), ``solver_status`` (the driver's own word
+  where it found none) and ``x`` (the driver's solution, null where it found none).
+  qpbenchmark's format has no place for an expected status or solution; its reader ignores
+  extra columns, and its results join on the problem name;
 - ``<name>.py``: a ``qpbenchmark.ParquetTestSet`` subclass reading it, so that
-  ``qpbenchmark <name>.py run`` benchmarks every qpsolvers backend on the sequence.
+  ``python <name>.py run`` benchmarks every qpsolvers backend on the sequence (qpbenchmark
+  >= 2.7.1: 2.3.0 fails on import, 2.4.0 writes no results, 2.7.0 exits 1).
 
 qpbenchmark finds the class by the file's name (``qps_quick.py`` -> ``QpsQuick``), so ``name``
-is a lowercase identifier. The generated file also gives qpbenchmark's command line the two
-defaults it lacks — a results file (``results/<name>.csv`` beside the test set) and a report
-author — so that the bare ``qpbenchmark <name>.py run`` completes.
+is a lowercase identifier. Importing the generated file defines the class and nothing else; run
+as a script, it writes to ``results/<name>.csv`` beside itself (creating ``results/``).
 """
 
 from __future__ import annotations
@@ -56,12 +61,22 @@ _TEMPLATE = '''"""voabench QP sequence {config!r} as a qpbenchmark test set.
 
 {n} problems, one per control tick, written by `voabench export-qps` from config {config!r}
 (hash {hash}); driving solvers: {drivers}. Problems are named <scenario>-<scheme>-<tick>.
+On {n_unfound} of them the driving solver found no solution (the tick's QP is infeasible, or
+the solver failed): the Parquet file's extra columns say which (`found`; `status`, what
+voabench did on that tick; `solver_status`, the driver's word), with the driver's solution of
+every other problem (`x`).
+qpbenchmark reads only the problem columns; join its results on `problem` = `name`.
 
-Run:  qpbenchmark {name}.py run [--solver daqp] [--settings default]
-Results go to results/{name}.csv beside this file unless --results-path says otherwise.
+Run (qpbenchmark >= 2.7.1; results and report go to results/ beside this file):
+
+    python {name}.py run --solver daqp --author YOUR_GITHUB_NAME
+
+Leave out --settings: qpbenchmark's report needs results for all four of its settings groups
+(default, low_accuracy, mid_accuracy, high_accuracy) and stops with a KeyError otherwise.
+The qpbenchmark command works too, given where to write (here: the current directory):
+qpbenchmark {name}.py --results-path {name}.csv run --solver daqp --author NAME
 """
 
-import getpass
 import os
 
 from qpbenchmark import ParquetTestSet
@@ -89,43 +104,13 @@ class {cls}(ParquetTestSet):
         return False
 
 
-def _use_defaults():
-    """Fill in qpbenchmark's missing defaults: a results file and a report author."""
-    try:
-        from qpbenchmark import benchmark
-    except ImportError:
-        return
-    results_cls = benchmark.Results
-    report_fn = benchmark.report
-    if getattr(results_cls, "_voabench_default", False):
-        return
-
-    class ResultsBesideTestSet(results_cls):
-        _voabench_default = True
-
-        def __init__(self, file_path, test_set):
-            if file_path is None:
-                os.makedirs(os.path.dirname(RESULTS_PATH), exist_ok=True)
-                file_path = RESULTS_PATH
-            super().__init__(file_path, test_set)
-
-    def report_with_author(args, results, test_set_path):
-        if not getattr(args, "author", None):
-            try:
-                args.author = getpass.getuser()
-            except Exception:
-                args.author = "voabench"
-        report_fn(args, results, test_set_path)
-
-    benchmark.Results = ResultsBesideTestSet
-    benchmark.report = report_with_author
-
-
-_use_defaults()
-
 if __name__ == "__main__":
+    import sys
+
     from qpbenchmark.benchmark import main
 
+    if {{"run", "report"}} & set(sys.argv[1:]):  # the commands that write results/
+        os.makedirs(os.path.dirname(RESULTS_PATH), exist_ok=True)
     main(test_set_path=os.path.abspath(__file__), results_path=RESULTS_PATH)
 '''
 
@@ -157,7 +142,8 @@ def export_qps(
     if not re.fullmatch(r"[a-z][a-z0-9_]*", name):
         raise ValueError(f"test-set name must be a lowercase identifier, got {name!r}")
     problems: list[tuple[str, Problem]] = []
-    extra: dict[str, list[object]] = {"scenario": [], "scheme": [], "tick": [], "t": []}
+    labels = ("driver", "found", "status", "solver_status", "x")
+    extra: dict[str, list[object]] = {k: [] for k in ("scenario", "scheme", "tick", "t", *labels)}
     drivers: list[str] = []
     for s in experiment.scenarios:
         spec = _driver(tuple(s.solvers), s.reference, s.mode, solver)
@@ -169,7 +155,17 @@ def export_qps(
             result = run_closed_loop(
                 scene.builder, scene.path, adapter, scene.initial, scene.control, record_qps=True
             )
-            for k, qp in enumerate(result.qps or []):
+            qps = result.qps or []
+            if len(qps) != len(result.ticks):
+                raise RuntimeError(
+                    f"{s.name}/{scheme}: {len(qps)} QPs recorded for {len(result.ticks)} ticks"
+                )
+            x_cols = [f"theta_dot_{i}" for i in range(1, scene.builder.n + 1)]
+            found = result.ticks["found"].to_numpy(dtype=bool)
+            status = result.ticks["status"].astype(str).to_numpy()
+            solver_status = result.ticks["solver_status"].astype(str).to_numpy()
+            xs = result.ticks[x_cols].to_numpy(dtype=float)
+            for k, qp in enumerate(qps):
                 if k % every:
                     continue
                 problems.append((f"{s.name}-{scheme}-{k:06d}", qp))
@@ -177,6 +173,11 @@ def export_qps(
                 extra["scheme"].append(scheme)
                 extra["tick"].append(k)
                 extra["t"].append(k * s.control.dt)
+                extra["driver"].append(spec.name)
+                extra["found"].append(bool(found[k]))
+                extra["status"].append(str(status[k]))
+                extra["solver_status"].append(str(solver_status[k]))
+                extra["x"].append(xs[k].copy() if found[k] else None)
     out.mkdir(parents=True, exist_ok=True)
     parquet = out / f"{name}.parquet"
     write_problem_list(parquet, problems, extra)
@@ -185,6 +186,7 @@ def export_qps(
     text = _TEMPLATE.format(
         config=experiment.name,
         n=len(problems),
+        n_unfound=sum(not f for f in extra["found"]),
         hash=experiment.hash[:16],
         drivers=", ".join(unique_drivers),
         name=name,
