@@ -24,11 +24,11 @@ from pathlib import Path
 
 import numpy as np
 
+from voabench.constants import ACCURACIES
 from voabench.qpset import read_problem_list
-from voabench.solvers import ADAPTERS, available_adapters, make_adapter
+from voabench.solvers import ADAPTERS, NATIVE, available_adapters, make_adapter
 
 ROOT = Path(__file__).resolve().parent.parent
-NATIVE = ("osqp", "proxqp", "piqp", "clarabel", "daqp")
 COLUMNS = ("adapter", "kind", "accuracy", "start", "qps", "found", "solve_us_median",
            "solve_us_p95", "solve_us_max", "call_us_median", "iterations_median")
 
@@ -60,7 +60,7 @@ def kind(label: str) -> str:
 
 
 def bench(label: str, options: dict, accuracy: str, warm: bool, repeat: int,
-          problems: list) -> dict:  # noqa: ANN001
+          problems: list) -> dict:
     name = label.split(":continuous")[0]
     adapter = make_adapter(name, accuracy=accuracy, **options)
     adapter.setup(8, 3, 18, dt=1e-3)
@@ -98,7 +98,7 @@ def bench(label: str, options: dict, accuracy: str, warm: bool, repeat: int,
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--snapshots", default=str(ROOT / "tests" / "data" / "snapshots.parquet"))
-    ap.add_argument("--accuracy", default="mid", choices=["default", "low", "mid", "high"])
+    ap.add_argument("--accuracy", default="mid", choices=list(ACCURACIES))
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--solvers", nargs="+", default=None, help="adapter names (default: all)")
     ap.add_argument("--out", default=None, help="CSV file for the table")

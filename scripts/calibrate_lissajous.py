@@ -33,7 +33,7 @@ PAPER_OBSTACLE = np.array([0.6, 0.3, 0.8])
 D1 = 0.05
 
 
-def daqp(problem):  # noqa: ANN001, ANN201
+def daqp(problem):
     return solve_problem(problem, solver="daqp")
 
 
@@ -49,7 +49,7 @@ def make_path(center_xy: np.ndarray, args: argparse.Namespace) -> Lissajous:
 
 def run(
     scheme: str, center_xy: np.ndarray, heading: float, args: argparse.Namespace, robot, obstacle
-):  # noqa: ANN001, ANN201, E501
+):  # noqa: E501
     path = make_path(center_xy, args)
     builder = ProblemBuilder(robot, scheme, Obstacles.from_points([obstacle]))
     pose = place_base_on_path(builder, PAPER_THETA0, heading, path.position(0.0))

@@ -254,7 +254,7 @@ def test_a_setup_error_at_run_time_is_recorded(
 
     real = execute.build_scene
 
-    def build(s, scheme, seed):  # noqa: ANN001, ANN202
+    def build(s, scheme, seed):
         if s.name == "unreachable":
             raise ValueError("the start point is out of reach")
         return real(s, scheme, seed)

@@ -288,7 +288,7 @@ def test_point_cloud_files(tmp_path: Path) -> None:
         Waypoints(np.array([0.5, 1.0, 2.5]), np.array([[0, 0, 0], [0.1, 0.2, 0], [0.4, 0, 0.1]])),
     ],
 )
-def test_motion_velocity_is_the_derivative_of_its_position(motion) -> None:  # noqa: ANN001
+def test_motion_velocity_is_the_derivative_of_its_position(motion) -> None:
     t = np.linspace(0.0, 3.0, 301)
     t = t[np.all(np.abs(t[:, None] - np.array([0.5, 1.0, 2.5])) > 1e-3, axis=1)]
     origin = np.array([0.3, 0.2, 0.1])
@@ -382,7 +382,7 @@ def test_closed_loop_moves_the_obstacle_along_its_motion() -> None:
 # --- configuration ----------------------------------------------------------------------------
 
 
-def _expand(raw: dict):  # noqa: ANN202
+def _expand(raw: dict):
     from voabench.config.expand import expand
 
     return list(expand(raw, "t").scenarios)

@@ -30,13 +30,13 @@ def _frame_z_to(direction: np.ndarray) -> np.ndarray:
     return np.column_stack([x, np.cross(z, x), z])
 
 
-def _capsule(a0: np.ndarray, a1: np.ndarray, radius: float):  # noqa: ANN202
+def _capsule(a0: np.ndarray, a1: np.ndarray, radius: float):
     length = float(np.linalg.norm(a1 - a0))
     tf = coal.Transform3s(_frame_z_to(a1 - a0), 0.5 * (a0 + a1))
     return coal.Capsule(radius, length), tf
 
 
-def _coal_distance(g1, t1, g2, t2) -> float:  # noqa: ANN001
+def _coal_distance(g1, t1, g2, t2) -> float:
     req = coal.DistanceRequest()
     req.gjk_tolerance = 1e-13
     req.abs_err = 0.0

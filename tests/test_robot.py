@@ -1,8 +1,9 @@
 import numpy as np
 import pytest
+from kinematics_workspace import KinematicsWorkspace
 
 from voabench.robot import JACO2_DH, PAPER_THETA0, WMRRM, DHTable, jaco2_wheelchair
-from voabench.robot.kernels import KinematicsWorkspace, integrate_state
+from voabench.robot.kernels import integrate_state
 
 
 def random_state(rng):

@@ -10,11 +10,11 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from kinematics_workspace import KinematicsWorkspace
 
 from voabench.kernel.tick import TickF
 from voabench.robot import JACO2_DH, PRESETS, Chain, DHTable, jaco2_wheelchair
 from voabench.robot.chain import PACKED_WIDTH, PRISMATIC, REVOLUTE
-from voabench.robot.kernels import KinematicsWorkspace
 from voabench.robot.model import WMRRM
 from voabench.robot.tiago import TIAGO_ARM_JOINTS, TIAGO_URDF, tiago
 from voabench.robot.urdf import MissingExtraError, example_robot_data_file, load_urdf_robot

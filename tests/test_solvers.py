@@ -21,7 +21,7 @@ from voabench.solvers.profiles import solver_options, tolerance
 
 #: every installed adapter that solves a QP per call (continuous LVI-PDNN has its own tests)
 ALL = available_adapters()
-NATIVE = [n for n in ("osqp", "proxqp", "piqp", "clarabel", "daqp") if n in ADAPTERS]
+NATIVE = list(solvers.NATIVE)
 PERSISTENT = ["lvi_pdnn", *NATIVE]
 
 
@@ -51,7 +51,7 @@ def equality_and_row() -> Problem:
                    np.array([[1.0, 1.0]]), np.array([1.0]), -np.ones(2), np.ones(2))
 
 
-def solve(name: str, problem: Problem, **kw: object):  # noqa: ANN201
+def solve(name: str, problem: Problem, **kw: object):
     adapter = make_adapter(name, accuracy="high", **kw)
     return adapter.solve(problem)
 
@@ -223,7 +223,7 @@ def test_non_finite_solution_is_rejected() -> None:
         def update(self, **kw: object) -> int:
             return real.update(**kw)
 
-        def solve(self):  # noqa: ANN202
+        def solve(self):
             x, f, flag, info = real.solve()
             return np.full_like(x, np.nan), f, flag, info
 
@@ -440,3 +440,55 @@ def test_piqp_reports_its_own_time_within_the_call() -> None:
         own = res.solution.extras["backend_us"]
         assert 0.0 < own <= res.solve_ns / 1e3
     assert not make_adapter("piqp").solve(problem).solution.extras
+
+
+def test_qp_residuals_match_numpy(rng: np.random.Generator) -> None:
+    from voabench.solvers.residuals import primal_violation, problem_residuals
+
+    for _ in range(20):
+        n, m, k = 5, 2, 3
+        A, G = rng.normal(size=(m, n)), rng.normal(size=(k, n))
+        b, h, x = rng.normal(size=m), rng.normal(size=k), rng.normal(size=n)
+        lb, ub = -np.abs(rng.normal(size=n)), np.abs(rng.normal(size=n))
+        p = Problem(np.eye(n), np.zeros(n), G, h, A, b, lb, ub)
+        eq, ineq, bound = problem_residuals(p, x)
+        assert eq == pytest.approx(np.max(np.abs(A @ x - b)), abs=1e-14)
+        assert ineq == pytest.approx(max(np.max(G @ x - h), 0.0), abs=1e-14)
+        assert bound == pytest.approx(max(np.max(lb - x), np.max(x - ub), 0.0), abs=1e-14)
+        assert primal_violation(A, b, m, G, h, k, lb, ub, x) == max(eq, ineq, bound)
+    x[0] = np.nan
+    assert primal_violation(A, b, m, G, h, k, lb, ub, x) == np.inf
+    assert problem_residuals(Problem(np.eye(n), np.zeros(n)), np.ones(n)) == (0.0, 0.0, 0.0)
+
+
+def test_guarded_never_raises() -> None:
+    from qpsolvers import Solution
+
+    from voabench.solvers.guard import Guarded
+
+    p = Problem(np.eye(2), np.zeros(2))
+
+    class Exploding(SolverAdapter):
+        name, backend, supports_warm_start, persistent = "exploding", "none", False, False
+
+        def solve(self, problem: Problem, warm_start: bool = True):
+            raise RuntimeError("backend exploded\nsecond line")
+
+    g = Guarded(Exploding())
+    g.setup(2, 0, 0)
+    first, second = g.solve(p), g.solve(p)
+    assert not first.found and first.status == "error: RuntimeError: backend exploded"
+    assert g.crash == "solver crashed at tick 0: RuntimeError: backend exploded"
+    assert not second.found and second.status == "error: crashed earlier"
+
+    def flaky(problem: Problem) -> Solution:
+        raise ValueError("no luck")
+
+    c = Guarded(flaky)
+    assert c.solve(p).status == "error: ValueError: no luck" and c.crash is None
+
+    def non_finite(problem: Problem) -> Solution:
+        return Solution(problem, found=True, x=np.array([np.nan, 0.0]))
+
+    res = Guarded(non_finite).solve(p)
+    assert not res.found and res.status == "error: non-finite solution"

@@ -218,7 +218,7 @@ def window(snapshots: dict[str, Problem], run: str, length: int = 6) -> list[Pro
     raise AssertionError(f"no window of {length} ticks in {run}")
 
 
-def two_ticks(p: Problem, integrator: str, **kw: object):  # noqa: ANN201
+def two_ticks(p: Problem, integrator: str, **kw: object):
     adapter = make_adapter("lvi_pdnn", mode="continuous", integrator=integrator, **kw)
     adapter.setup(8, 3, 18, dt=1e-3)
     adapter.solve(p)

@@ -135,7 +135,7 @@ def test_reference_satisfies_kkt(snapshots: list[tuple[str, Problem]],
     assert worst[0] <= 1e-10 and worst[1] <= 1e-10 and worst[2] <= 1e-10, worst
 
 
-def solve_all(name: str, accuracy: str, snapshots: list[tuple[str, Problem]]):  # noqa: ANN201
+def solve_all(name: str, accuracy: str, snapshots: list[tuple[str, Problem]]):
     adapter = make_adapter(name, accuracy=accuracy)
     adapter.setup(8, 3, 18, dt=1e-3)
     out, last = [], None

@@ -27,3 +27,9 @@ def positive(name: str, value: float) -> float:
     if not np.isfinite(v) or v <= 0.0:
         raise ValueError(f"{name} must be a positive finite number, got {value!r}")
     return v
+
+
+def ordered_thresholds(d1: float, d2: float) -> None:
+    """The avoidance thresholds' one rule, for the config and the schemes alike: ``d1 < d2``."""
+    if not d1 < d2:
+        raise ValueError(f"avoidance.d1 must be below avoidance.d2 ({d1} >= {d2})")

@@ -33,12 +33,11 @@ from pathlib import Path as FsPath
 import numpy as np
 import pandas as pd
 
+from voabench.constants import ACCURACIES
 from voabench.schemes import ProblemBuilder
 from voabench.sim import ControlSettings, InitialState, run_closed_loop
-from voabench.solvers import available_adapters, make_adapter
+from voabench.solvers import NATIVE, available_adapters, make_adapter
 from voabench.tasks import Path
-
-NATIVE = ("daqp", "osqp", "proxqp", "piqp", "clarabel")
 
 
 @dataclass(frozen=True)
@@ -52,7 +51,7 @@ class BenchCase:
     control: ControlSettings
 
 
-def _run(case: BenchCase, scheme: str, solver: str, accuracy: str, **options: object):  # noqa: ANN202
+def _run(case: BenchCase, scheme: str, solver: str, accuracy: str, **options: object):
     builder = case.make_builder(scheme)
     adapter = make_adapter(solver, accuracy=accuracy, **options)
     return run_closed_loop(builder, case.path, adapter, case.initial, case.control)
@@ -93,7 +92,7 @@ def closed_loop_table(
     return pd.DataFrame(rows)
 
 
-def _record(case: BenchCase, scheme: str) -> list:  # noqa: ANN202
+def _record(case: BenchCase, scheme: str) -> list:
     run = run_closed_loop(
         case.make_builder(scheme),
         case.path,
@@ -110,7 +109,7 @@ def _record(case: BenchCase, scheme: str) -> list:  # noqa: ANN202
 BACKEND_TIMING_OPTIONS: dict[str, dict[str, object]] = {"piqp": {"compute_timings": True}}
 
 
-def _adapter_for(name: str, qps: list, accuracy: str, **options: object):  # noqa: ANN202
+def _adapter_for(name: str, qps: list, accuracy: str, **options: object):
     """Adapter ``name``, set up for the sizes of the QP sequence ``qps``."""
     adapter = make_adapter(name, accuracy=accuracy, **options)
     n_eq = 0 if qps[0].A is None else qps[0].A.shape[0]
@@ -296,7 +295,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--schemes", nargs="+", default=["woa", "toa", "voa", "damper"])
     ap.add_argument("--solvers", nargs="+", default=list(NATIVE))
     ap.add_argument("--repeat", type=int, default=3, help="timed runs per (scheme, solver)")
-    ap.add_argument("--accuracy", default="default", choices=["default", "low", "mid", "high"])
+    ap.add_argument("--accuracy", default="default", choices=list(ACCURACIES))
     ap.add_argument("--duration", type=float, default=None, help="override the run length [s]")
     ap.add_argument(
         "--skip",

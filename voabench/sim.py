@@ -16,7 +16,6 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Literal
 
 import numpy as np
 import pandas as pd
@@ -25,6 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 from qpsolvers import Problem, Solution
 
 from voabench._validate import finite_vector, positive
+from voabench.constants import INFEASIBLE_POLICIES, InfeasiblePolicy
 from voabench.kernel import view1, view2
 from voabench.kernel.tick import Param, TickF
 from voabench.robot.kernels import integrate_state
@@ -36,9 +36,9 @@ from voabench.schemes.builder import (
     relaxed_problem,
 )
 from voabench.solvers.base import SolverAdapter, SolveResult
+from voabench.solvers.guard import Guarded, guard
+from voabench.solvers.residuals import problem_residuals, qp_residuals
 from voabench.tasks import Path
-
-InfeasiblePolicy = Literal["relax", "hold", "fail"]
 
 #: Per-tick status codes and their names in the tick table.
 SOLVED, RELAXED, HOLD, FAILED = 0, 1, 2, 3
@@ -72,8 +72,11 @@ class ControlSettings:
         positive("control.dt", self.dt)
         positive("control.duration", self.duration)
         positive("control.relax_weight", self.relax_weight)
-        if self.infeasible not in ("relax", "hold", "fail"):
-            raise ValueError(f"infeasible must be relax, hold or fail, got {self.infeasible!r}")
+        if self.infeasible not in INFEASIBLE_POLICIES:
+            raise ValueError(
+                f"infeasible must be one of {', '.join(INFEASIBLE_POLICIES)}, "
+                f"got {self.infeasible!r}"
+            )
 
     @property
     def n_ticks(self) -> int:
@@ -106,43 +109,10 @@ class RunResult:
         return len(self.ticks)
 
 
-class _CallableAdapter(SolverAdapter):
-    """Wraps any ``Problem -> Solution`` callable as an adapter (timing it from outside)."""
-
-    name = "callable"
-    backend = "callable"
-    supports_warm_start = False
-    persistent = False
-
-    def __init__(self, fn: Callable[[Problem], Solution]) -> None:
-        super().__init__()
-        self.fn = fn
-
-    def solve(self, problem: Problem, warm_start: bool = True) -> SolveResult:
-        t0 = time.perf_counter_ns()
-        try:
-            sol = self.fn(problem)
-            status = "solved" if sol.found else "not found"
-        except Exception as exc:  # a failing backend is a failed tick, not a crash
-            sol, status = Solution(problem, found=False), f"error: {exc}"
-        t1 = time.perf_counter_ns()
-        if sol.found and (sol.x is None or not np.all(np.isfinite(sol.x))):
-            sol, status = Solution(problem, found=False), "error: non-finite solution"
-        return SolveResult(sol, status, -1, t1 - t0)
-
-
-def _failed_result(problem: Problem, exc: BaseException) -> SolveResult:
-    return SolveResult(Solution(problem, found=False), f"error: {type(exc).__name__}: {exc}", -1, 0)
-
-
-def as_adapter(solver: SolverAdapter | Callable[[Problem], Solution]) -> SolverAdapter:
-    return solver if isinstance(solver, SolverAdapter) else _CallableAdapter(solver)
-
-
-def _fresh_like(adapter: SolverAdapter) -> SolverAdapter:
-    if isinstance(adapter, _CallableAdapter):
-        return _CallableAdapter(adapter.fn)
-    return type(adapter)(accuracy=adapter.accuracy, **adapter.options)
+def as_adapter(solver: SolverAdapter | Callable[[Problem], Solution]) -> Guarded:
+    """``solver`` (an adapter or a ``Problem -> Solution`` callable) behind a solve that never
+    raises (:class:`~voabench.solvers.guard.Guarded`)."""
+    return guard(solver)
 
 
 # record columns (float table)
@@ -233,22 +203,9 @@ def finish_tick(
         row[c + i] = x[i]
         ref[i] = x[i]
     c += n
-    eq_res = 0.0
-    for r in range(A.shape[0]):
-        acc = -b[r]
-        for j in range(n):
-            acc += A[r, j] * x[j]
-        eq_res = max(eq_res, abs(acc))
-    ineq = 0.0
-    for r in range(n_rows):
-        acc = -h[r]
-        for j in range(n):
-            acc += G[r, j] * x[j]
-        ineq = max(ineq, acc)
-    bnd = 0.0
+    eq_res, ineq, bnd = qp_residuals(A, b, A.shape[0], G, h, n_rows, lb, ub, x)
     obj = 0.0
     for j in range(n):
-        bnd = max(bnd, lb[j] - x[j], x[j] - ub[j])
         obj += 0.5 * x[j] * x[j]
     row[c], row[c + 1], row[c + 2], row[c + 3] = eq_res, ineq, bnd, obj
     c += 4
@@ -309,7 +266,7 @@ def run_closed_loop(
     builder.wheels[:] = wheels
     builder.ref[:] = 0.0
     adapter.setup(n, builder.n_eq, builder.max_rows, dt)
-    relax_adapter: SolverAdapter | None = None
+    relax_adapter: Guarded | None = None
     cols = _float_columns(n_arm, n)
     n_float = len(cols)
     tick_col = n_float + _N_INT_COLS - 1
@@ -335,12 +292,11 @@ def run_closed_loop(
         n_rows = build_tick_from(code_scheme, fbuf, flay, ibuf, ilay, traj, k)
         t1 = perf()
         problem.G, problem.h = G_views[n_rows], h_views[n_rows]
-        try:
-            res = solve(problem, warm)
-        except Exception as exc:  # adapters report backend failures; one that raises is broken
-            res = _failed_result(problem, exc)
+        res = solve(problem, warm)
+        if adapter.crash is not None:  # adapters report backend failures; one that raises is broken
             status = "failed"
-            reason = f"solver crashed at tick {k} (t={times[k]:.4f} s): {res.status[7:]}"
+            where = "in setup" if adapter.crash_tick == -1 else f"at tick {k}"
+            reason = f"solver crashed {where} (t={times[k]:.4f} s): {adapter.crash_detail}"
         solve_ns = res.solve_ns
         x = res.x
         if x is not None:
@@ -355,7 +311,7 @@ def run_closed_loop(
                 reason = f"infeasible QP at tick {k} (t={times[k]:.4f} s): {res.status}"
             elif policy == "relax":
                 if relax_adapter is None:
-                    relax_adapter = _fresh_like(adapter)
+                    relax_adapter = adapter.fresh()
                     relax_adapter.setup(n, 0, builder.max_rows, dt)
                 rres = relax_adapter.solve(relaxed_problem(problem, control.relax_weight), warm)
                 solve_ns += rres.solve_ns
@@ -411,9 +367,7 @@ def qp_violations(problem: Problem, x: NDArray[np.float64]) -> dict[str, float]:
         return {
             k: np.nan for k in ("eq_residual", "ineq_violation", "bound_violation", "objective")
         }
-    eq = 0.0 if problem.A is None else float(np.max(np.abs(problem.A @ x - problem.b)))
-    ineq = 0.0 if problem.G is None else float(max(np.max(problem.G @ x - problem.h), 0.0))
-    bound = float(max(np.max(problem.lb - x), np.max(x - problem.ub), 0.0))
+    eq, ineq, bound = problem_residuals(problem, x)
     obj = float(0.5 * x @ problem.P @ x + problem.q @ x)
     return {"eq_residual": eq, "ineq_violation": ineq, "bound_violation": bound, "objective": obj}
 
@@ -468,10 +422,7 @@ def run_replay(
         adapter.setup(builder.n, builder.n_eq, builder.max_rows, control.dt)
         rows = []
         for k, problem in enumerate(ref_run.qps):
-            try:
-                res = adapter.solve(problem, control.warm_start)
-            except Exception as exc:
-                res = _failed_result(problem, exc)
+            res = adapter.solve(problem, control.warm_start)
             agree = solution_agreement(res, x_ref[k], problem)
             x = res.solution.x if res.found else np.full(builder.n, np.nan)
             rows.append(
@@ -497,8 +448,9 @@ def run_replay(
         ticks["status"] = pd.Categorical(ticks["status"], categories=list(STATUS_NAMES))
         ticks["build_us"] = ref_run.ticks["build_us"]
         ticks["tick_us"] = ticks["build_us"] + ticks["solve_us"]
-        status = ref_run.status
-        reason = ref_run.reason
+        status, reason = (
+            ("failed", adapter.crash) if adapter.crash else (ref_run.status, ref_run.reason)
+        )
         out[name] = RunResult(status, reason, ticks, ref_run.pair_distances, ref_run.pair_labels)
     return out
 

@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from voabench._validate import finite_vector, positive
+from voabench.constants import CIRCLE_START_ANGLE
 
 
 class Path(ABC):
@@ -30,11 +31,12 @@ class Circle(Path):
     """Circle in the plane ``z = center[2]``: angle ``start_angle + direction * 2 pi t / period``.
 
     ``direction`` +1 runs counter-clockwise seen from +z (the paper's Fig. 7), -1 clockwise.
+    The default start angle is the paper circle's (:data:`voabench.constants.CIRCLE_START_ANGLE`).
     """
 
     center: NDArray[np.float64] = field(default_factory=lambda: np.array([0.0, 0.0, 0.7]))
     radius: float = 0.5
-    start_angle: float = 0.0
+    start_angle: float = CIRCLE_START_ANGLE
     period: float = 10.0
     direction: int = 1
 

@@ -61,11 +61,11 @@ obstacles: [[0.6, 0.3, 0.8]]
 """ + _COMMON
 
 
-def scenario(text: str, label: str):  # noqa: ANN201
+def scenario(text: str, label: str):
     return expand(parse_yaml(text, label), label, label).scenarios[0]
 
 
-def tick_facts(qps: list[Problem], ticks) -> list[dict]:  # noqa: ANN001
+def tick_facts(qps: list[Problem], ticks) -> list[dict]:
     """Per tick: obstacle rows, active rows, active bounds, infeasible (from the run's table)."""
     x_cols = [c for c in ticks.columns if c.startswith("theta_dot_")]
     out = []

@@ -10,7 +10,6 @@ from voabench.config.errors import ConfigError
 from voabench.config.expand import Experiment, canonical_hash, expand, merge, set_dotted
 from voabench.config.load import embedded_names, load_experiment, parse_yaml, read_text
 from voabench.config.schema import (
-    ACCURACIES,
     SOLVER_VARIANTS,
     CircleTask,
     LineTask,
@@ -18,6 +17,7 @@ from voabench.config.schema import (
     Scenario,
     SolverSpec,
 )
+from voabench.constants import ACCURACIES
 
 __all__ = [
     "ACCURACIES",

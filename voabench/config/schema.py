@@ -30,8 +30,15 @@ from pydantic import (
     model_validator,
 )
 
+from voabench._validate import ordered_thresholds
 from voabench.config.errors import KeyedError
-from voabench.constants import RELAX_WEIGHT
+from voabench.constants import (
+    CIRCLE_START_ANGLE,
+    PAPER_THETA0_PI,
+    RELAX_WEIGHT,
+    Accuracy,
+    InfeasiblePolicy,
+)
 from voabench.obstacles.motion import Circular, Linear, Waypoints
 from voabench.obstacles.motion import Motion as ObstacleMotion
 from voabench.obstacles.shapes import Shape as ObstacleShape
@@ -82,11 +89,6 @@ Vec2 = Annotated[list[float], AfterValidator(_finite), AfterValidator(_length(2)
 Vec3 = Annotated[list[float], AfterValidator(_finite), AfterValidator(_length(3))]
 Limits = Annotated[list[float], AfterValidator(_no_nan)]
 
-ACCURACIES = ("default", "low", "mid", "high")
-Accuracy = Literal["default", "low", "mid", "high"]
-
-#: The paper's initial arm configuration (D-H variables) in units of pi.
-PAPER_THETA0_PI = (-1.46, 1.44, 0.48, 1.27, 0.58, 0.77)
 #: The paper's circle-experiment obstacle [m].
 PAPER_OBSTACLE = (0.45, -0.05, 0.85)
 
@@ -358,7 +360,7 @@ class CircleTask(_TaskBase):
     )
     radius: Positive = Field(0.5, description="radius [m] (paper)")
     start_angle: Finite = Field(
-        5.6,
+        CIRCLE_START_ANGLE,
         description=(
             "polar angle of r_d(0) [rad] (ours: reproduces the paper's circle result, "
             "docs/design.md)"
@@ -644,8 +646,10 @@ class AvoidanceSection(Section):
 
     @model_validator(mode="after")
     def _ordered(self) -> AvoidanceSection:
-        if self.d1 >= self.d2:
-            raise KeyedError(f"avoidance.d1 must be below avoidance.d2 ({self.d1} >= {self.d2})")
+        try:
+            ordered_thresholds(self.d1, self.d2)
+        except ValueError as exc:
+            raise KeyedError(str(exc)) from None
         return self
 
 
@@ -793,7 +797,7 @@ class Scenario(Section):
     )
     limits: LimitsSection = Field(LimitsSection(), description="physical-limit parameters")
     control: ControlSection = Field(ControlSection(), description="control-loop parameters")
-    infeasible: Literal["relax", "hold", "fail"] = Field(
+    infeasible: InfeasiblePolicy = Field(
         "relax",
         description=(
             "policy for a QP without solution (relax: the task becomes a penalty, docs/design.md)"

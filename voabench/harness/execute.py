@@ -13,7 +13,6 @@ from dataclasses import replace
 from pathlib import Path
 
 import pandas as pd
-from qpsolvers import Problem
 
 from voabench.harness.plan import Job, RunSpec
 from voabench.harness.scene import Scene, build_scene
@@ -21,16 +20,11 @@ from voabench.harness.store import keep_every, tick_frame, write_part
 from voabench.results import RunSummary, summarize
 from voabench.sim import run_closed_loop, run_replay
 from voabench.solvers import make_adapter
-from voabench.solvers.base import SolverAdapter, SolveResult
+from voabench.solvers.base import SolverAdapter
+from voabench.solvers.guard import Guarded, describe
 
 #: ``progress(run_index, ticks_done)``
 Progress = Callable[[int, int], None]
-
-
-def describe(exc: BaseException) -> str:
-    """One line: the exception's type and the first line of its message."""
-    text = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
-    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
 def failed_run(spec: RunSpec, reason: str, wall_s: float) -> tuple[RunSummary, pd.DataFrame]:
@@ -91,41 +85,6 @@ def closed_loop(spec: RunSpec, progress: Progress | None = None) -> tuple[RunSum
     return summarize(spec.coords, ticks, result.status, result.reason, result.wall_s), ticks
 
 
-class _Guarded(SolverAdapter):
-    """Wraps an adapter so that an exception fails its remaining ticks instead of the group."""
-
-    name = "guarded"
-    backend = "guarded"
-    supports_warm_start = False
-    persistent = False
-
-    def __init__(self, inner: SolverAdapter) -> None:
-        super().__init__(accuracy=inner.accuracy)
-        self.inner = inner
-        self.crash: str | None = None
-        self.ticks = 0
-
-    def setup(self, n: int, n_eq: int, max_ineq: int, dt: float = 0.0) -> None:
-        try:
-            self.inner.setup(n, n_eq, max_ineq, dt)
-        except Exception as exc:
-            self.crash = f"solver crashed in setup: {describe(exc)}"
-
-    def solve(self, problem: Problem, warm_start: bool = True) -> SolveResult:
-        from qpsolvers import Solution
-
-        k = self.ticks
-        self.ticks += 1
-        if self.crash is None:
-            try:
-                return self.inner.solve(problem, warm_start)
-            except Exception as exc:
-                self.crash = f"solver crashed at tick {k}: {describe(exc)}"
-        sol = Solution(problem)
-        sol.found = False
-        return SolveResult(sol, "error: crashed earlier", -1, 0)
-
-
 def replay(job: Job) -> list[tuple[RunSpec, RunSummary, pd.DataFrame]]:
     """A replay group: the reference drives once, every solver solves the same QPs."""
     t0 = time.perf_counter()
@@ -139,10 +98,10 @@ def replay(job: Job) -> list[tuple[RunSpec, RunSummary, pd.DataFrame]]:
     except Exception as exc:
         reason = f"setup: {describe(exc)}"
         return [(spec, *failed_run(spec, reason, time.perf_counter() - t0)) for spec in job.runs]
-    guarded: dict[str, _Guarded] = {}
+    guarded: dict[str, Guarded] = {}
     for spec in job.runs:
         try:
-            guarded[spec.solver.name] = _Guarded(_adapter(spec))
+            guarded[spec.solver.name] = Guarded(_adapter(spec))
         except Exception as exc:
             out.append((spec, *failed_run(spec, f"solver setup: {describe(exc)}", 0.0)))
     try:

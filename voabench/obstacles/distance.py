@@ -248,7 +248,7 @@ def link_obstacle_core(
     return d, s, cx, cy, cz, gx, gy, gz
 
 
-def _store(out: np.ndarray, r: tuple) -> float:  # noqa: ANN001
+def _store(out: np.ndarray, r: tuple) -> float:
     out[:7] = r[1:8]
     return float(r[0])
 

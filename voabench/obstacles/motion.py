@@ -39,7 +39,7 @@ class Linear(Motion):
     def __post_init__(self) -> None:
         object.__setattr__(self, "velocity", _vec3("motion.velocity", self.velocity))
 
-    def sample(self, times, origin):  # noqa: ANN001, ANN201
+    def sample(self, times, origin):
         t = np.asarray(times, dtype=float).reshape(-1, 1)
         p = np.asarray(origin, dtype=float) + t * self.velocity
         return p, np.broadcast_to(self.velocity, p.shape).copy()
@@ -68,7 +68,7 @@ class Circular(Motion):
         if self.direction not in (1, -1):
             raise ValueError(f"motion.direction must be 1 or -1, got {self.direction!r}")
 
-    def sample(self, times, origin=None):  # noqa: ANN001, ANN201
+    def sample(self, times, origin=None):
         t = np.asarray(times, dtype=float).reshape(-1)
         w = self.direction * 2.0 * np.pi / self.period
         ang = self.phase + w * t
@@ -108,7 +108,7 @@ class Waypoints(Motion):
         object.__setattr__(self, "times", t)
         object.__setattr__(self, "points", p)
 
-    def sample(self, times, origin=None):  # noqa: ANN001, ANN201
+    def sample(self, times, origin=None):
         t = np.asarray(times, dtype=float).reshape(-1)
         tw, pw = self.times, self.points
         leg = np.clip(np.searchsorted(tw, t, side="right") - 1, 0, tw.size - 2)

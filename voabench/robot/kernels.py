@@ -1,8 +1,8 @@
 """Compiled whole-body kinematics for the control-loop hot path.
 
 Same mathematics as :mod:`voabench.robot.model`, written for numba: scalars and caller-owned
-output arrays, no allocation per call. :class:`KinematicsWorkspace` owns the arrays and exposes
-one call per tick. Compiled code is cached on disk (``cache=True``), so only the first process
+output arrays, no allocation per call; the problem builder owns the arrays (its tick state).
+Compiled code is cached on disk (``cache=True``), so only the first process
 on a machine pays the compile time.
 """
 
@@ -11,8 +11,6 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
-
-from voabench.robot.model import WMRRM
 
 
 @njit(cache=True, fastmath=False)
@@ -168,36 +166,3 @@ def integrate_state(
     pose[0] += dt * v * np.cos(heading)
     pose[1] += dt * v * np.sin(heading)
     pose[2] += dt * wheel_radius / (2.0 * half_track) * (wr_ - wl)
-
-
-class KinematicsWorkspace:
-    """Preallocated arrays and one compiled call per tick for a given :class:`WMRRM`."""
-
-    def __init__(self, robot: WMRRM) -> None:
-        self.robot = robot
-        n = robot.n_arm
-        self._chain = np.ascontiguousarray(robot.chain.packed())
-        self._tool = np.ascontiguousarray(robot.tool_point)
-        self._mount = np.ascontiguousarray(robot.mount)
-        self._wr = float(robot.wheel_radius)
-        self._b = float(robot.half_track)
-        self._p_arm = np.zeros((n + 1, 3))
-        self._z_arm = np.zeros((n + 1, 3))
-        self.points = np.zeros((n + 1, 3))
-        self.jacobians = np.zeros((n + 1, 3, n + 2))
-
-    def update(self, theta: NDArray[np.float64], pose: NDArray[np.float64]) -> None:
-        """Recompute :attr:`points` and :attr:`jacobians` (no checks, no allocation)."""
-        whole_body_kinematics(
-            self._chain,
-            self._tool,
-            self._mount,
-            self._wr,
-            self._b,
-            theta,
-            pose,
-            self._p_arm,
-            self._z_arm,
-            self.points,
-            self.jacobians,
-        )

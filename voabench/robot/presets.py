@@ -6,6 +6,7 @@ from typing import Any
 
 import numpy as np
 
+from voabench.constants import PAPER_THETA0_PI
 from voabench.robot.dh import DHTable
 from voabench.robot.model import WMRRM
 from voabench.robot.tiago import tiago
@@ -36,7 +37,6 @@ JACO2_DH = DHTable(
 )
 
 # The paper's initial arm configuration (D-H variables), in units of pi.
-PAPER_THETA0_PI = (-1.46, 1.44, 0.48, 1.27, 0.58, 0.77)
 PAPER_THETA0 = np.pi * np.array(PAPER_THETA0_PI)
 
 # Kinova's own limits for the j2n6s300 (its URDF in kinova-ros): joint speeds 36 deg/s (joints

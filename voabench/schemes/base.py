@@ -20,6 +20,8 @@ from typing import ClassVar, Literal
 import numpy as np
 from numba import njit
 
+from voabench._validate import ordered_thresholds
+
 NuMode = Literal["previous", "latched"]
 
 #: Below this centre distance the direction ``u = (C - O)/|C - O|`` is undefined; a fixed
@@ -59,10 +61,7 @@ class AvoidanceSettings:
             v = getattr(self, name)
             if not np.isfinite(v) or v < 0:
                 raise ValueError(f"avoidance.{name} must be a finite number >= 0, got {v!r}")
-        if self.d1 >= self.d2:
-            raise ValueError(
-                f"avoidance.d1 must be below avoidance.d2, got d1={self.d1}, d2={self.d2}"
-            )
+        ordered_thresholds(self.d1, self.d2)
         if int(self.max_pairs_per_link) != self.max_pairs_per_link or self.max_pairs_per_link < 1:
             raise ValueError(
                 "avoidance.max_pairs_per_link must be an integer >= 1, "

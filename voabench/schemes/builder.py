@@ -442,7 +442,7 @@ class ProblemBuilder:
 def copy_problem(problem: Problem) -> Problem:
     """A ``Problem`` owning copies of all its arrays."""
 
-    def c(x):  # noqa: ANN001, ANN202
+    def c(x):
         return None if x is None else np.array(x, dtype=float, copy=True)
 
     return Problem(

@@ -20,7 +20,7 @@ def pair_rows(jc: np.ndarray, diff: np.ndarray, d: float, G: np.ndarray, r0: int
 
 
 @njit(cache=True)
-def pair_rhs(rates, S, d, d1, d2, xi, h, r0, k) -> None:  # noqa: ANN001 - compiled
+def pair_rhs(rates, S, d, d1, d2, xi, h, r0, k) -> None:
     h[r0] = xi * (d - d1) / (d2 - d1)
 
 

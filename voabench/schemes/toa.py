@@ -20,14 +20,14 @@ def pair_rows(jc: np.ndarray, diff: np.ndarray, d: float, G: np.ndarray, r0: int
 
 
 @njit(cache=True)
-def smoothed_rate_rhs(rates, S, h, r0, k) -> None:  # noqa: ANN001 - compiled
+def smoothed_rate_rhs(rates, S, h, r0, k) -> None:
     """``h = S(d) max(rate, 0)`` for each of the pair's rows."""
     for i in range(k):
         h[r0 + i] = S * max(rates[i], 0.0)
 
 
 @njit(cache=True)
-def pair_rhs(rates, S, d, d1, d2, xi, h, r0, k) -> None:  # noqa: ANN001 - compiled
+def pair_rhs(rates, S, d, d1, d2, xi, h, r0, k) -> None:
     smoothed_rate_rhs(rates, S, h, r0, k)
 
 

@@ -32,17 +32,19 @@ class _Known:
     backend: str
     supports_warm_start: bool
     persistent: bool
+    #: a persistent adapter around a third-party QP backend (one of the "native" adapters)
+    native: bool = False
     note: str = ""
 
 
 #: every adapter this package knows, installed or not (backend_table lists them all)
 KNOWN: tuple[_Known, ...] = (
     _Known("lvi_pdnn", "lvi_pdnn", "LVIPDNNAdapter", "numba", True, True),
-    _Known("osqp", "osqp_", "OSQPAdapter", "osqp", True, True),
-    _Known("proxqp", "proxqp_", "ProxQPAdapter", "proxsuite", True, True),
-    _Known("piqp", "piqp_", "PIQPAdapter", "piqp", False, True),
-    _Known("clarabel", "clarabel_", "ClarabelAdapter", "clarabel", False, True),
-    _Known("daqp", "daqp_", "DAQPAdapter", "daqp", True, True),
+    _Known("osqp", "osqp_", "OSQPAdapter", "osqp", True, True, native=True),
+    _Known("proxqp", "proxqp_", "ProxQPAdapter", "proxsuite", True, True, native=True),
+    _Known("piqp", "piqp_", "PIQPAdapter", "piqp", False, True, native=True),
+    _Known("clarabel", "clarabel_", "ClarabelAdapter", "clarabel", False, True, native=True),
+    _Known("daqp", "daqp_", "DAQPAdapter", "daqp", True, True, native=True),
     _Known("reference", "reference", "ReferenceAdapter", "cvxpy", False, False),
 )
 
@@ -63,6 +65,10 @@ except ImportError as _exc:
 else:
     for _solver in qpsolvers_names():
         ADAPTERS[f"qpsolvers:{_solver}"] = generic_adapter(_solver)
+
+
+#: the installed native adapters, in registry order
+NATIVE: tuple[str, ...] = tuple(k.name for k in KNOWN if k.native and k.name in ADAPTERS)
 
 
 def available_adapters() -> list[str]:
@@ -134,6 +140,7 @@ def backend_table() -> list[dict[str, Any]]:
 __all__ = [
     "ACCURACY_PROFILES",
     "ADAPTERS",
+    "NATIVE",
     "SolveResult",
     "SolverAdapter",
     "available_adapters",

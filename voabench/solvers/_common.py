@@ -19,12 +19,18 @@ from numpy.typing import NDArray
 from qpsolvers import Problem, Solution
 
 from voabench.solvers.base import SolverAdapter, SolveResult
+from voabench.solvers.guard import describe
 from voabench.solvers.profiles import gap_sanity_tolerance, sanity_tolerance
+from voabench.solvers.residuals import (
+    EMPTY_1D,
+    EMPTY_2D,
+    primal_violation,
+    relative_gap,
+    solution_checks,
+)
 
-EMPTY_1D = np.zeros(0)
 #: options every checked adapter takes for itself rather than for its backend
 ADAPTER_KEYS = frozenset({"sanity_tol", "gap_sanity_tol"})
-EMPTY_2D = np.zeros((0, 0))
 
 
 def dense(M: object) -> NDArray[np.float64] | None:
@@ -67,85 +73,7 @@ def failed(problem: Problem, status: str, solve_ns: int = 0, iterations: int = -
 
 def error_result(problem: Problem, exc: BaseException, solve_ns: int = 0) -> SolveResult:
     """A failed tick for a backend (or adapter) that raised."""
-    msg = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
-    text = f"error: {type(exc).__name__}" + (f": {msg}" if msg else "")
-    return failed(problem, text, solve_ns=solve_ns)
-
-
-@njit(cache=True)
-def primal_violation(
-    A: NDArray[np.float64], b: NDArray[np.float64], m: int,
-    G: NDArray[np.float64], h: NDArray[np.float64], k: int,
-    lb: NDArray[np.float64], ub: NDArray[np.float64], x: NDArray[np.float64],
-) -> float:
-    """``max(|A x - b|_inf, [G x - h]^+, [lb - x]^+, [x - ub]^+)`` over the first m / k rows.
-
-    Returns ``inf`` if ``x`` has a non-finite entry.
-    """
-    n = x.shape[0]
-    worst = 0.0
-    for i in range(n):
-        if not np.isfinite(x[i]):
-            return np.inf
-        worst = max(worst, lb[i] - x[i], x[i] - ub[i])
-    for r in range(m):
-        s = -b[r]
-        for j in range(n):
-            s += A[r, j] * x[j]
-        worst = max(worst, abs(s))
-    for r in range(k):
-        s = -h[r]
-        for j in range(n):
-            s += G[r, j] * x[j]
-        worst = max(worst, s)
-    return worst
-
-
-@njit(cache=True)
-def relative_gap(
-    P: NDArray[np.float64], q: NDArray[np.float64],
-    b: NDArray[np.float64], m: int, h: NDArray[np.float64], k: int,
-    lb: NDArray[np.float64], ub: NDArray[np.float64],
-    x: NDArray[np.float64], y: NDArray[np.float64], z: NDArray[np.float64],
-    z_box: NDArray[np.float64],
-) -> float:
-    """qpsolvers' duality gap ``|x'Px + q'x + b'y + h'z + lb'z_box^- + ub'z_box^+|`` divided by
-    ``1 +`` the largest of those terms' magnitudes (infinite bounds contribute nothing)."""
-    n = x.shape[0]
-    xpx = 0.0
-    for i in range(n):
-        s = 0.0
-        for j in range(n):
-            s += P[i, j] * x[j]
-        xpx += x[i] * s
-    qx = 0.0
-    for i in range(n):
-        qx += q[i] * x[i]
-    by = 0.0
-    for a in range(m):
-        by += b[a] * y[a]
-    hz = 0.0
-    for g in range(k):
-        hz += h[g] * z[g]
-    lz = 0.0
-    uz = 0.0
-    for i in range(n):
-        if z_box[i] < 0.0 and np.isfinite(lb[i]):
-            lz += lb[i] * z_box[i]
-        elif z_box[i] > 0.0 and np.isfinite(ub[i]):
-            uz += ub[i] * z_box[i]
-    scale = max(abs(xpx), abs(qx), abs(by), abs(hz), abs(lz), abs(uz))
-    return abs(xpx + qx + by + hz + lz + uz) / (1.0 + scale)
-
-
-@njit(cache=True)
-def solution_checks(P, q, A, b, m, G, h, k, lb, ub, x, y, z, z_box):  # noqa: ANN001, ANN201
-    """:func:`primal_violation` and :func:`relative_gap` together (the gap is only computed
-    when ``x`` is finite)."""
-    viol = primal_violation(A, b, m, G, h, k, lb, ub, x)
-    if not np.isfinite(viol):
-        return viol, np.inf
-    return viol, relative_gap(P, q, b, m, h, k, lb, ub, x, y, z, z_box)
+    return failed(problem, f"error: {describe(exc)}", solve_ns=solve_ns)
 
 
 @njit(cache=True)
@@ -240,7 +168,7 @@ class DenseQP:
                z_box: NDArray[np.float64]) -> tuple[float, float]:
         """``(primal violation, relative duality gap)`` of a solution, in one compiled call."""
         return solution_checks(self.P, self.q, self.A, self.b, self.m, self.G, self.h, self.k,
-                               self.lb, self.ub, _f64(x), _f64(y), _f64(z), _f64(z_box))
+                               self.lb, self.ub, (_f64(x), _f64(y), _f64(z), _f64(z_box)))
 
 
 def _f64(a: NDArray[np.float64]) -> NDArray[np.float64]:

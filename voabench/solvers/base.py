@@ -25,12 +25,9 @@ import numpy as np
 from numpy.typing import NDArray
 from qpsolvers import Problem, Solution
 
-ACCURACY_PROFILES: dict[str, float | None] = {
-    "default": None,  # each solver's own defaults
-    "low": 1e-3,
-    "mid": 1e-6,
-    "high": 1e-9,
-}
+from voabench.constants import ACCURACY_PROFILES
+
+__all__ = ["ACCURACY_PROFILES", "SolveResult", "SolverAdapter"]
 
 
 class SolveResult:

@@ -30,6 +30,7 @@ from qpsolvers import Problem
 from voabench.solvers._common import DenseQP, PersistentAdapter, failed, make_result
 from voabench.solvers.base import SolveResult
 from voabench.solvers.profiles import solver_options
+from voabench.solvers.residuals import primal_violation
 
 DAQP_INF = 1e30
 _INEQ, _ACTIVE, _LOWER, _IMMUTABLE, _EQUALITY = 0, 1, 2, 4, 5
@@ -46,20 +47,26 @@ _EXITFLAGS = {
 
 
 @njit(cache=True)
-def fill_daqp(G, h, k, A, b, m, lb, ub, Ad, bu, bl):  # noqa: ANN001, ANN201
-    """DAQP's rows ``[G padded; A]`` and bounds (simple bounds first), infinities as 1e30."""
+def fill_daqp(
+    G: np.ndarray, h: np.ndarray, k: int, A: np.ndarray, b: np.ndarray, m: int,
+    lb: np.ndarray, ub: np.ndarray, Ad: np.ndarray, bu: np.ndarray, bl: np.ndarray,
+) -> None:
+    """DAQP's rows ``[G padded; A]`` and bounds (simple bounds first), infinities as 1e30.
+
+    ``Ad`` has room for ``mi`` inequality rows followed by ``A``'s rows; rows of ``G`` past
+    ``k`` and of ``A`` past ``m`` become inert (zero rows with infinite bounds).
+    """
     n = lb.shape[0]
-    mi = G.shape[0]
-    n_eq = A.shape[0]
+    mi = Ad.shape[0] - A.shape[0]
     for i in range(n):
         bu[i] = min(ub[i], DAQP_INF)
         bl[i] = max(lb[i], -DAQP_INF)
     for g in range(mi):
         for j in range(n):
-            Ad[g, j] = G[g, j]
+            Ad[g, j] = G[g, j] if g < k else 0.0
         bu[n + g] = h[g] if g < k else DAQP_INF
         bl[n + g] = -DAQP_INF
-    for a in range(n_eq):
+    for a in range(A.shape[0]):
         for j in range(n):
             Ad[mi + a, j] = A[a, j]
         bu[n + mi + a] = b[a] if a < m else DAQP_INF
@@ -67,7 +74,11 @@ def fill_daqp(G, h, k, A, b, m, lb, ub, Ad, bu, bl):  # noqa: ANN001, ANN201
 
 
 @njit(cache=True)
-def fast_load(P, q, G, h, A, b, lb, ub, Hf, Ad, bounds, ints):  # noqa: ANN001, ANN201
+def fast_load(
+    P: np.ndarray, q: np.ndarray, G: np.ndarray, h: np.ndarray, A: np.ndarray, b: np.ndarray,
+    lb: np.ndarray, ub: np.ndarray, Hf: np.ndarray, Ad: np.ndarray, bounds: np.ndarray,
+    ints: np.ndarray,
+) -> int:
     """The fast path's whole load in one compiled call.
 
     ``Hf = [H | f]`` is the model's cost, ``bounds = [bu; bl]``, ``ints`` holds ``sense``
@@ -87,20 +98,7 @@ def fast_load(P, q, G, h, A, b, lb, ub, Hf, Ad, bounds, ints):  # noqa: ANN001, 
         for j in range(n):
             if Hf[i, j] != P[i, j]:
                 return -1
-    bu, bl = bounds[0], bounds[1]
-    for i in range(n):
-        bu[i] = min(ub[i], DAQP_INF)
-        bl[i] = max(lb[i], -DAQP_INF)
-    for g in range(mi):
-        for j in range(n):
-            Ad[g, j] = G[g, j] if g < k else 0.0
-        bu[n + g] = h[g] if g < k else DAQP_INF
-        bl[n + g] = -DAQP_INF
-    for a in range(m):
-        for j in range(n):
-            Ad[mi + a, j] = A[a, j]
-        bu[n + mi + a] = b[a]
-        bl[n + mi + a] = b[a]
+    fill_daqp(G, h, k, A, b, m, lb, ub, Ad, bounds[0], bounds[1])
     if ints[rows] == k and ints[rows + 1] == m:
         return 0
     for i in range(n + k):
@@ -114,27 +112,17 @@ def fast_load(P, q, G, h, A, b, lb, ub, Hf, Ad, bounds, ints):  # noqa: ANN001, 
 
 
 @njit(cache=True)
-def loaded_violation(Ad, bounds, ints, x):  # noqa: ANN001, ANN201
-    """``max`` bound, inequality and equality violation of ``x`` on the rows :func:`fast_load`
-    loaded (its layout ``[k, m]`` is the tail of ``ints``)."""
+def loaded_violation(
+    Ad: np.ndarray, bounds: np.ndarray, ints: np.ndarray, x: np.ndarray
+) -> float:
+    """:func:`~voabench.solvers.residuals.primal_violation` of ``x`` on the problem
+    :func:`fast_load` loaded (its layout ``[k, m]`` is the tail of ``ints``)."""
     bu, bl = bounds[0], bounds[1]
     n = x.shape[0]
     rows = bounds.shape[1]
     k, m = ints[rows], ints[rows + 1]
     mi = Ad.shape[0] - m
-    worst = 0.0
-    for i in range(n):
-        if not np.isfinite(x[i]):
-            return np.inf
-        worst = max(worst, bl[i] - x[i], x[i] - bu[i])
-    for r in range(Ad.shape[0]):
-        if k <= r < mi:
-            continue
-        s = 0.0
-        for j in range(n):
-            s += Ad[r, j] * x[j]
-        worst = max(worst, s - bu[n + r], bl[n + r] - s)
-    return worst
+    return primal_violation(Ad[mi:], bu[n + mi :], m, Ad[:k], bu[n : n + k], k, bl[:n], bu[:n], x)
 
 
 class DAQPAdapter(PersistentAdapter):

@@ -33,6 +33,7 @@ from qpsolvers import Problem
 
 from voabench.solvers._common import (
     ADAPTER_KEYS,
+    dense,
     error_result,
     failed,
     make_result,
@@ -40,6 +41,7 @@ from voabench.solvers._common import (
 )
 from voabench.solvers.base import SolverAdapter, SolveResult
 from voabench.solvers.profiles import solver_options
+from voabench.solvers.residuals import EMPTY_1D, EMPTY_2D, primal_violation, relative_gap
 
 #: qpsolvers solver name -> the Python package that provides it (for versions)
 PACKAGES: dict[str, str] = {
@@ -106,20 +108,26 @@ def _status(sol: qpsolvers.Solution) -> tuple[str, int]:
     return text, iters
 
 
-def _relative_gap(sol: qpsolvers.Solution) -> float:
-    """qpsolvers' duality gap over ``1 +`` its largest term; 0 where the duals are missing."""
-    p = sol.problem
-    x = sol.x
-    try:
-        gap = sol.duality_gap()
-    except Exception:  # a backend without duals: nothing to check
-        return 0.0
-    terms = [abs(x @ (p.P @ x)), abs(p.q @ x)]
-    if p.b is not None and sol.y is not None and sol.y.size:
-        terms.append(abs(p.b @ sol.y))
-    if p.h is not None and sol.z is not None and sol.z.size:
-        terms.append(abs(p.h @ sol.z))
-    return float(gap) / (1.0 + max(terms))
+def _checks(problem: Problem, sol: qpsolvers.Solution) -> tuple[float, float]:
+    """``(primal violation, relative duality gap)`` of a backend's solution; the gap is 0 where
+    the backend gave no duals (nothing to check)."""
+    P = np.ascontiguousarray(dense(problem.P), dtype=float)
+    q = np.ascontiguousarray(problem.q, dtype=float)
+    n = q.shape[0]
+    A, b, m = (EMPTY_2D, EMPTY_1D, 0) if problem.A is None else (
+        np.ascontiguousarray(dense(problem.A), dtype=float),
+        np.ascontiguousarray(problem.b, dtype=float).reshape(-1), problem.A.shape[0])
+    G, h, k = (EMPTY_2D, EMPTY_1D, 0) if problem.G is None else (
+        np.ascontiguousarray(dense(problem.G), dtype=float),
+        np.ascontiguousarray(problem.h, dtype=float).reshape(-1), problem.G.shape[0])
+    lb = np.full(n, -np.inf) if problem.lb is None else np.asarray(problem.lb, dtype=float)
+    ub = np.full(n, np.inf) if problem.ub is None else np.asarray(problem.ub, dtype=float)
+    x = np.ascontiguousarray(sol.x, dtype=float)
+    viol = primal_violation(A, b, m, G, h, k, lb, ub, x)
+    if not np.isfinite(viol) or sol.y.size != m or sol.z.size != k:
+        return viol, 0.0
+    c = np.ascontiguousarray
+    return viol, relative_gap(P, q, b, m, h, k, c(lb), c(ub), x, c(sol.y), c(sol.z), c(sol.z_box))
 
 
 class GenericAdapter(SolverAdapter):
@@ -168,12 +176,11 @@ class GenericAdapter(SolverAdapter):
         sol.z_box = np.asarray(sol.z_box if sol.z_box is not None else np.zeros(n),
                                dtype=float).reshape(-1)
         x = sol.x
-        viol = sol.primal_residual() if np.all(np.isfinite(x)) else np.inf
+        viol, gap = _checks(problem, sol)
         why = ""
         if not viol <= self._sanity:
             why = f"primal residual {viol:.3g} > {self._sanity:.3g}"
         else:
-            gap = _relative_gap(sol)
             if not gap <= self._gap_sanity:
                 why = f"relative duality gap {gap:.3g} > {self._gap_sanity:.3g}"
         if why:

@@ -33,6 +33,7 @@ from qpsolvers import Problem
 from voabench.solvers._common import dense, error_result, failed, make_result
 from voabench.solvers.base import SolverAdapter, SolveResult
 from voabench.solvers.profiles import REFERENCE_CLARABEL
+from voabench.solvers.residuals import problem_residuals
 
 if importlib.util.find_spec("cvxpy") is None:  # the registry lists the adapter as not installed
     raise ImportError("No module named 'cvxpy'")
@@ -49,15 +50,13 @@ def kkt_residuals(
     bound (scale-free where a large multiplier meets a rounding-level slack; a multiplier of the
     wrong sign counts too).
     """
-    prim = max(0.0, float(np.max(lb - x)), float(np.max(x - ub)))
+    prim = max(problem_residuals(Problem(P, q, G, h, A, b, lb, ub), x))
     grad = P @ x + q + z_box
     comp = 0.0
     if A is not None and A.shape[0]:
-        prim = max(prim, float(np.max(np.abs(A @ x - b))))
         grad = grad + A.T @ y
     if G is not None and G.shape[0]:
         s = h - G @ x
-        prim = max(prim, float(np.max(-s)))
         grad = grad + G.T @ z
         comp = max(comp, float(np.max(np.abs(np.minimum(z, s)))))
     up, lo = np.maximum(z_box, 0.0), np.maximum(-z_box, 0.0)

@@ -38,7 +38,7 @@ __all__ = [
 ]
 
 
-def read_output(out: Path):  # noqa: ANN201 - (summary DataFrame, manifest dict)
+def read_output(out: Path):
     """``(summary, manifest)`` of an output directory, or :class:`ViewError` naming what lacks."""
     from voabench.manifest import read_manifest
     from voabench.results import read_summary
