@@ -151,6 +151,9 @@ def test_tiago_preset_values_come_from_the_urdf():
     assert robot.angle_lower[0] == 0.0 and robot.angle_upper[0] == pytest.approx(2.74889357189)
     # arm_7's body carries the wrist cylinders (radius 0.025 the largest); meshes give none
     assert robot.collision_radii[6] == 0.025 and np.isnan(robot.collision_radii[:6]).all()
+    assert robot.link_radii is None  # a partial set is not a full set of capsule radii
+    full = tiago(collision_radii=[0.06] * 7)
+    np.testing.assert_array_equal(full.link_radii, 0.06)
     assert PRESETS["tiago"] is tiago
     moved = tiago(wheel_radius=0.1, half_track=0.3, mount=(0.0, 0.0, 1.0))
     assert moved.wheel_radius == 0.1 and moved.half_track == 0.3 and moved.mount[2] == 1.0

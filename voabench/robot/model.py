@@ -133,6 +133,16 @@ class WMRRM:
         return self.chain.n + 1
 
     @property
+    def link_radii(self) -> NDArray[np.float64] | None:
+        """Every segment's collision radius, or ``None`` unless the description gives them all.
+
+        What ``avoidance.link_radius: robot`` uses; a partial set (TIAGo's URDF has cylinders
+        only at the wrist) is in :attr:`collision_radii` and needs configured radii.
+        """
+        radii = self.collision_radii
+        return None if np.any(np.isnan(radii)) else radii
+
+    @property
     def tool_point(self) -> NDArray[np.float64]:
         """The end-effector point in the last joint frame (what the compiled kernel reads)."""
         return self._tool_point  # type: ignore[attr-defined]
