@@ -296,3 +296,76 @@ def test_thinning_keeps_each_buckets_extremes(rng: np.random.Generator) -> None:
         seg = y[k : k + size]
         kept = yy[(tt >= t[k]) & (tt <= t[min(k + size, t.size) - 1])]
         assert np.nanmax(seg) in kept and np.nanmin(seg) in kept
+
+
+# --- obstacle shapes and motions ------------------------------------------------------------------
+
+SHAPES_CONFIG = """
+name: shapes
+task: {path: circle, center: [0, 0, 0.7], radius: 0.5, start_angle: 5.6, duration: 1.0}
+obstacles:
+  - {shape: box, position: [0.641, -0.062, 0.297], half_extents: [0.03, 0.02, 0.04],
+     velocity: [0.0, 0.05, 0.0]}
+  - {shape: capsule, position: [0.3, -0.4, 0.6], end: [0.3, -0.3, 0.8], radius: 0.02}
+schemes: [woa]
+solvers: [%s]
+"""
+
+
+@pytest.fixture(scope="module")
+def shapes_run(tmp_path_factory: pytest.TempPathFactory):
+    from voabench.solvers import available_adapters
+
+    root = tmp_path_factory.mktemp("shapes")
+    solver = "daqp" if "daqp" in available_adapters() else "qpsolvers:daqp"
+    (root / "shapes.yaml").write_text(SHAPES_CONFIG % solver, encoding="utf-8")
+    out = root / "out"
+    assert main(["run", str(root / "shapes.yaml"), "--out", str(out), "--quiet"]) == 0
+    summary = read_summary(str(out / "summary.csv"))
+    (replay,) = load_replays(out, summary, read_manifest(out), SCENE_MODELS)
+    return out, replay
+
+
+def _box_distance(p: np.ndarray, centre: np.ndarray, half: np.ndarray) -> np.ndarray:
+    return np.linalg.norm(np.maximum(np.abs(p - centre) - half, 0.0), axis=-1)
+
+
+def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    s = np.clip(((p - a) @ (b - a)) / ((b - a) @ (b - a)), 0.0, 1.0)
+    return np.linalg.norm(p - (a + s[..., None] * (b - a)), axis=-1)
+
+
+def test_moving_box_follows_its_velocity_and_shapes_are_kept(shapes_run) -> None:
+    _, r = shapes_run
+    assert r.obstacle_kinds == ("box", "capsule")
+    t = r.frame_t
+    np.testing.assert_allclose(
+        r.obstacles[:, 0], np.array([0.641, -0.062, 0.297]) + t[:, None] * [0.0, 0.05, 0.0]
+    )
+    np.testing.assert_allclose(r.obstacles[:, 1], np.tile([0.3, -0.4, 0.6], (len(t), 1)))
+    np.testing.assert_allclose(r.obstacle_extra, [[0.03, 0.02, 0.04], [0.0, 0.1, 0.2]])
+
+
+def test_shape_distances_and_nearest_points_against_brute_force(shapes_run) -> None:
+    _, r = shapes_run
+    s = np.linspace(0.0, 1.0, 20001)[:, None]
+    half = np.array([0.03, 0.02, 0.04])
+    for f in range(0, len(r.frame_rows), 7):
+        box, cap_a = r.obstacles[f, 0], r.obstacles[f, 1]
+        cap_b = cap_a + [0.0, 0.1, 0.2]
+        for j, pair in enumerate(r.pairs):
+            a, b = r.links[f, pair.link - 1], r.links[f, pair.link]
+            samples = a + s * (b - a)
+            c, o, d = r.critical[f, j], r.nearest[f, j], r.pair_distance[f, j]
+            if pair.obstacle == 0:
+                brute = _box_distance(samples, box, half).min()
+                assert np.all(np.abs(o - box) <= half + 1e-12)  # O lies in the box
+                assert d == pytest.approx(_box_distance(c, box, half), abs=1e-9)
+            else:
+                brute = _segment_distance(samples, cap_a, cap_b).min() - 0.02
+                assert _segment_distance(o, cap_a, cap_b) == pytest.approx(0.0, abs=1e-12)
+                assert d == pytest.approx(_segment_distance(c, cap_a, cap_b) - 0.02, abs=1e-9)
+            assert d == pytest.approx(brute, abs=2e-5)  # the stored distance: sampling bound
+            assert np.linalg.norm(c - o) - (0.02 if pair.obstacle else 0.0) == pytest.approx(
+                d, abs=1e-9
+            )

@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 
 from voabench.figures import SceneModels
 from voabench.geometry import critical_point
+from voabench.obstacles.distance import link_obstacle
 
 #: robot time between frames [s]: at most 50 frames per second of robot time
 FRAME_INTERVAL = 0.02
@@ -186,12 +187,48 @@ def link_radii(robot: Any, scenario: Any) -> NDArray[np.float64]:
     return np.nan_to_num(radii.astype(float), nan=0.0)
 
 
-def obstacle_track(scenario: Any, t: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
-    """``(centres (len(t), k, 3), radii (k,))`` of the scenario's obstacles at times ``t``
-    (the config's positions: obstacles stand still)."""
-    positions = np.array([o.position for o in scenario.obstacles], dtype=float).reshape(-1, 3)
-    radii = np.array([o.radius for o in scenario.obstacles], dtype=float).reshape(-1)
-    return np.broadcast_to(positions, (len(t), *positions.shape)).copy(), radii
+@dataclass(frozen=True)
+class ObstacleTrack:
+    """A scenario's listed obstacles over the frames (see :class:`RunReplay`)."""
+
+    centres: NDArray[np.float64]
+    radii: NDArray[np.float64]
+    kinds: tuple[str, ...]
+    extra: NDArray[np.float64]
+    codes: NDArray[np.int64]
+
+    def packed(self, frame: int, k: int) -> NDArray[np.float64]:
+        """``[x, y, z, radius, x1, y1, z1]`` of obstacle ``k`` at ``frame``, the compiled
+        distances' row (a capsule's second end moves with its first)."""
+        g = np.zeros(7)
+        g[0:3] = self.centres[frame, k]
+        g[3] = self.radii[k]
+        g[4:7] = self.extra[k] + (self.centres[frame, k] if self.kinds[k] == "capsule" else 0.0)
+        return g
+
+
+def obstacle_track(scenario: Any, t: NDArray[np.float64]) -> ObstacleTrack:
+    """The scenario's listed obstacles at times ``t``: shapes from the config, moving ones
+    placed by their motion (sampled analytically, as the control loop samples them)."""
+    shapes = [o.to_shape() for o in scenario.obstacles]
+    centres = np.zeros((len(t), len(shapes), 3))
+    extra = np.zeros((len(shapes), 3))
+    for k, shape in enumerate(shapes):
+        if shape.motion is None:
+            centres[:, k] = shape.position
+        else:
+            centres[:, k] = shape.motion.sample(t, shape.position)[0]
+        if shape.kind == "capsule":
+            extra[k] = shape.end - shape.position
+        elif shape.kind == "box":
+            extra[k] = shape.half_extents
+    return ObstacleTrack(
+        centres,
+        np.array([s.radius for s in shapes], dtype=float),
+        tuple(s.kind for s in shapes),
+        extra,
+        np.array([s.code for s in shapes], dtype=np.int64),
+    )
 
 
 def platform_outline(robot: Any, pose: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
@@ -256,20 +293,34 @@ def build_replay(
     theta = ticks[[f"theta_{i}" for i in range(1, n + 1)]].to_numpy(dtype=float)[rows]
     pose = ticks[["x_o", "y_o", "heading"]].to_numpy(dtype=float)[rows]
     links = np.stack([robot.link_points(th, p) for th, p in zip(theta, pose, strict=True)])
-    obstacles, obstacle_radii = obstacle_track(scenario, t[rows])
+    track = obstacle_track(scenario, t[rows])
+    obstacles, obstacle_radii = track.centres, track.radii
     segments = vulnerable_links(scenario, n)
     pairs = tuple(Pair(k, link) for k in range(obstacles.shape[1]) for link in segments)
     extended = bool(scenario.avoidance.extended_line)
     radii = link_radii(robot, scenario)
     critical = np.zeros((len(rows), len(pairs), 3))
+    nearest = np.zeros((len(rows), len(pairs), 3))
     computed = np.zeros((len(rows), len(pairs)))
+    out = np.zeros(7)
     for f in range(len(rows)):
         for j, pair in enumerate(pairs):
-            c, _, d = critical_point(
-                links[f, pair.link - 1], links[f, pair.link], obstacles[f, pair.obstacle], extended
-            )
-            critical[f, j] = c
-            computed[f, j] = d - obstacle_radii[pair.obstacle] - radii[pair.link - 1]
+            a, b = links[f, pair.link - 1], links[f, pair.link]
+            if track.kinds[pair.obstacle] in ("point", "sphere"):
+                c, _, core = critical_point(a, b, obstacles[f, pair.obstacle], extended)
+                o = obstacles[f, pair.obstacle]
+            else:
+                core = link_obstacle(
+                    a,
+                    b,
+                    int(track.codes[pair.obstacle]),
+                    track.packed(f, pair.obstacle),
+                    extended,
+                    out,
+                )
+                c, o = out[1:4].copy(), out[4:7].copy()
+            critical[f, j], nearest[f, j] = c, o
+            computed[f, j] = core - obstacle_radii[pair.obstacle] - radii[pair.link - 1]
     pair_distance = _pair_distances(ticks, rows, pairs, computed)
     d1, d2 = float(scenario.avoidance.d1), float(scenario.avoidance.d2)
     min_distance = ticks["min_distance_m"].to_numpy(dtype=float)
@@ -318,9 +369,9 @@ def build_replay(
         min_link=int(min_link),
         collision_time=collision_time,
         collision_links=tuple(collision_links),
-        obstacle_kinds=tuple("sphere" if r > 0 else "point" for r in obstacle_radii),
-        obstacle_extra=np.zeros((obstacles.shape[1], 3)),
-        nearest=obstacles[:, [p.obstacle for p in pairs]] if pairs else np.zeros((len(rows), 0, 3)),
+        obstacle_kinds=track.kinds,
+        obstacle_extra=track.extra,
+        nearest=nearest,
     )
 
 
