@@ -17,7 +17,7 @@ from voabench.obstacles.shapes import ObstacleSet, Shape, load_points
 from voabench.robot import PRESETS
 from voabench.schemes import AvoidanceSettings, ProblemBuilder, smooth_factor
 from voabench.sim import ControlSettings, InitialState, run_closed_loop
-from voabench.solvers import make_adapter
+from voabench.solvers import available_adapters, make_adapter
 from voabench.tasks import Circle
 
 DATA = Path(__file__).parent / "data"
@@ -464,3 +464,38 @@ def test_config_point_cloud_and_radius_errors(tmp_path: Path) -> None:
     assert msg.startswith("point_cloud.file:") and "does not exist" in msg
     msg = _config_error({"avoidance": {"link_radius": [0.1, 0.2]}})
     assert msg.startswith("avoidance.link_radius: must have one entry per vulnerable link (6)")
+
+
+# --- the obstacle-scaling benchmark ---------------------------------------------------------
+
+
+def test_scattered_obstacles_lie_in_the_tube_around_the_path() -> None:
+    from voabench.bench import SCATTER_RADII, scatter_around_path
+
+    path = Circle((0.0, 0.0, 0.7), 0.5, 5.6, 10.0, 1)
+    pts = scatter_around_path(path, 10.0, 2000, seed=3)
+    # distance to the circle: from the point to its nearest point on the circle
+    rho = np.hypot(pts[:, 0], pts[:, 1])
+    dist = np.hypot(rho - 0.5, pts[:, 2] - 0.7)
+    assert dist.min() >= SCATTER_RADII[0] - 1e-12 and dist.max() <= SCATTER_RADII[1] + 1e-12
+    # spread along the whole circle
+    angles = np.arctan2(pts[:, 1], pts[:, 0])
+    assert np.histogram(angles, bins=8, range=(-np.pi, np.pi))[0].min() > 150
+
+
+@pytest.mark.skipif("daqp" not in available_adapters(), reason="daqp not installed")
+def test_bench_obstacles_writes_the_scaling_table(tmp_path: Path) -> None:
+    from voabench.bench import main as bench_main
+
+    args = ["--obstacles", "1", "30", "--presets", "jaco2_wheelchair", "--repeat", "1"]
+    assert bench_main([*args, "--duration", "0.05", "--out", str(tmp_path)]) == 0
+    table = pd.read_csv(tmp_path / "obstacle_scaling.csv")
+    need = {"preset", "n_obstacles", "pairs_within_d2_median", "rows_median", "build_us_median",
+            "solve_us_median", "tick_us_median", "tick_us_p95"}  # fmt: skip
+    assert need <= set(table.columns)
+    assert sorted(zip(table.kind, table.n_obstacles, strict=True)) == [
+        ("cloud", 1), ("cloud", 30), ("listed", 1), ("listed", 30)
+    ]  # fmt: skip
+    assert (table.rows_median <= 8 * 6).all() and (table.ticks == 50).all()
+    assert (table.tick_us_p95 >= table.tick_us_median).all()
+    assert bench_main(["--obstacles", "0", "--out", str(tmp_path)]) == 2

@@ -14,6 +14,14 @@ Four tables, each printed and written as CSV under ``--out``:
 - ``compile``: first-call compile time of the compiled kernels in a fresh process, with an
   empty numba cache and again with the cache the first process left.
 
+``--obstacles N [N ...]`` times instead how the tick grows with the number of obstacles
+(``obstacle_scaling``, written as ``obstacle_scaling.csv``): VOA with DAQP on the circle of each
+robot's embedded config (``--presets``), with N obstacles scattered around the path (seeded):
+as a point cloud (kind ``cloud``: the grid and the per-link cap) and as listed spheres (kind
+``listed``: every pair evaluated, the config's own obstacle first; up to ``--max-listed``).
+Per row: the medians over ticks of the pairs within d2, the QP's rows, the build, solve and tick
+times, the tick's p95, and what the obstacles did to the run.
+
 Timings are wall-clock medians on a shared machine: compare rows of one run, not across runs.
 """
 
@@ -34,6 +42,7 @@ import numpy as np
 import pandas as pd
 
 from voabench.constants import ACCURACIES
+from voabench.obstacles.shapes import ObstacleSet
 from voabench.schemes import ProblemBuilder
 from voabench.sim import ControlSettings, InitialState, run_closed_loop
 from voabench.solvers import NATIVE, available_adapters, make_adapter
@@ -272,6 +281,113 @@ def default_case(duration: float | None = None) -> BenchCase:
     return case_from_config("paper_circle", duration=duration)
 
 
+#: robot preset -> the embedded config whose circle the obstacle-scaling table uses
+SCALING_CONFIGS = {"jaco2_wheelchair": "paper_circle", "tiago": "tiago_circle"}
+#: the scattered obstacles lie 0.12-0.40 m from the path: never on the end effector's own path
+#: (which no scheme could keep), and within reach of the links that sweep around it
+SCATTER_RADII = (0.12, 0.40)
+#: radius of a listed sphere in the scaling table [m]
+LISTED_RADIUS = 0.02
+#: run length of the scaling runs [s]: 2,000 ticks give stable medians and p95s, and the
+#: per-pair record of 1,000 listed spheres stays under 100 MB
+SCALING_DURATION = 2.0
+
+
+def scatter_around_path(path: Path, period: float, n: int, seed: int) -> np.ndarray:
+    """``n`` points at distances ``SCATTER_RADII`` from the path, spread along one period."""
+    rng = np.random.default_rng(seed)
+    t = rng.uniform(0.0, period, n)
+    p = path.position(t)
+    tangent = path.velocity(t)
+    tangent /= np.linalg.norm(tangent, axis=1, keepdims=True)
+    rand = rng.normal(size=(n, 3))
+    normal = rand - np.sum(rand * tangent, axis=1, keepdims=True) * tangent
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    lo, hi = SCATTER_RADII
+    rho = np.sqrt(rng.uniform(lo**2, hi**2, n))  # uniform over the tube's cross-section
+    return p + rho[:, None] * normal
+
+
+def _scaling_builder(template: ProblemBuilder, obstacles: ObstacleSet) -> ProblemBuilder:
+    return ProblemBuilder(
+        template.robot,
+        template.scheme.name,
+        obstacles,
+        links=template.links,
+        avoidance=template.avoidance,
+        p=template.p,
+        feedback_gain=template.feedback_gain,
+        link_radii=template.link_radii,
+    )
+
+
+def obstacle_scaling_table(
+    presets: Sequence[str],
+    counts: Sequence[int],
+    kinds: Sequence[str],
+    repeat: int,
+    max_listed: int,
+    duration: float,
+    seed: int = 0,
+) -> pd.DataFrame:
+    rows = []
+    for preset in presets:
+        case = case_from_config(SCALING_CONFIGS[preset], duration=duration)
+        template = case.make_builder("voa")
+        own = template.obstacles
+        period = float(getattr(case.path, "period", duration))
+        for kind in kinds:
+            for n in counts:
+                if kind == "listed" and n > max_listed:
+                    continue
+                if kind == "cloud":
+                    obst = ObstacleSet(cloud=scatter_around_path(case.path, period, n, seed))
+                else:
+                    extra = scatter_around_path(case.path, period, max(n - len(own), 0), seed)
+                    spheres = ObstacleSet.from_points(extra, np.full(len(extra), LISTED_RADIUS))
+                    obst = ObstacleSet((*own.shapes, *spheres.shapes)[:n])
+                runs = []
+                for _ in range(repeat + 1):  # the first run warms compiled code and caches
+                    builder = _scaling_builder(template, obst)
+                    t0 = time.perf_counter()
+                    res = run_closed_loop(
+                        builder, case.path, make_adapter("daqp"), case.initial, case.control
+                    )
+                    runs.append((res, time.perf_counter() - t0))
+                runs = runs[1:]
+
+                def med(col: str, runs: list = runs) -> float:
+                    return float(np.median([np.median(r.ticks[col]) for r, _ in runs]))
+
+                last = runs[-1][0].ticks
+                rows.append(
+                    {
+                        "preset": preset,
+                        "kind": kind,
+                        "n_obstacles": n,
+                        "ticks": len(last),
+                        "pairs_within_d2_median": med("pairs_within_d2"),
+                        "rows_median": med("active_rows"),
+                        "build_us_median": med("build_us"),
+                        "solve_us_median": med("solve_us"),
+                        "tick_us_median": med("tick_us"),
+                        "tick_us_p95": float(
+                            np.median([np.percentile(r.ticks.tick_us, 95) for r, _ in runs])
+                        ),
+                        "setup_s": float(np.median([w for _, w in runs])),
+                        "pruned_inside_d1_ticks": int((last.pruned_inside_d1 > 0).sum()),
+                        "min_distance_m": float(last.min_distance_m.min()),
+                        "max_pos_err_m": float(last.pos_err_m.max()),
+                        "unsolved_ticks": int((last.status != "solved").sum()),
+                    }
+                )
+                print(
+                    f"  {preset} {kind} {n}: tick {rows[-1]['tick_us_median']:.1f} us",
+                    flush=True,
+                )
+    return pd.DataFrame(rows)
+
+
 def _print(title: str, df: pd.DataFrame) -> None:
     print(f"\n## {title}\n")
     with pd.option_context("display.width", 200, "display.max_columns", 30):
@@ -303,7 +419,27 @@ def main(argv: Sequence[str] | None = None) -> int:
         default=[],
         choices=["closed_loop", "native_vs_generic", "lvi_pdnn", "compile"],
     )
+    ap.add_argument(
+        "--obstacles",
+        nargs="+",
+        type=int,
+        default=None,
+        metavar="N",
+        help="time VOA/DAQP with N obstacles around the path instead (obstacle_scaling.csv)",
+    )
+    ap.add_argument(
+        "--presets",
+        nargs="+",
+        default=None,
+        help=f"robots of the obstacle table (default: {' '.join(SCALING_CONFIGS)})",
+    )
+    ap.add_argument("--kinds", nargs="+", default=["cloud", "listed"], choices=["cloud", "listed"])
+    ap.add_argument(
+        "--max-listed", type=int, default=1000, help="largest N timed as listed spheres"
+    )
     args = ap.parse_args(argv)
+    if args.obstacles is not None:
+        return _obstacle_main(args)
     schemes = [s for part in args.schemes for s in part.split(",") if s]
     solvers = [s for part in args.solvers for s in part.split(",") if s]
     case = (
@@ -337,6 +473,45 @@ def main(argv: Sequence[str] | None = None) -> int:
         _print(name, df)
         df.to_csv(out / f"{name}.csv", index=False)
     print(f"\nwrote {', '.join(f'{n}.csv' for n in tables)} to {out}")
+    return 0
+
+
+def _machine_line() -> str:
+    load = ""
+    if hasattr(os, "getloadavg"):  # the machine may be shared: say how busy it was
+        load = ", load average " + " ".join(f"{x:.2f}" for x in os.getloadavg())
+    return (
+        f"machine: {platform.machine()} {platform.processor() or ''} {os.cpu_count()} CPUs, "
+        f"Python {platform.python_version()}{load}"
+    )
+
+
+def _obstacle_main(args: argparse.Namespace) -> int:
+    from voabench.robot import PRESETS
+
+    presets = args.presets or [p for p in SCALING_CONFIGS if p in PRESETS]
+    for p in presets:
+        if p not in SCALING_CONFIGS:
+            print(
+                f"voabench bench: error: --presets: no circle config for {p!r}; "
+                f"known: {', '.join(SCALING_CONFIGS)}",
+                file=sys.stderr,
+            )
+            return 2
+    if any(n < 1 for n in args.obstacles):
+        print("voabench bench: error: --obstacles: counts must be >= 1", file=sys.stderr)
+        return 2
+    duration = args.duration or SCALING_DURATION
+    print(f"# voabench bench --obstacles: VOA/DAQP, {duration:g} s per run, {args.repeat} runs")
+    print(_machine_line())
+    table = obstacle_scaling_table(
+        presets, args.obstacles, args.kinds, args.repeat, args.max_listed, duration
+    )
+    out = FsPath(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    _print("obstacle_scaling", table)
+    table.to_csv(out / "obstacle_scaling.csv", index=False)
+    print(f"\nwrote obstacle_scaling.csv to {out}")
     return 0
 
 
