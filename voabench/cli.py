@@ -18,6 +18,7 @@ traceback, nothing written), 1 for anything else.
 from __future__ import annotations
 
 import argparse
+import importlib
 import signal
 import sys
 from collections.abc import Sequence
@@ -266,7 +267,8 @@ def cmd_view(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 def cmd_bench(args: argparse.Namespace, argv: Sequence[str]) -> int:
     try:
-        from voabench import bench
+        # through sys.modules, not the package attribute (which an earlier import may have set)
+        bench = importlib.import_module("voabench.bench")
     except ImportError:
         print(
             "voabench bench: error: voabench.bench is not available in this installation",
