@@ -369,3 +369,38 @@ def test_shape_distances_and_nearest_points_against_brute_force(shapes_run) -> N
             assert np.linalg.norm(c - o) - (0.02 if pair.obstacle else 0.0) == pytest.approx(
                 d, abs=1e-9
             )
+
+
+def test_point_cloud_pairs_are_the_nearest_cloud_points(tmp_path: Path) -> None:
+    from voabench.solvers import available_adapters
+
+    solver = "daqp" if "daqp" in available_adapters() else "qpsolvers:daqp"
+    g = np.linspace(-0.04, 0.04, 5)
+    cloud = np.array([[0.641 + x, -0.062 + y, 0.297] for x in g for y in g])
+    np.save(tmp_path / "cloud.npy", cloud)
+    cfg = tmp_path / "cloud.yaml"
+    cfg.write_text(
+        "name: cloud\ntask: {duration: 1.0}\nobstacles: []\n"
+        f"point_cloud: {{file: {tmp_path / 'cloud.npy'}, radius: 0.01}}\n"
+        f"schemes: [woa]\nsolvers: [{solver}]\n",
+        encoding="utf-8",
+    )
+    out = tmp_path / "out"
+    assert main(["run", str(cfg), "--out", str(out), "--quiet"]) == 0
+    summary = read_summary(str(out / "summary.csv"))
+    (r,) = load_replays(out, summary, read_manifest(out), SCENE_MODELS)
+    assert [p.label for p in r.pairs] == [f"cloud_l{k}" for k in range(1, 7)]
+    np.testing.assert_allclose(r.cloud, cloud)
+    checked = 0
+    for f in range(len(r.frame_rows)):
+        for j, pair in enumerate(r.pairs):
+            d = r.pair_distance[f, j]  # the stored d_cloud_l<link> column
+            if not d < r.d2:
+                continue
+            a, b = r.links[f, pair.link - 1], r.links[f, pair.link]
+            brute = min(_segment_distance(p, a, b) for p in cloud) - 0.01
+            assert d == pytest.approx(brute, abs=1e-9)
+            assert np.linalg.norm(r.critical[f, j] - r.nearest[f, j]) - 0.01 == pytest.approx(d)
+            assert any(np.allclose(r.nearest[f, j], p) for p in cloud)
+            checked += 1
+    assert checked > 20

@@ -30,6 +30,9 @@ SCHEME_COLOURS = {
 }
 OTHER_COLOURS = ("#9467bd", "#e377c2", "#17becf", "#bcbd22")
 
+#: points of a point cloud drawn at most (every k-th point beyond that)
+MAX_CLOUD_POINTS = 20_000
+
 #: the arrays of a run's payload that are base64 float32
 ARRAYS = (
     "t",
@@ -216,7 +219,11 @@ def replay_payload(replays: Sequence[RunReplay]) -> dict[str, Any]:
     kinds = kinds or ["sphere" if r > 0 else "point" for r in radii]
     extra = first.obstacle_extra if first and first.obstacle_extra is not None else None
     extra = np.zeros((len(radii), 3)) if extra is None else extra
+    cloud = first.cloud if first is not None and first.cloud is not None else np.zeros((0, 3))
+    step = max(1, -(-len(cloud) // MAX_CLOUD_POINTS))
     return {
+        "cloud": _b64(cloud[::step]),
+        "cloud_radius": float(first.cloud_radius) if first is not None else 0.0,
         "obstacle_kinds": kinds,
         "obstacle_extra": [[float(v) for v in row] for row in extra],
         "arrays": list(ARRAYS),

@@ -31,6 +31,7 @@
   const DIST_SCALE = [[0, D1_COLOUR], [0.5, "#ff7f0e"], [1, "#e6d600"]];
 
   // --- decode --------------------------------------------------------------------------------
+  const CLOUD = f32(DATA.cloud);
   const runs = DATA.runs.map(function (r) {
     const run = Object.assign({}, r);
     for (const key of DATA.arrays) run[key] = f32(r[key]);
@@ -301,6 +302,15 @@
     const ox = [], oy = [], oz = [];
     for (let k = 0; k < DATA.n_obstacles; k++) { ox.push(centres[3 * k]); oy.push(centres[3 * k + 1]); oz.push(centres[3 * k + 2]); }
     traces[8].x = ox; traces[8].y = oy; traces[8].z = oz;
+    if (CLOUD.length) {
+      if (!r.cloudTrace) {
+        const px = [], py = [], pz = [];
+        for (let p = 0; p < CLOUD.length; p += 3) { px.push(CLOUD[p]); py.push(CLOUD[p + 1]); pz.push(CLOUD[p + 2]); }
+        r.cloudTrace = { type: "scatter3d", mode: "markers", name: "point cloud", x: px, y: py, z: pz,
+          marker: { size: 2, color: "#8c564b", opacity: 0.6 }, hoverinfo: "skip" };
+      }
+      traces.push(r.cloudTrace);
+    }
     if (r.has_capsules) {
       const segs = [];
       for (let l = 1; l < nP; l++) {
@@ -372,8 +382,9 @@
       active.sort(function (a, b) { return a[0] - b[0]; });
       const a = active[0];
       const tag = a[0] < r.d1 ? " \u2014 inside d1 (collision)" : " \u2014 inside d2";
-      text += " \u00b7 d = " + a[0].toFixed(4) + " m at link " + a[1] + (DATA.n_obstacles > 1 ? ", obstacle " + a[2] : "") + tag;
-    } else if (DATA.n_obstacles) {
+      const what = a[2] < 0 ? ", point cloud" : (DATA.n_obstacles > 1 ? ", obstacle " + a[2] : "");
+      text += " \u00b7 d = " + a[0].toFixed(4) + " m at link " + a[1] + what + tag;
+    } else if (DATA.n_obstacles || CLOUD.length) {
       text += " \u00b7 every pair outside d2";
     }
     text += " \u00b7 error " + r.frame_err[f].toExponential(1) + " m";

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -49,14 +49,41 @@ NO_TICKS_HINT = (
 
 @dataclass(frozen=True)
 class Pair:
-    """One (obstacle, vulnerable link) pair: ``link`` is the 1-based segment index."""
+    """One (obstacle, vulnerable link) pair: ``link`` is the 1-based segment index;
+    ``obstacle`` is a listed obstacle's index, or :data:`CLOUD` for the point cloud (its
+    nearest point to the link)."""
 
     obstacle: int
     link: int
 
     @property
     def label(self) -> str:
+        if self.obstacle == CLOUD:
+            return f"cloud_l{self.link}"
         return f"o{self.obstacle}_l{self.link}"
+
+
+#: ``Pair.obstacle`` of a (point cloud, link) pair
+CLOUD = -1
+
+
+def cloud_nearest(
+    a: NDArray[np.float64], b: NDArray[np.float64], cloud: NDArray[np.float64], reach: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+    """``(C, O, |C - O|)``: the cloud point ``O`` nearest the segment ``a -> b`` and ``C`` on the
+    segment nearest it, among the points within ``reach`` of the segment's bounding box
+    (``inf`` distance if none)."""
+    lo, hi = np.minimum(a, b) - reach, np.maximum(a, b) + reach
+    near = cloud[np.all((cloud >= lo) & (cloud <= hi), axis=1)]
+    if not len(near):
+        return a.copy(), a.copy(), math.inf
+    seg = b - a
+    ll = float(seg @ seg)
+    s = np.clip((near - a) @ seg / ll, 0.0, 1.0) if ll > 0 else np.zeros(len(near))
+    c = a + s[:, None] * seg
+    d = np.linalg.norm(near - c, axis=1)
+    i = int(np.argmin(d))
+    return c[i], near[i].copy(), float(d[i])
 
 
 @dataclass(frozen=True)
@@ -81,6 +108,8 @@ class RunReplay:
         pairs: the (obstacle, link) pairs; pair_distance: ``(frames, pairs)`` d [m];
             critical: ``(frames, pairs, 3)`` critical points C on the links; nearest: the
             obstacle's core point nearest C (the other end of the drawn segment).
+        cloud: ``(N, 3)`` the static point cloud (``point_cloud:``), each point of radius
+            cloud_radius; its pairs (one per link) are the cloud's nearest point to the link.
         min_time, min_link: time [s] and segment of the smallest distance (nan / 0 if none).
         collision_time: first stored time with a distance below d1 (nan if none).
         collision_links: the segments that came closer than d1, in the order they did.
@@ -117,6 +146,8 @@ class RunReplay:
     obstacle_kinds: tuple[str, ...] = ()
     obstacle_extra: NDArray[np.float64] | None = None
     nearest: NDArray[np.float64] | None = None
+    cloud: NDArray[np.float64] | None = None
+    cloud_radius: float = 0.0
 
     @property
     def frame_t(self) -> NDArray[np.float64]:
@@ -164,7 +195,12 @@ def scenario_config(manifest: dict[str, Any], name: str) -> Any:
 
     for s in manifest["config"]["resolved"]["scenarios"]:
         if s["name"] == name:
-            return Scenario.model_validate(s)
+            try:
+                return Scenario.model_validate(s)
+            except ValueError as exc:  # pydantic's ValidationError is a ValueError
+                first = str(exc).strip().splitlines()
+                why = " ".join(first[1:3]) if len(first) > 1 else str(exc)
+                raise ViewError(f"scenario {name!r} of the manifest: {why}") from None
     raise ViewError(f"scenario {name!r} is not in the manifest")
 
 
@@ -196,6 +232,8 @@ class ObstacleTrack:
     kinds: tuple[str, ...]
     extra: NDArray[np.float64]
     codes: NDArray[np.int64]
+    cloud: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 3)))
+    cloud_radius: float = 0.0
 
     def packed(self, frame: int, k: int) -> NDArray[np.float64]:
         """``[x, y, z, radius, x1, y1, z1]`` of obstacle ``k`` at ``frame``, the compiled
@@ -222,12 +260,15 @@ def obstacle_track(scenario: Any, t: NDArray[np.float64]) -> ObstacleTrack:
             extra[k] = shape.end - shape.position
         elif shape.kind == "box":
             extra[k] = shape.half_extents
+    cloud = getattr(scenario, "point_cloud", None)
     return ObstacleTrack(
         centres,
         np.array([s.radius for s in shapes], dtype=float),
         tuple(s.kind for s in shapes),
         extra,
         np.array([s.code for s in shapes], dtype=np.int64),
+        np.zeros((0, 3)) if cloud is None else np.asarray(cloud.points(), dtype=float),
+        0.0 if cloud is None else float(cloud.radius),
     )
 
 
@@ -297,6 +338,8 @@ def build_replay(
     obstacles, obstacle_radii = track.centres, track.radii
     segments = vulnerable_links(scenario, n)
     pairs = tuple(Pair(k, link) for k in range(obstacles.shape[1]) for link in segments)
+    if len(track.cloud):
+        pairs += tuple(Pair(CLOUD, link) for link in segments)
     extended = bool(scenario.avoidance.extended_line)
     radii = link_radii(robot, scenario)
     critical = np.zeros((len(rows), len(pairs), 3))
@@ -306,6 +349,13 @@ def build_replay(
     for f in range(len(rows)):
         for j, pair in enumerate(pairs):
             a, b = links[f, pair.link - 1], links[f, pair.link]
+            if pair.obstacle == CLOUD:
+                # only what can come within d2 matters to the drawing
+                reach = float(scenario.avoidance.d2) + track.cloud_radius + radii[pair.link - 1]
+                c, o, core = cloud_nearest(a, b, track.cloud, reach)
+                critical[f, j], nearest[f, j] = c, o
+                computed[f, j] = core - track.cloud_radius - radii[pair.link - 1]
+                continue
             if track.kinds[pair.obstacle] in ("point", "sphere"):
                 c, _, core = critical_point(a, b, obstacles[f, pair.obstacle], extended)
                 o = obstacles[f, pair.obstacle]
@@ -370,6 +420,8 @@ def build_replay(
         collision_time=collision_time,
         collision_links=tuple(collision_links),
         obstacle_kinds=track.kinds,
+        cloud=track.cloud,
+        cloud_radius=track.cloud_radius,
         obstacle_extra=track.extra,
         nearest=nearest,
     )
