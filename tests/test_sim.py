@@ -170,6 +170,26 @@ def test_adapter_that_raises_fails_the_run_and_keeps_its_ticks():
     assert run.ticks.status.iloc[20] == "failed"
 
 
+def test_adapter_that_raises_in_setup_fails_the_run_at_once():
+    from voabench.solvers.base import SolverAdapter
+
+    class Unready(SolverAdapter):
+        name = backend = "unready"
+        supports_warm_start = persistent = False
+
+        def setup(self, n, n_eq, max_ineq, dt=0.0):
+            raise RuntimeError("no licence")
+
+        def solve(self, problem, warm_start=True):
+            raise AssertionError("never called after a failed setup")
+
+    _, builder, init = setup()
+    run = run_closed_loop(builder, PATH, Unready(), init, ControlSettings(duration=0.05))
+    assert run.status == "failed"
+    assert run.reason == "solver crashed in setup: RuntimeError: no licence"
+    assert len(run.ticks) == 1 and run.ticks.status.iloc[0] == "failed"
+
+
 def test_replay_violations_belong_to_each_solver():
     from voabench.sim import qp_violations
 

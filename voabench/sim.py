@@ -278,13 +278,13 @@ def run_closed_loop(
     zero = np.zeros(n)
     policy = control.infeasible
     warm = control.warm_start
-    solve = adapter.solve
+    solve = adapter.unguarded()
     fbuf, flay, ibuf, ilay = builder.state.args
     code_scheme = builder.scheme.code
     problem = builder.problem()
     G_views, h_views = builder.G_views, builder.h_views
     perf = time.perf_counter_ns
-    status, reason = "ok", ""
+    status, reason = ("failed", adapter.crash) if adapter.crash is not None else ("ok", "")
     done = 0
     wall0 = time.perf_counter()
     for k in range(n_ticks):
@@ -292,11 +292,12 @@ def run_closed_loop(
         n_rows = build_tick_from(code_scheme, fbuf, flay, ibuf, ilay, traj, k)
         t1 = perf()
         problem.G, problem.h = G_views[n_rows], h_views[n_rows]
-        res = solve(problem, warm)
-        if adapter.crash is not None:  # adapters report backend failures; one that raises is broken
+        try:
+            res = solve(problem, warm)
+        except Exception as exc:  # adapters report backend failures; one that raises is broken
+            res = adapter.crashed(k, exc, problem)
             status = "failed"
-            where = "in setup" if adapter.crash_tick == -1 else f"at tick {k}"
-            reason = f"solver crashed {where} (t={times[k]:.4f} s): {adapter.crash_detail}"
+            reason = f"solver crashed at tick {k} (t={times[k]:.4f} s): {adapter.crash_detail}"
         solve_ns = res.solve_ns
         x = res.x
         if x is not None:

@@ -72,6 +72,21 @@ class Guarded(SolverAdapter):
         where = "in setup" if tick < 0 else f"at tick {tick}"
         self.crash = f"solver crashed {where}: {self.crash_detail}"
 
+    def unguarded(self) -> Callable[[Problem, bool], SolveResult]:
+        """The wrapped adapter's own ``solve`` (this guard's for a callable or after a crash),
+        for a loop that counts its own ticks and hands any exception to :meth:`crashed`: one
+        Python call less per tick."""
+        inner = self.inner
+        if isinstance(inner, SolverAdapter) and self.crash is None:
+            return inner.solve
+        return self.solve
+
+    def crashed(self, tick: int, exc: BaseException, problem: Problem) -> SolveResult:
+        """Record that the adapter raised ``exc`` at ``tick``; the failed tick's result."""
+        self.ticks = tick + 1
+        self._crashed(tick, exc)
+        return _failed(problem, f"error: {self.crash_detail}")
+
     def solve(self, problem: Problem, warm_start: bool = True) -> SolveResult:
         k = self.ticks
         self.ticks += 1
