@@ -151,6 +151,14 @@ def cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
             f"wrote {out}/summary.csv, ticks.parquet, report.md, report.html, manifest.json, "
             "figures/"
         )
+    failed = summary[summary["outcome"] == "failed"]
+    if len(summary) and len(failed) == len(summary):
+        first = failed.iloc[0]
+        print(
+            f"error: every run failed ({len(failed)}); first: {first['run_id']}: {first['reason']}",
+            file=sys.stderr,
+        )
+        return EXIT_ERROR
     return EXIT_OK
 
 

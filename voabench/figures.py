@@ -63,6 +63,7 @@ OUTCOME_COLOURS = {
     "success": "tab:green",
     "collided": "tab:red",
     "lost_path": "tab:orange",
+    "unsolved": "tab:brown",
     "disagrees": "tab:purple",
     "failed": "tab:gray",
 }

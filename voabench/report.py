@@ -21,7 +21,7 @@ import pandas as pd
 from voabench.config.schema import task_model
 from voabench.figures import figure_files
 from voabench.manifest import read_manifest
-from voabench.results import SHGEOM_SHIFT_US, read_summary, shifted_geometric_mean
+from voabench.results import OUTCOMES, SHGEOM_SHIFT_US, read_summary, shifted_geometric_mean
 
 
 def _num(x: Any, spec: str) -> str:
@@ -76,7 +76,7 @@ def _header(summary: pd.DataFrame, manifest: dict[str, Any]) -> str:
     counts = summary["outcome"].value_counts()
     outcome_text = ", ".join(
         f"{int(counts[o])} {o}"
-        for o in ("success", "collided", "lost_path", "disagrees", "failed")
+        for o in OUTCOMES
         if o in counts
     )
     modes = ", ".join(_ordered(summary["mode"])) or "-"
@@ -186,6 +186,7 @@ def _by_scheme(summary: pd.DataFrame) -> str:
                 f"{100 * _count(df, 'success') / len(df):.0f}%",
                 _count(df, "collided"),
                 _count(df, "lost_path"),
+                _count(df, "unsolved"),
                 _count(df, "failed"),
                 err(df["max_pos_err_m"].max()),
                 err(df["rms_pos_err_m"].max()),
@@ -205,6 +206,7 @@ def _by_scheme(summary: pd.DataFrame) -> str:
                 "Success rate",
                 "Collided",
                 "Lost path",
+                "Unsolved",
                 "Failed",
                 "Max error [m]",
                 "RMS error [m]",

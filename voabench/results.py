@@ -10,6 +10,9 @@ Outcome of a run, in this order of precedence:
   setup error) or recorded no tick;
 - ``collided``: ``min_distance_m < d1``;
 - ``lost_path``: ``max_pos_err_m > success_tolerance``;
+- ``unsolved``: a tick was held (no solution, not even relaxed), or more than the fraction
+  ``infeasible_tolerance`` of the ticks had no solution of their own QP (``infeasible_ticks``);
+  ``reason`` says which;
 - ``disagrees`` (replay mode only): ``max_dev_ref > agreement_tolerance``;
 - ``success`` otherwise.
 """
@@ -22,7 +25,7 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 import pandas as pd
 
-OUTCOMES = ("success", "collided", "lost_path", "disagrees", "failed")
+OUTCOMES = ("success", "collided", "lost_path", "unsolved", "disagrees", "failed")
 
 #: shift of the shifted geometric mean of times [µs] (qpbenchmark's 10 µs convention)
 SHGEOM_SHIFT_US = 10.0
@@ -56,7 +59,8 @@ class RunSummary:
         wall_s: wall time of the control loop [s] (replay: the solver's total solve time).
         max_dev_ref: replay only, max over ticks of ``|x - x_ref|_inf``; max_primal_residual,
             max_dual_residual, max_duality_gap: replay only, qpsolvers' KKT residuals.
-        success_tolerance, agreement_tolerance: the thresholds the outcome used.
+        success_tolerance, agreement_tolerance, infeasible_tolerance: the thresholds the
+            outcome used.
     """
 
     run_id: str
@@ -104,6 +108,7 @@ class RunSummary:
     max_duality_gap: float
     success_tolerance: float
     agreement_tolerance: float
+    infeasible_tolerance: float
 
     def row(self) -> dict[str, object]:
         return asdict(self)
@@ -138,6 +143,7 @@ class RunCoordinates:
     d2: float
     success_tolerance: float
     agreement_tolerance: float
+    infeasible_tolerance: float = 0.0
 
 
 def _max(series: pd.Series) -> float:
@@ -152,6 +158,22 @@ def _pct(series: pd.Series, q: float) -> float:
     return float(np.percentile(vals, q)) if vals.size else math.nan
 
 
+def unsolved_reason(
+    n_ticks: int, infeasible_ticks: int, hold_ticks: int, infeasible_tolerance: float
+) -> str:
+    """Why a run's ticks keep it from success ("" if they do not): held ticks, or more
+    unsolved ticks than the fraction ``infeasible_tolerance`` of ``n_ticks``."""
+    if hold_ticks > 0:
+        return f"{hold_ticks} of {n_ticks} ticks held (no solution, not even relaxed)"
+    if infeasible_ticks > infeasible_tolerance * n_ticks:
+        return (
+            f"{infeasible_ticks} of {n_ticks} ticks without a solution of their QP "
+            f"({100 * infeasible_ticks / n_ticks:.3g} % > infeasible_tolerance "
+            f"{100 * infeasible_tolerance:g} %)"
+        )
+    return ""
+
+
 def outcome_of(
     status: str,
     n_ticks: int,
@@ -162,13 +184,17 @@ def outcome_of(
     mode: str,
     max_dev_ref: float,
     agreement_tolerance: float,
+    unsolved: str = "",
 ) -> str:
+    """The outcome (module docstring); ``unsolved`` is :func:`unsolved_reason`'s text."""
     if status != "ok" or n_ticks == 0:
         return "failed"
     if min_distance < d1:
         return "collided"
     if not max_err <= success_tolerance:
         return "lost_path"
+    if unsolved:
+        return "unsolved"
     if mode == "replay" and not (max_dev_ref <= agreement_tolerance):
         return "disagrees"
     return "success"
@@ -198,30 +224,35 @@ def summarize(
 
     max_dev = _max(ticks["dev_ref"]) if has("dev_ref") else math.nan
     it = col("iterations").to_numpy(dtype=float) if not empty else np.zeros(0)
+    infeasible = int((~found).sum())
+    held = int((status_col == "hold").sum())
+    unsolved = unsolved_reason(n, infeasible, held, coords.infeasible_tolerance) if n else ""
+    outcome = outcome_of(
+        status,
+        n,
+        min_d,
+        coords.d1,
+        max_err,
+        coords.success_tolerance,
+        coords.mode,
+        max_dev,
+        coords.agreement_tolerance,
+        unsolved,
+    )
     return RunSummary(
         **asdict(coords),
         ticks=n,
         status=status,
-        outcome=outcome_of(
-            status,
-            n,
-            min_d,
-            coords.d1,
-            max_err,
-            coords.success_tolerance,
-            coords.mode,
-            max_dev,
-            coords.agreement_tolerance,
-        ),
-        reason=reason,
+        outcome=outcome,
+        reason=unsolved if outcome == "unsolved" and not reason else reason,
         max_pos_err_m=max_err,
         rms_pos_err_m=rms,
         final_pos_err_m=final,
         min_distance_m=min_d,
         collided=bool(n and min_d < coords.d1),
-        infeasible_ticks=int((~found).sum()),
+        infeasible_ticks=infeasible,
         relaxed_ticks=int((status_col == "relaxed").sum()),
-        hold_ticks=int((status_col == "hold").sum()),
+        hold_ticks=held,
         pruned_pairs=int(col("pruned_pairs").sum()) if has("pruned_pairs") else 0,
         pruned_inside_d1_ticks=(
             int((col("pruned_inside_d1") > 0).sum()) if has("pruned_inside_d1") else 0

@@ -115,6 +115,10 @@ def as_adapter(solver: SolverAdapter | Callable[[Problem], Solution]) -> Guarded
     return guard(solver)
 
 
+def _bare(status: str) -> str:
+    return status[7:] if status.startswith("error: ") else status
+
+
 # record columns (float table)
 def _float_columns(n_arm: int, n: int) -> list[str]:
     return [
@@ -306,6 +310,10 @@ def run_closed_loop(
             solver_status[k] = res.status
             if status == "failed":
                 x, code = zero, FAILED
+            elif res.error:  # the backend failed, it did not judge the QP: no policy applies
+                x, code = zero, FAILED
+                status = "failed"
+                reason = f"solver error at tick {k} (t={times[k]:.4f} s): {_bare(res.status)}"
             elif policy == "fail":
                 x, code = zero, FAILED
                 status = "failed"
@@ -318,6 +326,11 @@ def run_closed_loop(
                 solve_ns += rres.solve_ns
                 if rres.found:
                     x, code = rres.solution.x, RELAXED
+                elif rres.error:
+                    x, code = zero, FAILED
+                    status = "failed"
+                    reason = (f"solver error at tick {k} (t={times[k]:.4f} s), relaxed problem: "
+                              f"{_bare(rres.status)}")
                 else:
                     x, code = zero, HOLD
             else:
@@ -422,8 +435,13 @@ def run_replay(
         adapter = as_adapter(solver)
         adapter.setup(builder.n, builder.n_eq, builder.max_rows, control.dt)
         rows = []
+        first_error = ""
         for k, problem in enumerate(ref_run.qps):
             res = adapter.solve(problem, control.warm_start)
+            if res.error and not first_error:
+                first_error = f"solver error at tick {k} (t={k * control.dt:.4f} s): " + _bare(
+                    res.status
+                )
             agree = solution_agreement(res, x_ref[k], problem)
             x = res.solution.x if res.found else np.full(builder.n, np.nan)
             rows.append(
@@ -452,6 +470,8 @@ def run_replay(
         status, reason = (
             ("failed", adapter.crash) if adapter.crash else (ref_run.status, ref_run.reason)
         )
+        if first_error and status == "ok":
+            status, reason = "failed", first_error
         out[name] = RunResult(status, reason, ticks, ref_run.pair_distances, ref_run.pair_labels)
     return out
 

@@ -838,6 +838,13 @@ class Scenario(Section):
             "[rad/s] (tight enough to see default tolerances)"
         ),
     )
+    infeasible_tolerance: Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)] = Field(
+        0.0,
+        description=(
+            "largest fraction of ticks without a solution of their QP in a successful run "
+            "(0: a run that needed the infeasibility policy once is not a success)"
+        ),
+    )
     repeat: Annotated[int, Field(ge=1)] = Field(1, description="timing repetitions of every run")
     ticks_every: Annotated[int, Field(ge=1)] = Field(
         1,

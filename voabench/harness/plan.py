@@ -102,6 +102,7 @@ def plan(experiment: Experiment) -> list[Job]:
                             d2=s.avoidance.d2,
                             success_tolerance=s.success_tolerance,
                             agreement_tolerance=s.agreement_tolerance,
+                            infeasible_tolerance=s.infeasible_tolerance,
                         )
                         group.append(RunSpec(index, coords, s, spec))
                         index += 1

@@ -18,7 +18,7 @@ import importlib.metadata
 from dataclasses import dataclass
 from typing import Any
 
-from voabench.solvers.base import ACCURACY_PROFILES, SolverAdapter, SolveResult
+from voabench.solvers.base import ACCURACY_PROFILES, SolverAdapter, SolveResult, rejected_option
 
 #: registry name -> adapter class (installed backends only)
 ADAPTERS: dict[str, type[SolverAdapter]] = {}
@@ -79,8 +79,9 @@ def available_adapters() -> list[str]:
 def make_adapter(name: str, accuracy: str = "default", **options: Any) -> SolverAdapter:
     """Build the adapter ``name`` under an accuracy profile, with backend-specific ``options``.
 
-    Raises ValueError for an unknown or not-installed adapter (naming the available ones) and
-    for an unknown accuracy profile.
+    Raises ValueError for an unknown or not-installed adapter (naming the available ones), for
+    an unknown accuracy profile, and for an option the backend rejects (the adapter is tried on
+    a two-variable QP first when options are given, :func:`~voabench.solvers.base.rejected_option`).
     """
     if accuracy not in ACCURACY_PROFILES:
         raise ValueError(f"accuracy must be one of {sorted(ACCURACY_PROFILES)}, got {accuracy!r}")
@@ -91,6 +92,9 @@ def make_adapter(name: str, accuracy: str = "default", **options: Any) -> Solver
         raise ValueError(
             f"solver {name!r} is {why}; available: {', '.join(available_adapters())}"
         )
+    why = rejected_option(cls, accuracy, options)
+    if why is not None:
+        raise ValueError(why)
     return cls(accuracy=accuracy, **options)
 
 

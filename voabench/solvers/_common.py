@@ -9,8 +9,15 @@ failed tick.
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import io
+import os
+import sys
+import tempfile
 import time
 from abc import abstractmethod
+from collections.abc import Iterator
 
 import numpy as np
 import scipy.sparse as spa
@@ -62,18 +69,53 @@ def sanity_limits(accuracy: str, options: dict) -> tuple[float, float]:
 
 
 def failed(problem: Problem, status: str, solve_ns: int = 0, iterations: int = -1,
-           extras: dict | None = None) -> SolveResult:
-    """A failed tick: ``found = False``, no ``x``, the reason in ``status``."""
+           extras: dict | None = None, error: bool = False) -> SolveResult:
+    """A failed tick: ``found = False``, no ``x``, the reason in ``status`` (``error``: the
+    backend failed, e.g. rejected its settings, rather than judged the problem)."""
     sol = Solution(problem)
     sol.found = False
     if extras:
         sol.extras = dict(extras)
-    return SolveResult(solution=sol, status=status, iterations=iterations, solve_ns=int(solve_ns))
+    return SolveResult(solution=sol, status=status, iterations=iterations, solve_ns=int(solve_ns),
+                       error=error)
 
 
 def error_result(problem: Problem, exc: BaseException, solve_ns: int = 0) -> SolveResult:
-    """A failed tick for a backend (or adapter) that raised."""
-    return failed(problem, f"error: {describe(exc)}", solve_ns=solve_ns)
+    """A failed tick for a backend (or adapter) that raised: a solver error."""
+    return failed(problem, f"error: {describe(exc)}", solve_ns=solve_ns, error=True)
+
+
+def _flush_c_stdio() -> None:
+    try:
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):  # no C library to flush (not a POSIX build)
+        pass
+
+
+@contextlib.contextmanager
+def captured_c_output() -> Iterator[list[str]]:
+    """Collect what C code writes to file descriptors 1 and 2 (the lines appear in the yielded
+    list when the block ends); used where a backend explains a refusal only by printing it."""
+    lines: list[str] = []
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    py_out = io.StringIO()  # some backends print through Python's sys.stdout
+    with tempfile.TemporaryFile(mode="w+b") as tmp:
+        try:
+            os.dup2(tmp.fileno(), 1)
+            os.dup2(tmp.fileno(), 2)
+            with contextlib.redirect_stdout(py_out), contextlib.redirect_stderr(py_out):
+                yield lines
+        finally:
+            _flush_c_stdio()  # C's stdout is block-buffered when it is not a terminal
+            os.dup2(saved[0], 1)
+            os.dup2(saved[1], 2)
+            for fd in saved:
+                os.close(fd)
+            tmp.seek(0)
+            text = tmp.read().decode(errors="replace") + "\n" + py_out.getvalue()
+            lines.extend(line.strip() for line in text.splitlines() if line.strip())
 
 
 @njit(cache=True)

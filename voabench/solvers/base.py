@@ -13,7 +13,14 @@ Duals follow qpsolvers' convention: ``y`` for equalities, ``z >= 0`` for ``G x <
 ``z_box`` negative at an active lower bound and positive at an active upper bound.
 
 An adapter never raises out of :meth:`solve` for a solver failure: it returns a result with
-``found = False`` and the reason in ``status``.
+``found = False`` and the reason in ``status``, and sets ``error`` when the backend itself failed
+(it raised, or rejected its settings) rather than judged the problem: the run then fails, where
+an unsolved QP goes to the infeasibility policy.
+
+Options are checked when an adapter is made (:func:`voabench.solvers.make_adapter`, through
+:func:`rejected_option`): the adapter is built with them and solves a two-variable QP whose
+solution is ``x = 0``; an option its backend refuses, or that leaves that QP unsolved, is a
+``ValueError`` naming the option, before any tick runs.
 """
 
 from __future__ import annotations
@@ -38,19 +45,24 @@ class SolveResult:
         status: the solver's own status text, or ``"error: <reason>"``.
         iterations: solver iterations (-1 when the backend does not report them).
         solve_ns: wall time of the solver call itself, ``time.perf_counter_ns`` [ns].
+        error: the backend failed (raised, or rejected its settings) instead of solving or
+            judging the problem.
 
     :meth:`packed` builds a successful result whose ``Solution`` is only assembled when
     ``solution`` is first read, which keeps it off a control loop that needs ``x`` alone.
     """
 
-    __slots__ = ("_solution", "_packed", "status", "iterations", "solve_ns")
+    __slots__ = ("_solution", "_packed", "status", "iterations", "solve_ns", "error")
 
-    def __init__(self, solution: Solution, status: str, iterations: int, solve_ns: int) -> None:
+    def __init__(
+        self, solution: Solution, status: str, iterations: int, solve_ns: int, error: bool = False
+    ) -> None:
         self._solution: Solution | None = solution
         self._packed: tuple | None = None
         self.status = status
         self.iterations = iterations
         self.solve_ns = solve_ns
+        self.error = error
 
     @classmethod
     def packed(
@@ -76,6 +88,7 @@ class SolveResult:
         res.status = status
         res.iterations = iterations
         res.solve_ns = solve_ns
+        res.error = False
         return res
 
     @property
@@ -107,7 +120,7 @@ class SolveResult:
     def __repr__(self) -> str:
         return (
             f"SolveResult(status={self.status!r}, found={self.found}, "
-            f"iterations={self.iterations}, solve_ns={self.solve_ns})"
+            f"iterations={self.iterations}, solve_ns={self.solve_ns}, error={self.error})"
         )
 
 
@@ -144,3 +157,60 @@ class SolverAdapter(ABC):
     @abstractmethod
     def solve(self, problem: Problem, warm_start: bool = True) -> SolveResult:
         """Solve one QP; never raise for a solver failure."""
+
+    def check_backend(self) -> None:  # noqa: B027 - optional hook
+        """Raise ``ValueError`` for a setting the backend's own API rejects (an unknown name, a
+        value of the wrong type or out of range) before anything is solved."""
+
+
+def probe_problem() -> Problem:
+    """``minimize 1/2 |x|^2  s.t.  x_1 + x_2 = 0,  x_1 - x_2 <= 1,  -1 <= x <= 1`` (``x = 0``):
+    every kind of row, none of them active but the equality; any usable settings solve it."""
+    return Problem(
+        np.eye(2), np.zeros(2), np.array([[1.0, -1.0]]), np.array([1.0]),
+        np.array([[1.0, 1.0]]), np.array([0.0]), -np.ones(2), np.ones(2),
+    )
+
+
+def _describe(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+    if text and type(exc) is ValueError:
+        return text
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def _probe(cls: type[SolverAdapter], accuracy: str, options: dict[str, object]) -> str | None:
+    """Why ``cls`` with ``options`` is unusable (``None``: it solved :func:`probe_problem`)."""
+    try:
+        adapter = cls(accuracy=accuracy, **options)
+        adapter.check_backend()
+        adapter.setup(2, 1, 1, 1e-3)
+        res = adapter.solve(probe_problem(), warm_start=False)
+    except Exception as exc:  # whatever the backend raises is the message
+        return _describe(exc)
+    if not res.found:
+        status = res.status[7:] if res.status.startswith("error: ") else res.status
+        if res.error:
+            return status
+        return f"a two-variable QP with solution x = 0 is left unsolved ({status})"
+    return None
+
+
+def rejected_option(
+    cls: type[SolverAdapter], accuracy: str, options: dict[str, object]
+) -> str | None:
+    """``None`` if the adapter ``cls`` works with ``options``, else one line naming the option
+    (each option is tried alone when several are given together and fail)."""
+    if not options:
+        return None
+    why = _probe(cls, accuracy, options)
+    if why is None:
+        return None
+    if len(options) > 1:
+        for key, value in options.items():
+            alone = _probe(cls, accuracy, {key: value})
+            if alone is not None:
+                return f"option {key}={value!r} rejected by {cls.name}: {alone}"
+        return f"options {', '.join(sorted(options))} rejected together by {cls.name}: {why}"
+    ((key, value),) = options.items()
+    return f"option {key}={value!r} rejected by {cls.name}: {why}"

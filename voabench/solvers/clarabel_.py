@@ -97,6 +97,18 @@ class ClarabelAdapter(PersistentAdapter):
         self.rebuilds_per_tick = not self._solver.is_data_update_allowed()
         self._fresh = True
 
+    def check_backend(self) -> None:
+        """Each setting set on Clarabel's settings object (unknown names, wrong types and values
+        out of an integer's range raise)."""
+        settings = clarabel.DefaultSettings()
+        for key, value in self.settings.items():
+            if not hasattr(settings, key):
+                raise ValueError(f"clarabel has no setting {key!r}")
+            try:
+                setattr(settings, key, value)
+            except (TypeError, ValueError, OverflowError) as exc:
+                raise ValueError(f"clarabel setting {key!r}: {str(exc).splitlines()[0]}") from None
+
     def _new_solver(self, buf: DenseQP) -> Any:
         settings = clarabel.DefaultSettings()
         for key, value in self.settings.items():

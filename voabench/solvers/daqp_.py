@@ -152,6 +152,13 @@ class DAQPAdapter(PersistentAdapter):
         self._cold = True
         self._fast = False
 
+    def check_backend(self) -> None:
+        """DAQP ignores a setting it does not know: names are checked against its own table."""
+        known = daqp.Model().settings
+        for key in self.settings:
+            if key not in known:
+                raise ValueError(f"daqp has no setting {key!r}; known: {', '.join(sorted(known))}")
+
     def solve(self, problem: Problem, warm_start: bool = True) -> SolveResult:
         if self._fast and warm_start:
             A, G = problem.A, problem.G

@@ -33,6 +33,7 @@ from qpsolvers import Problem
 
 from voabench.solvers._common import (
     ADAPTER_KEYS,
+    captured_c_output,
     dense,
     error_result,
     failed,
@@ -144,6 +145,26 @@ class GenericAdapter(SolverAdapter):
         self._sanity, self._gap_sanity = sanity_limits(accuracy, self.options)
         backend = {k: v for k, v in self.options.items() if k not in ADAPTER_KEYS}
         self.kwargs: dict[str, Any] = {**solver_options(self.solver, accuracy), **backend}
+
+    def check_backend(self) -> None:
+        """One ``solve_problem`` call on the probe QP with the options: qpsolvers (or the
+        backend) raises for an option it does not take; what a backend prints instead of a
+        message is kept."""
+        from voabench.solvers.base import probe_problem
+
+        error: Exception | None = None
+        with captured_c_output() as lines, warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            try:
+                qpsolvers.solve_problem(probe_problem(), solver=self.solver, verbose=False,
+                                        **self.kwargs)
+            except Exception as exc:
+                error = exc
+        if error is not None:
+            said = [ln for ln in lines if "error" in ln.lower()]
+            text = str(error).strip().splitlines()[0] if str(error).strip() else ""
+            raise ValueError("; ".join([f"{type(error).__name__}: {text}" if text
+                                        else type(error).__name__, *said]))
 
     def solve(self, problem: Problem, warm_start: bool = True) -> SolveResult:
         t0 = time.perf_counter_ns()

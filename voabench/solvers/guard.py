@@ -24,7 +24,8 @@ def describe(exc: BaseException) -> str:
 
 
 def _failed(problem: Problem, status: str, solve_ns: int = 0) -> SolveResult:
-    return SolveResult(Solution(problem, found=False), status, -1, solve_ns)
+    """A solver error (the adapter or the callable raised): no policy applies to it."""
+    return SolveResult(Solution(problem, found=False), status, -1, solve_ns, error=True)
 
 
 class Guarded(SolverAdapter):
@@ -104,15 +105,16 @@ class Guarded(SolverAdapter):
     @staticmethod
     def _call(fn: Callable[[Problem], Solution], problem: Problem) -> SolveResult:
         t0 = time.perf_counter_ns()
+        error = False
         try:
             sol = fn(problem)
             status = "solved" if sol.found else "not found"
-        except Exception as exc:  # a failing backend is a failed tick, not a crash
-            sol, status = Solution(problem, found=False), f"error: {describe(exc)}"
+        except Exception as exc:  # a failing backend is a solver error, not a crash
+            sol, status, error = Solution(problem, found=False), f"error: {describe(exc)}", True
         t1 = time.perf_counter_ns()
         if sol.found and (sol.x is None or not np.all(np.isfinite(sol.x))):
             sol, status = Solution(problem, found=False), "error: non-finite solution"
-        return SolveResult(sol, status, -1, t1 - t0)
+        return SolveResult(sol, status, -1, t1 - t0, error=error)
 
 
 def guard(solver: SolverAdapter | Callable[[Problem], Solution]) -> Guarded:

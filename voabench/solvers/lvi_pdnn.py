@@ -165,8 +165,13 @@ class LVIPDNNAdapter(SolverAdapter):
             raise ValueError(f"lvi_pdnn: gamma must be in (0, 2), got {opts['gamma']}")
         if opts["step"] is not None and not float(opts["step"]) > 0.0:
             raise ValueError(f"lvi_pdnn: step must be positive, got {opts['step']}")
-        if not float(opts["lam"]) > 0.0:
-            raise ValueError(f"lvi_pdnn: lam must be positive, got {opts['lam']}")
+        for key in ("lam", "varpi", "rtol", "atol", "stiff_limit", "tol"):
+            if key in opts and not float(opts[key]) > 0.0:
+                raise ValueError(f"lvi_pdnn: {key} must be positive, got {opts[key]}")
+        for key in ("max_iter", "newton_every", "max_steps"):
+            value = opts[key]
+            if isinstance(value, bool) or int(value) != value or value < 1:
+                raise ValueError(f"lvi_pdnn: {key} must be a whole number >= 1, got {value!r}")
         self.mode: str = opts["mode"]
         self.tol = float(opts.get("tol", lvi_tolerance(accuracy)))
         self.gamma = float(opts["gamma"])

@@ -26,7 +26,13 @@ import osqp
 import scipy.sparse as spa
 from qpsolvers import Problem
 
-from voabench.solvers._common import DenseQP, PersistentAdapter, failed, make_result
+from voabench.solvers._common import (
+    DenseQP,
+    PersistentAdapter,
+    captured_c_output,
+    failed,
+    make_result,
+)
 from voabench.solvers.base import SolveResult
 from voabench.solvers.profiles import solver_options
 
@@ -52,6 +58,20 @@ class OSQPAdapter(PersistentAdapter):
 
     def reset(self) -> None:
         self._cold = True
+
+    def check_backend(self) -> None:
+        """OSQP's own settings validation (``setup`` on a one-variable QP), with the reason it
+        prints instead of raising."""
+        one = spa.csc_matrix(np.eye(1))
+        error: Exception | None = None
+        with captured_c_output() as lines:
+            try:
+                osqp.OSQP().setup(one, np.zeros(1), one, -np.ones(1), np.ones(1), **self.settings)
+            except Exception as exc:  # OSQP raises ValueError or a bare exit code
+                error = exc
+        if error is not None:
+            said = [ln.split(":", 1)[1].strip() for ln in lines if "validate_settings" in ln]
+            raise ValueError("; ".join(said) or str(error) or type(error).__name__)
 
     def _build(self, buf: DenseQP) -> None:
         n, n_eq, mi = buf.n, buf.n_eq, buf.max_ineq

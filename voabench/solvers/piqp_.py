@@ -77,6 +77,9 @@ class PIQPAdapter(PersistentAdapter):
             setattr(solver.settings, key, value)
         return solver
 
+    def check_backend(self) -> None:
+        self._new_solver()  # an unknown name or a value of the wrong type
+
     def _build(self, buf: DenseQP) -> None:
         self._layouts = {}
         self._P = np.asfortranarray(buf.P, dtype=float).copy(order="F")
@@ -120,7 +123,8 @@ class PIQPAdapter(PersistentAdapter):
         text = str(status).rsplit(".", 1)[-1]
         iters = int(res.info.iter)
         if status != piqp.PIQP_SOLVED:
-            return failed(problem, text, solve_ns, iters)
+            return failed(problem, text, solve_ns, iters,
+                          error=status == piqp.PIQP_INVALID_SETTINGS)
         extras = None
         if self.settings.get("compute_timings"):
             info = res.info

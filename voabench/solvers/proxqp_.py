@@ -63,6 +63,17 @@ class ProxQPAdapter(PersistentAdapter):
     def reset(self) -> None:
         self._cold = True
 
+    def check_backend(self) -> None:
+        """Each setting set on a ProxQP settings object (unknown names and wrong types raise)."""
+        settings = proxqp.dense.QP(1, 0, 0, True).settings
+        for key, value in self.settings.items():
+            if not hasattr(settings, key):
+                raise ValueError(f"proxqp has no setting {key!r}")
+            try:
+                setattr(settings, key, value)
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"proxqp setting {key!r}: {str(exc).splitlines()[0]}") from None
+
     def _fill(self, buf: DenseQP) -> None:
         k, mi = buf.k, buf.max_ineq
         self._u[:k] = buf.h[:k]
