@@ -289,3 +289,39 @@ def test_outcome_rules_by_hand() -> None:
     # a collision and a lost path outrank unsolved ticks
     assert outcome_of("ok", 100, 0.01, 0.05, 1e-5, 1e-3, "closed_loop", 0, 1, "x") == "collided"
     assert outcome_of("ok", 100, 0.2, 0.05, 1.0, 1e-3, "closed_loop", 0, 1, "x") == "lost_path"
+
+
+# --- a run that cannot fit in memory is refused before it starts -----------------------------------
+
+
+@pytest.mark.parametrize(
+    ("text", "key"),
+    [
+        ("task: {duration: 1.0e12}\n", "task.duration"),
+        ("control: {dt: 1.0e-12}\ntask: {duration: 1}\n", "control.dt 1e-12"),
+        ("control: {duration: 1.0e9}\n", "control.duration"),
+        ("task: {duration: 100}\nmemory_limit_gb: 0.1\n", "key memory_limit_gb"),
+    ],
+)
+@pytest.mark.parametrize("command", ["validate", "run"])
+def test_a_run_too_large_for_memory_exits_2_naming_the_key(
+    text: str, key: str, command: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    cfg = write(tmp_path, text + f"schemes: [voa]\nsolvers: [{DAQP}]\n")
+    out = tmp_path / "out"
+    args = [command, cfg] + (["--out", str(out), "--quiet"] if command == "run" else [])
+    assert main(args) == 2
+    line = one_line_error(capsys)
+    assert key in line and "memory" in line
+    assert not out.exists()
+
+
+def test_the_assembled_tick_table_must_fit_too(capsys: pytest.CaptureFixture[str]) -> None:
+    """Six runs of 1001 stored ticks are 6006 x 2.5 KB = 15 MB: over a 10 MB limit; one tick in
+    ten stored fits."""
+    from voabench.config import ConfigError, expand
+
+    raw = {"task": {"duration": 1.0}, "seeds": [0, 1], "memory_limit_gb": 0.01}
+    with pytest.raises(ConfigError, match="ticks_every: the runs store 6.01e\\+03 ticks"):
+        expand(raw, "m")
+    assert expand({**raw, "ticks_every": 10}, "m").n_runs == 6

@@ -25,7 +25,15 @@ from typing import Any
 from pydantic import ValidationError
 
 from voabench.config.errors import ConfigError, KeyedError, format_validation_error
-from voabench.config.schema import UNION_TAGS, Scenario, SolverSpec, known_keys, solver_entries
+from voabench.config.schema import (
+    TICK_BYTES,
+    UNION_TAGS,
+    Scenario,
+    SolverSpec,
+    known_keys,
+    memory_limit_bytes,
+    solver_entries,
+)
 
 FILE_KEYS = ("name", "description", "scenarios", "sweep")
 _EXCLUSIVE = (("theta", "theta_pi"), ("base", "place_base"))
@@ -197,6 +205,24 @@ def check_registries(scenario: Scenario, where: str = "") -> None:
             raise ConfigError(f"{prefix}{label}: {exc}") from None
 
 
+def check_stored_memory(scenarios: list[Scenario]) -> None:
+    """The stored ticks of every run are assembled into one table: refuse an experiment whose
+    table would not fit the memory limit (each run alone is checked by the schema)."""
+    stored = sum(
+        (s.n_ticks // s.ticks_every + 1) * len(s.schemes) * len(s.solvers) * len(s.seeds)
+        * s.repeat
+        for s in scenarios
+    )
+    need = stored * TICK_BYTES
+    limit = memory_limit_bytes(scenarios[0].memory_limit_gb) if scenarios else need
+    if need > limit:
+        raise ConfigError(
+            f"ticks_every: the runs store {stored:.3g} ticks in all, about {need / 1e9:.3g} GB "
+            f"of memory to assemble, over the limit of {limit / 1e9:.3g} GB (key "
+            "memory_limit_gb); store fewer ticks (ticks_every) or run fewer at once"
+        )
+
+
 def select_solvers(raw_solvers: Any, names: list[str]) -> list[Any]:
     """The ``--solvers`` override: keep a listed variant's options, else use the bare name."""
     try:
@@ -284,6 +310,7 @@ def expand(
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
         raise ConfigError(f"scenarios: duplicate name {dup[0]!r}")
+    check_stored_memory(scenarios)
     return Experiment(
         name=name,
         description=description,

@@ -14,6 +14,7 @@ from __future__ import annotations
 import functools
 import math
 import operator
+import os
 from collections.abc import Callable, Mapping
 from functools import cache
 from typing import Annotated, Any, Literal, get_args
@@ -760,6 +761,28 @@ def _reference_entry(v: Any) -> Any:
 
 # --- the scenario ---------------------------------------------------------------------------
 
+#: memory a run needs per tick [bytes]: the simulator's record row, the tick table built from it
+#: and the copies made when it is stored (measured: about 2.5 KB on the paper's circle)
+TICK_BYTES = 2500
+
+
+def memory_limit_bytes(limit_gb: float | None) -> float:
+    """``limit_gb`` in bytes, or this machine's physical memory when ``None``."""
+    if limit_gb is not None:
+        return limit_gb * 1e9
+    try:
+        return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):  # no sysconf: assume a small machine
+        return 8e9
+
+
+def _size(n_bytes: float) -> str:
+    for unit, scale in (("PB", 1e15), ("TB", 1e12), ("GB", 1e9), ("MB", 1e6)):
+        if n_bytes >= scale:
+            return f"{n_bytes / scale:.3g} {unit}"
+    return f"{n_bytes / 1e3:.3g} KB"
+
+
 Mode = Literal["closed_loop", "replay"]
 
 
@@ -856,6 +879,13 @@ class Scenario(Section):
     seeds: Annotated[list[int], AfterValidator(_non_empty)] = Field(
         [0], description="one run per seed; each seed draws initial.jitter"
     )
+    memory_limit_gb: Positive | None = Field(
+        None,
+        description=(
+            "largest memory a run's ticks may need [GB] (about 2.5 KB per tick); default this "
+            "machine's physical memory"
+        ),
+    )
 
     @field_validator("schemes")
     @classmethod
@@ -928,6 +958,15 @@ class Scenario(Section):
         if self.control.dt > self.duration:
             raise KeyedError(
                 f"control.dt must not exceed the duration ({self.control.dt} > {self.duration})"
+            )
+        need = self.duration / self.control.dt * TICK_BYTES
+        limit = memory_limit_bytes(self.memory_limit_gb)
+        if need > limit:
+            key = "control.duration" if self.control.duration is not None else "task.duration"
+            raise KeyedError(
+                f"{key}: {self.duration:g} s at control.dt {self.control.dt:g} s is "
+                f"{self.duration / self.control.dt:.3g} ticks, about {_size(need)} of memory per "
+                f"run; the limit is {_size(limit)} (key memory_limit_gb)"
             )
         return self
 
