@@ -128,7 +128,7 @@ def test_a_rejected_solver_option_exits_2_naming_solver_and_option(
     assert not out.exists()
 
 
-# --- a backend error at run time is a failed run ---------------------------------------------------
+# --- a backend error at run time is a failed run ---
 
 
 @pytest.mark.parametrize(
@@ -187,7 +187,7 @@ def test_a_run_time_solver_error_is_the_outcome_failed_with_the_reason(
 ) -> None:
     monkeypatch.setitem(registry.ADAPTERS, "test_refusing", _Refusing)
     extra = f"mode: replay\nreference: {DAQP}\n" if mode == "replay" else ""
-    cfg = write(tmp_path, SHORT + f"schemes: [voa]\nsolvers: [test_refusing]\n" + extra)
+    cfg = write(tmp_path, SHORT + "schemes: [voa]\nsolvers: [test_refusing]\n" + extra)
     out = tmp_path / "out"
     code = main(["run", cfg, "--out", str(out), "--quiet"])
     row = read_summary(str(out / "summary.csv")).iloc[0]
@@ -196,7 +196,7 @@ def test_a_run_time_solver_error_is_the_outcome_failed_with_the_reason(
     assert code == 1  # every run failed
 
 
-# --- success needs every tick solved (up to infeasible_tolerance) and none held ---------------------
+# --- success needs every tick solved (up to infeasible_tolerance) and none held ---
 
 
 def test_a_robot_that_never_moves_is_not_a_success(tmp_path: Path) -> None:
@@ -291,7 +291,7 @@ def test_outcome_rules_by_hand() -> None:
     assert outcome_of("ok", 100, 0.2, 0.05, 1.0, 1e-3, "closed_loop", 0, 1, "x") == "lost_path"
 
 
-# --- a run that cannot fit in memory is refused before it starts -----------------------------------
+# --- a run that cannot fit in memory is refused before it starts ---
 
 
 @pytest.mark.parametrize(

@@ -72,7 +72,7 @@ def test_failing_solver_policies():
     def flaky(problem):
         calls["n"] += 1
         if problem.A is not None and calls["n"] % 3 == 0:
-            raise RuntimeError("backend exploded")
+            return Solution(problem, found=False)
         return daqp(problem)
 
     _, builder, init = setup()
@@ -81,7 +81,7 @@ def test_failing_solver_policies():
     )
     assert run.status == "ok"
     assert set(run.ticks.status.unique()) == {"solved", "relaxed"}
-    assert run.ticks.solver_status[run.ticks.status == "relaxed"].str.contains("exploded").all()
+    assert (run.ticks.solver_status[run.ticks.status == "relaxed"] == "not found").all()
     # the relaxed steps still track the path closely
     assert run.ticks.pos_err_m.max() < 1e-3
 
@@ -95,8 +95,28 @@ def test_failing_solver_policies():
     run = run_closed_loop(
         builder, PATH, flaky, init, ControlSettings(duration=0.3, infeasible="fail")
     )
-    assert run.status == "failed" and "tick 2" in run.reason and "exploded" in run.reason
+    assert run.status == "failed" and "tick 2" in run.reason and "not found" in run.reason
     assert len(run.ticks) == 3
+
+
+@pytest.mark.parametrize("policy", ["relax", "hold", "fail"])
+def test_a_backend_that_raises_fails_the_run_under_every_policy(policy):
+    """A raised exception is a solver error, not an infeasible QP: no policy covers it."""
+    calls = {"n": 0}
+
+    def exploding(problem):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise RuntimeError("backend exploded")
+        return daqp(problem)
+
+    _, builder, init = setup()
+    run = run_closed_loop(
+        builder, PATH, exploding, init, ControlSettings(duration=0.3, infeasible=policy)
+    )
+    assert run.status == "failed" and "solver error at tick 2" in run.reason
+    assert "backend exploded" in run.reason and len(run.ticks) == 3
+    assert (run.ticks.status[:2] == "solved").all()
 
 
 def test_non_finite_state_fails_the_run():
