@@ -280,7 +280,9 @@ def test_yaml_reading_is_strict() -> None:
         parse_yaml("a: 1\na: 2\n", "x")
     with pytest.raises(ConfigError, match="top level must be a mapping"):
         parse_yaml("- 1\n- 2\n", "x")
-    assert parse_yaml("", "x") == {}
+    for empty in ("", "null\n", "{}\n", "# nothing\n"):
+        with pytest.raises(ConfigError, match="x: the config is empty; give at least a name"):
+            parse_yaml(empty, "x")
 
 
 def test_missing_file_names_the_file() -> None:

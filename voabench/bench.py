@@ -410,7 +410,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--out", default="results/bench", help="folder for the CSV tables")
     ap.add_argument("--schemes", nargs="+", default=["woa", "toa", "voa", "damper"])
     ap.add_argument("--solvers", nargs="+", default=list(NATIVE))
-    ap.add_argument("--repeat", type=int, default=3, help="timed runs per (scheme, solver)")
+    ap.add_argument(
+        "--repeat", type=_at_least_one, default=3, help="timed runs per (scheme, solver)"
+    )
     ap.add_argument("--accuracy", default="default", choices=list(ACCURACIES))
     ap.add_argument("--duration", type=float, default=None, help="override the run length [s]")
     ap.add_argument(
@@ -513,6 +515,14 @@ def _obstacle_main(args: argparse.Namespace) -> int:
     table.to_csv(out / "obstacle_scaling.csv", index=False)
     print(f"\nwrote obstacle_scaling.csv to {out}")
     return 0
+def _at_least_one(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {text!r}")
+    return value
 
 
 if __name__ == "__main__":

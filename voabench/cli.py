@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import signal
 import sys
 from collections.abc import Sequence
@@ -26,7 +27,6 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from voabench import __version__
-from voabench.config import ConfigError
 
 EXIT_OK, EXIT_ERROR, EXIT_USAGE = 0, 1, 2
 
@@ -114,9 +114,21 @@ def _add_matrix_options(p: argparse.ArgumentParser, solvers: bool = True) -> Non
 
 
 def _out_dir(text: str) -> Path:
+    """``--out``: a directory this process can create or write into (nothing is created)."""
+    if not text.strip():
+        raise UsageError("--out: an empty path (give a directory)")
+    if "\0" in text:
+        raise UsageError(f"--out {text!r}: a path cannot hold a NUL byte")
     out = Path(text)
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {text}: exists and is not a directory")
+    existing = out
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise UsageError(f"--out {text}: {existing} is not a directory")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise UsageError(f"--out {text}: permission denied (cannot write into {existing})")
     return out
 
 
@@ -128,7 +140,7 @@ def cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from voabench.pipeline import run_and_report
 
     experiment = load_experiment(args.config, _overrides(args))
-    out = _out_dir(args.out or str(Path("results") / experiment.name))
+    out = _out_dir(args.out if args.out is not None else str(Path("results") / experiment.name))
     show = not args.quiet and sys.stdout.isatty()
     if not args.quiet:
         n_s = len(experiment.scenarios)
@@ -171,9 +183,70 @@ def cmd_report(args: argparse.Namespace, argv: Sequence[str]) -> int:
     for name in ("summary.csv", "ticks.parquet", "manifest.json"):
         if not (out / name).is_file():
             raise UsageError(f"report: {args.dir}: no {name} (not a voabench run directory)")
-    path, figures = write_outputs(out)
+    _check_stored_tables(out)
+    try:
+        path, figures = write_outputs(out)
+    except KeyError as exc:
+        raise UsageError(
+            f"report: {out}: a stored table lacks {exc} (written by another voabench?)"
+        ) from None
     print(f"wrote {path}, report.html and {len(figures)} figure(s) in {out / 'figures'}")
     return EXIT_OK
+
+
+def _check_stored_tables(out: Path) -> None:
+    """The stored tables of ``out`` are readable and typed as voabench writes them; else a
+    one-line error naming the file (nothing is rewritten)."""
+    import json
+
+    import pandas as pd
+    import pyarrow.parquet as pq
+
+    from voabench.results import SUMMARY_COLUMNS, TEXT_COLUMNS, read_summary
+
+    path = out / "summary.csv"
+    try:
+        summary = read_summary(str(path))
+    except Exception as exc:
+        raise UsageError(
+            f"report: {path}: not a readable summary table ({_first_line(exc)})"
+        ) from None
+    missing = [c for c in ("run_id", "scenario", "scheme", "solver", "outcome")
+               if c not in summary.columns]
+    if missing:
+        raise UsageError(f"report: {path}: no column {missing[0]!r}")
+    for col in SUMMARY_COLUMNS:
+        if col in summary.columns and col not in TEXT_COLUMNS and col != "collided":
+            if not pd.api.types.is_numeric_dtype(summary[col]):
+                bad = next(v for v in summary[col] if not _is_number(v))
+                raise UsageError(f"report: {path}: column {col!r} holds {bad!r}, not a number")
+    path = out / "manifest.json"
+    try:
+        manifest = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise UsageError(f"report: {path}: not valid JSON ({_first_line(exc)})") from None
+    if not isinstance(manifest, dict) or not isinstance(manifest.get("config"), dict):
+        raise UsageError(f"report: {path}: no 'config' mapping (not a voabench manifest)")
+    path = out / "ticks.parquet"
+    try:
+        pq.read_schema(path)
+    except Exception as exc:
+        raise UsageError(
+            f"report: {path}: not a readable parquet file ({_first_line(exc)})"
+        ) from None
+
+
+def _is_number(v: object) -> bool:
+    try:
+        float(v)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return False
+    return True
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
 def cmd_solvers(args: argparse.Namespace, argv: Sequence[str]) -> int:
@@ -283,7 +356,10 @@ def cmd_bench(args: argparse.Namespace, argv: Sequence[str]) -> int:
             file=sys.stderr,
         )
         return EXIT_ERROR
-    code = bench.main(list(args.args))
+    try:
+        code = bench.main(list(args.args))
+    except SystemExit as exc:  # its own argument errors (exit 2) and --help
+        code = exc.code
     return int(code or 0)
 
 
@@ -418,7 +494,17 @@ def _sigterm(signum: int, frame: object) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
+    """The entry point; an interrupt at any moment (imports included) is one line, exit 1."""
+    try:
+        return _main(list(sys.argv[1:] if argv is None else argv))
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return EXIT_ERROR
+
+
+def _main(argv: list[str]) -> int:
+    from voabench.config import ConfigError
+
     parser = build_parser()
     try:
         args = parser.parse_args(argv)

@@ -22,6 +22,7 @@ touched.
 from __future__ import annotations
 
 import re
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -367,10 +368,11 @@ def write_figures(out: Path, models: SceneModels) -> list[Path]:
             continue
         cfg = _scenario_config(manifest, scenario)
         p = fig_dir / f"path3d_{slug}.png"
-        _path3d(p, cfg, runs, ticks, models)
+        _guarded(_path3d, p, cfg, runs, ticks, models)
         d1, d2 = cfg.avoidance.d1, cfg.avoidance.d2
         q = fig_dir / f"min_distance_{slug}.png"
-        _per_solver(
+        _guarded(
+            _per_solver,
             q,
             runs,
             ticks,
@@ -381,7 +383,8 @@ def write_figures(out: Path, models: SceneModels) -> list[Path]:
             [(d1, "--", f"d1 = {d1:g} m"), (d2, ":", f"d2 = {d2:g} m")],
         )
         e = fig_dir / f"pos_error_{slug}.png"
-        _per_solver(
+        _guarded(
+            _per_solver,
             e,
             runs,
             ticks,
@@ -394,10 +397,24 @@ def write_figures(out: Path, models: SceneModels) -> list[Path]:
         written += [p, q, e]
     if len(summary) and (summary["ticks"] > 0).any():
         s = fig_dir / "solve_time.png"
-        _solve_times(s, summary, ticks)
+        _guarded(_solve_times, s, summary, ticks)
         written.append(s)
     if has_obstacle_map(summary, manifest):
         m = fig_dir / "obstacle_map.png"
-        _obstacle_map(m, summary, manifest, models)
+        _guarded(_obstacle_map, m, summary, manifest, models)
         written.append(m)
-    return written
+    return [p for p in written if p.exists()]
+
+
+def _guarded(draw: Callable[..., None], path: Path, *args: Any) -> None:
+    """Draw one figure; data it cannot show (coordinates near the float range overflow a 3-D
+    projection, say) leaves that figure out with a warning instead of failing the report."""
+    try:
+        draw(path, *args)
+    except (ValueError, ArithmeticError, RuntimeError) as exc:
+        path.unlink(missing_ok=True)
+        text = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+        warnings.warn(
+            f"figure {path.name} left out: {type(exc).__name__}: {text}", RuntimeWarning,
+            stacklevel=2,
+        )

@@ -287,21 +287,25 @@ def shifted_geometric_mean(values: np.ndarray, shift: float = SHGEOM_SHIFT_US) -
     return float(np.exp(np.mean(np.log(v + shift))) - shift)
 
 
+#: the summary's text columns (every other column but ``collided`` is a number)
+TEXT_COLUMNS: tuple[str, ...] = (
+    "run_id",
+    "scenario",
+    "scheme",
+    "solver",
+    "adapter",
+    "accuracy",
+    "mode",
+    "reference",
+    "status",
+    "outcome",
+    "reason",
+)
+
+
 def read_summary(path: str) -> pd.DataFrame:
     """``summary.csv`` with its string columns kept as strings (empty reason stays "")."""
-    text_cols = [
-        "run_id",
-        "scenario",
-        "scheme",
-        "solver",
-        "adapter",
-        "accuracy",
-        "mode",
-        "reference",
-        "status",
-        "outcome",
-        "reason",
-    ]
+    text_cols = list(TEXT_COLUMNS)
     df = pd.read_csv(
         path,
         dtype={c: str for c in text_cols},

@@ -67,8 +67,12 @@ def format_validation_error(
     ctx_error = (first.get("ctx") or {}).get("error")
     if kind == "extra_forbidden":
         leaf = str(first["loc"][-1]) if first.get("loc") else key
-        close = difflib.get_close_matches(leaf, list(known_keys), n=1, cutoff=0.75)
-        hint = f" (did you mean '{close[0]}'?)" if close else ""
+        known = set(known_keys)
+        close = difflib.get_close_matches(leaf, sorted(known - {leaf}), n=1, cutoff=0.75)
+        if leaf in known:  # a real key, in the wrong section: suggesting itself would not help
+            hint = f" ('{leaf}' is a key of another section)"
+        else:
+            hint = f" (did you mean '{close[0]}'?)" if close else ""
         line = f"unknown key '{key}'{hint}"
     elif isinstance(ctx_error, KeyedError):
         line = str(ctx_error)

@@ -90,8 +90,12 @@ def set_dotted(data: dict[str, Any], key: str, value: Any) -> None:
         if isinstance(part, int):
             if not isinstance(node, list) or part >= len(node):
                 raise ConfigError(f"{key}: no entry {part} to set (give the whole list)")
+            if i == 1 and parts[0] == "obstacles" and isinstance(node[part], list):
+                node[part] = {"position": node[part]}  # [x, y, z] is {position: [x, y, z]}
             node = node[part]
             continue
+        if not isinstance(node, dict):
+            raise ConfigError(f"{key}: cannot set '{part}' inside a {type(node).__name__}")
         if not isinstance(node.get(part), dict | list):
             node[part] = [] if isinstance(nxt, int) else {}
         node = node[part]
@@ -138,6 +142,11 @@ def merge(
 
 
 # --- expansion ------------------------------------------------------------------------------
+
+
+def _control(text: str) -> bool:
+    """Whether ``text`` holds a control character (a NUL byte cannot be in a file name)."""
+    return any(ord(c) < 32 or ord(c) == 127 for c in text)
 
 
 def _label(value: Any, index: int) -> str:
@@ -246,8 +255,10 @@ def expand(
     """
     raw = dict(raw)
     name = raw.get("name", default_name)
-    if not isinstance(name, str) or not name.strip() or "/" in name:
-        raise ConfigError(f"name: must be a non-empty string without '/', got {name!r}")
+    if not isinstance(name, str) or not name.strip() or "/" in name or _control(name):
+        raise ConfigError(
+            f"name: must be a non-empty string without '/' or control characters, got {name!r}"
+        )
     description = raw.get("description", "")
     if not isinstance(description, str):
         raise ConfigError("description: must be a string")
@@ -286,9 +297,10 @@ def expand(
                 full_name = point_name
             else:
                 full_name = f"{scen_name}:{point_name}"
-            if not full_name.strip() or "/" in full_name:
+            if not full_name.strip() or "/" in full_name or _control(full_name):
                 raise ConfigError(
-                    f"scenarios: {full_name!r} is not a usable name (no '/', not empty)"
+                    f"scenarios: {full_name!r} is not a usable name "
+                    "(no '/', no control characters, not empty)"
                 )
             data = copy.deepcopy(merged)
             for key, value in assignments.items():

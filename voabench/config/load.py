@@ -87,8 +87,11 @@ def parse_yaml(text: str, source: str) -> dict[str, Any]:
         raise ConfigError(f"{source}: YAML error{where}: {what}") from None
     except yaml.YAMLError as exc:
         raise ConfigError(f"{source}: YAML error: {str(exc).splitlines()[0]}") from None
-    if data is None:
-        data = {}
+    if data is None or data == {}:
+        raise ConfigError(
+            f"{source}: the config is empty; give at least a name (an empty config would run "
+            "the paper's whole default experiment)"
+        )
     if not isinstance(data, dict):
         raise ConfigError(
             f"{source}: the top level must be a mapping of config keys, got {type(data).__name__}"

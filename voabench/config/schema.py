@@ -52,7 +52,7 @@ from voabench.tasks import Circle, Line, Lissajous, Path
 class Section(BaseModel):
     """Base of every config model: unknown keys are errors, values are immutable."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
 
 
 def _finite(v: list[float]) -> list[float]:
@@ -790,6 +790,14 @@ def _default_obstacles() -> list[ObstacleSection]:
     return [ObstacleSection(position=list(PAPER_OBSTACLE))]
 
 
+def _links_form(v: Any) -> Any:
+    if v == "all" or (
+        isinstance(v, list) and all(isinstance(x, int) and not isinstance(x, bool) for x in v)
+    ):
+        return v
+    raise KeyedError(f"links: must be 'all' or a list of 1-based link numbers, got {v!r}")
+
+
 def _default_task(v: Any) -> Any:
     if isinstance(v, dict) and "path" not in v:
         return {"path": "circle", **v}
@@ -812,7 +820,7 @@ class Scenario(Section):
     point_cloud: PointCloudSection | None = Field(
         None, description="static point-cloud obstacles beside the listed ones"
     )
-    links: Literal["all"] | list[int] = Field(
+    links: Annotated[Literal["all"] | list[int], BeforeValidator(_links_form)] = Field(
         "all", description="vulnerable links, 1-based (paper: all six)"
     )
     avoidance: AvoidanceSection = Field(
@@ -906,8 +914,21 @@ class Scenario(Section):
                 f"e.g. {{{dup[0]}_2: {{solver: {dup[0]}, ...}}}}"
             )
         for s in v:
-            if "/" in s.name or not s.name.strip():
-                raise KeyedError(f"solvers: {s.name!r} is not a usable name (no '/', not empty)")
+            if "/" in s.name or not s.name.strip() or any(ord(c) < 32 for c in s.name):
+                raise KeyedError(
+                    f"solvers: {s.name!r} is not a usable name "
+                    "(no '/', no control characters, not empty)"
+                )
+        return v
+
+    @field_validator("seeds")
+    @classmethod
+    def _seeds(cls, v: list[int]) -> list[int]:
+        if any(x < 0 for x in v):
+            raise KeyedError(f"seeds: must be whole numbers >= 0 (random generator seeds), got {v}")
+        dup = sorted({x for x in v if v.count(x) > 1})
+        if dup:
+            raise KeyedError(f"seeds: {dup[0]} listed twice (two runs would share one run id)")
         return v
 
     @field_validator("links")
