@@ -21,7 +21,6 @@ import copy
 import io
 import math
 import os
-from pathlib import Path
 from typing import Any
 
 import numpy as np
