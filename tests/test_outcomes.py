@@ -325,3 +325,69 @@ def test_the_assembled_tick_table_must_fit_too(capsys: pytest.CaptureFixture[str
     with pytest.raises(ConfigError, match="ticks_every: the runs store 6.01e\\+03 ticks"):
         expand(raw, "m")
     assert expand({**raw, "ticks_every": 10}, "m").n_runs == 6
+
+
+# --- safety is judged on every link ---
+
+
+def _segment_distances(points: np.ndarray, obstacle: np.ndarray) -> np.ndarray:
+    """Distance from ``obstacle`` to each segment ``points[i] -> points[i + 1]`` (numpy)."""
+    a, b = points[:-1], points[1:]
+    ab = b - a
+    s = np.clip(np.einsum("ij,ij->i", obstacle - a, ab) / np.einsum("ij,ij->i", ab, ab), 0, 1)
+    return np.linalg.norm(a + s[:, None] * ab - obstacle, axis=1)
+
+
+@pytest.mark.parametrize(
+    ("links", "extended", "link_radius"),
+    [("[1]", "false", 0.0), ("[1, 5, 6]", "false", 0.01), ("all", "true", 0.0)],
+)
+def test_collisions_are_judged_on_every_link(
+    links: str, extended: str, link_radius: float, tmp_path: Path
+) -> None:
+    """The quick scene with avoidance rows on some links only: the summary's distance is the
+    smallest over every link (recomputed here from the stored joint angles with the robot
+    model and a numpy point-segment distance), the guarded links' own minimum has its own
+    column, and a pass of an unguarded link inside d1 is a collision."""
+    import pandas as pd
+
+    from voabench.config import load_experiment
+    from voabench.harness.scene import build_scene
+
+    text = (
+        "task: {path: circle, center: [0, 0, 0.7], radius: 0.5, start_angle: 5.6, "
+        f"duration: 2.0}}\nobstacles: [[0.641, -0.062, 0.297]]\nlinks: {links}\n"
+        f"avoidance: {{extended_line: {extended}, link_radius: {link_radius}}}\n"
+        f"schemes: [woa, voa]\nsolvers: [{DAQP}]\n"
+    )
+    cfg = write(tmp_path, text)
+    out = tmp_path / "out"
+    assert main(["run", cfg, "--out", str(out), "--quiet"]) == 0
+    summary = read_summary(str(out / "summary.csv")).set_index("scheme")
+    ticks = pd.read_parquet(out / "ticks.parquet")
+    scenario = load_experiment(cfg).scenarios[0]
+    robot = build_scene(scenario, "woa", 0).builder.robot
+    guarded = np.arange(1, 7) if links == "all" else np.array(
+        [int(x) for x in links.strip("[]").split(",")]
+    )
+    obstacle = np.array([0.641, -0.062, 0.297])
+    for scheme in ("woa", "voa"):
+        t = ticks[ticks["run_id"] == summary.loc[scheme, "run_id"]]
+        th = t[[f"theta_{i}" for i in range(1, 7)]].to_numpy()
+        pose = t[["x_o", "y_o", "heading"]].to_numpy()
+        d = np.array([_segment_distances(robot.link_points(a, b), obstacle)
+                      for a, b in zip(th, pose, strict=True)]) - link_radius
+        np.testing.assert_allclose(t["min_distance_m"], d.min(axis=1), rtol=1e-9, atol=1e-12)
+        row = summary.loc[scheme]
+        assert row["min_distance_m"] == pytest.approx(d.min(), rel=1e-9)
+        if extended == "false":
+            assert row["guarded_min_distance_m"] == pytest.approx(
+                d[:, guarded - 1].min(), rel=1e-9
+            )
+        assert bool(row["collided"]) == (d.min() < 0.05)
+    if links == "[1]":
+        # the scene of the report: links 2-4 pass 8.6 mm from the obstacle, link 1 keeps 0.16 m
+        for scheme in ("woa", "voa"):
+            row = summary.loc[scheme]
+            assert row["outcome"] == "collided" and row["min_distance_m"] < 0.01
+            assert row["guarded_min_distance_m"] > 0.15

@@ -45,7 +45,10 @@ class RunSummary:
         status: ``ok`` or ``failed`` (the simulator's run status); outcome: see the module.
         reason: why a run failed ("" if it did not).
         max_pos_err_m, rms_pos_err_m, final_pos_err_m: end-effector position error [m].
-        min_distance_m: smallest obstacle-link distance over the run [m]; d1, d2: thresholds.
+        min_distance_m: smallest obstacle distance of any link of the arm over the run [m]
+            (safety is judged on every link, whichever ``links`` get avoidance rows);
+        guarded_min_distance_m: the same over the links with avoidance rows only [m];
+        d1, d2: thresholds.
         collided: ``min_distance_m < d1``.
         infeasible_ticks: ticks whose QP the solver did not solve (``found`` false).
         relaxed_ticks, hold_ticks: ticks the infeasibility policy relaxed or held.
@@ -82,6 +85,7 @@ class RunSummary:
     rms_pos_err_m: float
     final_pos_err_m: float
     min_distance_m: float
+    guarded_min_distance_m: float
     d1: float
     d2: float
     collided: bool
@@ -216,6 +220,11 @@ def summarize(
     final = float(err[-1]) if n else math.nan
     dmin_vals = col("min_distance_m").to_numpy(dtype=float)
     min_d = float(np.min(dmin_vals)) if n else math.nan
+    guarded = (
+        float(np.min(ticks["guarded_min_distance_m"].to_numpy(dtype=float)))
+        if n and "guarded_min_distance_m" in ticks.columns
+        else math.nan
+    )
     found = ticks["found"].to_numpy(dtype=bool) if not empty else np.zeros(0, dtype=bool)
     status_col = ticks["status"].astype(str).to_numpy() if not empty else np.zeros(0, dtype=str)
 
@@ -249,6 +258,7 @@ def summarize(
         rms_pos_err_m=rms,
         final_pos_err_m=final,
         min_distance_m=min_d,
+        guarded_min_distance_m=guarded,
         collided=bool(n and min_d < coords.d1),
         infeasible_ticks=infeasible,
         relaxed_ticks=int((status_col == "relaxed").sum()),

@@ -135,6 +135,7 @@ def _float_columns(n_arm: int, n: int) -> list[str]:
         "rd_z",
         "pos_err_m",
         "min_distance_m",
+        "guarded_min_distance_m",
         *[f"theta_dot_{i}" for i in range(1, n + 1)],
         "eq_residual",
         "ineq_violation",
@@ -156,13 +157,17 @@ def finish_tick(
     iterations: int,
     build_ns: int,
     solve_ns: int,
+    unguarded: float,
 ) -> bool:
     """Record tick ``k`` (state before the step, QP residuals of ``x``), then Euler-step.
 
     Row ``k`` of ``rec`` receives the float columns of :func:`_float_columns`, then the
     integer columns (active rows, status code, iterations, build ns, solve ns; the tick ns
-    slot after them is the caller's), then every pair's distance. ``x`` also becomes the
-    builder's reference rate for the next tick. Returns False if the new state is not finite.
+    slot after them is the caller's), then every pair's distance. ``unguarded`` is the
+    smallest distance of the links without pair records (``inf`` if none; every link when the
+    rows use the extended line): ``min_distance_m`` is over every link, ``guarded_min_distance_m``
+    over the pair records. ``x`` also becomes the builder's reference rate for the next tick.
+    Returns False if the new state is not finite.
     """
     theta = view1(fbuf, flay, TickF.THETA)
     pose = view1(fbuf, flay, TickF.POSE)
@@ -201,8 +206,9 @@ def finish_tick(
     dmin = np.inf
     for p in range(distance.shape[0]):
         dmin = min(dmin, distance[p])
-    row[c + 1] = dmin
-    c += 2
+    row[c + 1] = min(unguarded, np.inf if prm[Param.EXTENDED_LINE] != 0.0 else dmin)
+    row[c + 2] = dmin
+    c += 3
     for i in range(n):
         row[c + i] = x[i]
         ref[i] = x[i]
@@ -285,6 +291,14 @@ def run_closed_loop(
     solve = adapter.unguarded()
     fbuf, flay, ibuf, ilay = builder.state.args
     code_scheme = builder.scheme.code
+    # safety is judged on every link: a second builder measures the links without rows
+    shadow = builder.safety_builder()
+    unguarded = np.inf
+    if shadow is not None:
+        shadow.reset()
+        s_code, s_args = shadow.scheme.code, shadow.state.args
+        s_theta, s_pose = shadow.theta, shadow.pose
+        s_distance = shadow.state.f[TickF.DISTANCE]
     problem = builder.problem()
     G_views, h_views = builder.G_views, builder.h_views
     perf = time.perf_counter_ns
@@ -295,6 +309,11 @@ def run_closed_loop(
         t0 = perf()
         n_rows = build_tick_from(code_scheme, fbuf, flay, ibuf, ilay, traj, k)
         t1 = perf()
+        if shadow is not None:
+            s_theta[:] = builder.theta
+            s_pose[:] = builder.pose
+            build_tick_from(s_code, *s_args, traj, k)
+            unguarded = float(s_distance.min()) if s_distance.size else np.inf
         problem.G, problem.h = G_views[n_rows], h_views[n_rows]
         try:
             res = solve(problem, warm)
@@ -337,7 +356,9 @@ def run_closed_loop(
                 x, code = zero, HOLD
         if qps is not None:
             qps.append(copy_problem(problem))
-        ok = finish_tick(fbuf, flay, k, x, n_rows, dt, rec, code, res.iterations, t1 - t0, solve_ns)
+        ok = finish_tick(
+            fbuf, flay, k, x, n_rows, dt, rec, code, res.iterations, t1 - t0, solve_ns, unguarded
+        )
         tick_ns[k] = perf() - t0
         done = k + 1
         if code == FAILED:

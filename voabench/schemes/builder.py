@@ -17,7 +17,7 @@ point, the rows, the equality and the bounds into the builder's tick state
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numba import njit
@@ -247,6 +247,7 @@ class ProblemBuilder:
         self.feedback_gain = float(feedback_gain)
         self.n, self.n_eq = n, 3
         self.link_radii = self._link_radii(link_radii)
+        self._link_radius_arg = link_radii
         av = self.avoidance
         n_links, n_obst, n_cloud = self.links.size, len(obstacles), obstacles.n_cloud
         if n_cloud and av.nu_mode == "latched":
@@ -324,6 +325,26 @@ class ProblemBuilder:
         self.h_views = [self.h_full[:k] if k else None for k in range(self.max_rows + 1)]
         self._problem = Problem(self.P, self.q, None, None, self.A, self.b, self.lb, self.ub)
         self.n_rows = 0
+
+    def safety_builder(self) -> ProblemBuilder | None:
+        """A builder that only measures the obstacle distances of the links this one gives no
+        rows (every link when the rows use the extended line), so that safety is judged on
+        every link of the arm; ``None`` when the pair records already cover them all.
+
+        Its links have the robot's collision radii, or this builder's radius when one number
+        was given for every link (a list of radii names the guarded links only).
+        """
+        n_arm = self.robot.n_arm
+        guarded = set(self.links.tolist()) if not self.avoidance.extended_line else set()
+        links = [link for link in range(1, n_arm + 1) if link not in guarded]
+        if not links:
+            return None
+        radius = self._link_radius_arg
+        av = replace(self.avoidance, nu_mode="previous", extended_line=False)
+        return ProblemBuilder(
+            self.robot, "woa", self.obstacles, links, av, self.p, self.feedback_gain,
+            radius if radius is not None and np.ndim(radius) == 0 else None,
+        )
 
     def _link_radii(self, link_radii: ArrayLike | float | None) -> NDArray[np.float64]:
         n_links = self.links.size
