@@ -217,7 +217,7 @@ def test_bench_tables_on_a_short_run(tmp_path: Path) -> None:
 
     solvers = [s for s in ("daqp", "piqp") if s in available_adapters()]
     args = ["--duration", "0.05", "--schemes", "voa", "--solvers", *solvers, "--repeat", "1",
-            "--skip", "compile", "--out", str(tmp_path)]
+            "--skip", "compile", "study", "--out", str(tmp_path)]
     assert bench_main(args) == 0
     loop = pd.read_csv(tmp_path / "closed_loop.csv")
     assert list(loop["solver"]) == solvers and (loop["ticks"] == 50).all()
@@ -231,3 +231,14 @@ def test_bench_tables_on_a_short_run(tmp_path: Path) -> None:
         assert np.isnan(nvg.loc["daqp", "backend_us_median"])
     lvi = pd.read_csv(tmp_path / "lvi_pdnn.csv")
     assert lvi.loc[0, "max_dev_reference"] <= 1e-6
+
+
+def test_bench_study_table_counts_every_run_with_each_executor() -> None:
+    from voabench.bench import study_table
+
+    df = study_table(8, duration=0.05)
+    assert list(df["workers"]) == [1, 2, 2] and (df["runs"] == 8).all()
+    assert df.loc[0, "parallel_efficiency"] == pytest.approx(1.0)
+    assert (df["runs_per_s"] > 0).all() and (df["overhead_ms_per_run"] > 0).all()
+    rate = df["runs"] / df["wall_s"]
+    assert list(rate) == pytest.approx(list(df["runs_per_s"]))

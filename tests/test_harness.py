@@ -280,12 +280,12 @@ def test_resume_skips_finished_runs(tmp_path: Path, monkeypatch: pytest.MonkeyPa
     out = tmp_path / "out"
     assert main(["run", cfg, "--out", str(out), "--quiet"]) == 0
     first = (out / "summary.csv").read_text()
-    import voabench.harness.runner as runner
+    import voabench.harness.executors as executors
 
     def refuse(*args: object, **kwargs: object) -> None:
         raise AssertionError("a finished run was executed again")
 
-    monkeypatch.setattr(runner, "execute_job", refuse)
+    monkeypatch.setattr(executors, "run_chunk", refuse)
     assert main(["run", cfg, "--out", str(out), "--quiet", "--resume"]) == 0
     assert (out / "summary.csv").read_text() == first
     # a changed config invalidates the stored runs it changes
@@ -443,6 +443,12 @@ def test_ticks_every_stores_a_sample_and_keeps_the_full_summary(tmp_path: Path) 
     pd.testing.assert_frame_equal(s_full[list(DETERMINISTIC_COLUMNS)],
                                   s_thin[list(DETERMINISTIC_COLUMNS)])
     assert "one tick in 50" in (thin / "report.md").read_text()
-    assert main(["run", cfg, "--out", str(tmp_path / "bad"), "--quiet", "--ticks-every", "0"]) == 2
-    bad = write(tmp_path, "ticks_every: 0\n", "bad.yaml")
+    none = tmp_path / "none"
+    assert main(["run", cfg, "--out", str(none), "--quiet", "--ticks-every", "0"]) == 0
+    assert len(pd.read_parquet(none / "ticks.parquet")) == 0
+    s_none = read_summary(str(none / "summary.csv"))
+    pd.testing.assert_frame_equal(s_full[list(DETERMINISTIC_COLUMNS)],
+                                  s_none[list(DETERMINISTIC_COLUMNS)])
+    assert main(["run", cfg, "--out", str(tmp_path / "bad"), "--quiet", "--ticks-every", "-1"]) == 2
+    bad = write(tmp_path, "ticks_every: -1\n", "bad.yaml")
     assert main(["validate", bad]) == 2

@@ -13,6 +13,11 @@ Four tables, each printed and written as CSV under ``--out``:
   agreement with the reference solver on the same QP sequence.
 - ``compile``: first-call compile time of the compiled kernels in a fresh process, with an
   empty numba cache and again with the cache the first process left.
+- ``study``: runs per second of a study (a ``--study-runs`` sample of the circle study
+  ``study_circle_random``, DAQP, no ticks stored) with 1 and 2 local workers and with a
+  2-worker Dask ``LocalCluster``, each from start to compacted tables (worker start-up
+  included); parallel efficiency = (2-worker runs/s) / (2 x 1-worker runs/s); overhead per run
+  = (wall x workers - the runs' own loop time) / runs.
 
 ``--obstacles N [N ...]`` times instead how the tick grows with the number of obstacles
 (``obstacle_scaling``, written as ``obstacle_scaling.csv``): VOA with DAQP on the circle of each
@@ -388,6 +393,48 @@ def obstacle_scaling_table(
     return pd.DataFrame(rows)
 
 
+def study_table(n_runs: int = 400, duration: float | None = None) -> pd.DataFrame:
+    """Runs per second of a study sample with each executor (see the module docstring)."""
+    from voabench.config import expand, parse_yaml, read_text
+    from voabench.harness.runner import run_experiment
+
+    text, source, stem = read_text("study_circle_random")
+    raw = parse_yaml(text, source)
+    schemes = len(raw["schemes"])
+    raw["sample"]["n"] = max(1, n_runs // schemes)
+    overrides = {} if duration is None else {"task.duration": duration, "control.duration": None}
+    experiment = expand(raw, stem, source, overrides)
+    rows = []
+    base = None
+    for label, executor, workers in (
+        ("local, 1 worker", "local", 1),
+        ("local, 2 workers", "local", 2),
+        ("dask LocalCluster, 2 workers", "dask", 2),
+    ):
+        with tempfile.TemporaryDirectory(prefix="voabench-study-") as tmp:
+            t0 = time.perf_counter()
+            run_experiment(
+                experiment, FsPath(tmp), jobs=workers, progress=False, executor=executor
+            )
+            wall = time.perf_counter() - t0
+            summary = pd.read_parquet(FsPath(tmp) / "summary.parquet")
+        rate = len(summary) / wall
+        base = rate if base is None else base
+        loop = float(summary["wall_s"].sum())
+        rows.append(
+            {
+                "executor": label,
+                "workers": workers,
+                "runs": len(summary),
+                "wall_s": wall,
+                "runs_per_s": rate,
+                "parallel_efficiency": rate / (workers * base),
+                "overhead_ms_per_run": 1e3 * (wall * workers - loop) / len(summary),
+            }
+        )
+    return pd.DataFrame(rows)
+
+
 def _print(title: str, df: pd.DataFrame) -> None:
     print(f"\n## {title}\n")
     with pd.option_context("display.width", 200, "display.max_columns", 30):
@@ -419,7 +466,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--skip",
         nargs="*",
         default=[],
-        choices=["closed_loop", "native_vs_generic", "lvi_pdnn", "compile"],
+        choices=["closed_loop", "native_vs_generic", "lvi_pdnn", "compile", "study"],
+    )
+    ap.add_argument(
+        "--study-runs", type=int, default=400, help="runs of the study table (default 400)"
     )
     ap.add_argument(
         "--obstacles",
@@ -471,6 +521,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         tables["lvi_pdnn"] = lvi_pdnn_table(case, ["voa"], args.repeat)
     if "compile" not in args.skip:
         tables["compile"] = compile_table()
+    if "study" not in args.skip:
+        if args.study_runs < 1:
+            print("voabench bench: error: --study-runs must be at least 1", file=sys.stderr)
+            return 2
+        tables["study"] = study_table(args.study_runs, args.duration)
     for name, df in tables.items():
         _print(name, df)
         df.to_csv(out / f"{name}.csv", index=False)

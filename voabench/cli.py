@@ -1,7 +1,9 @@
 """The ``voabench`` command line (docs/design.md, section 10).
 
-    voabench run CONFIG [--out DIR] [--jobs N] [--resume] [--schemes ...] [--solvers ...]
-                        [--duration S] [--repeat N] [--ticks-every N] [--quiet]
+    voabench run CONFIG [--out DIR] [--jobs N] [--resume] [--force] [--schemes ...]
+                        [--solvers ...] [--duration S] [--repeat N] [--ticks-every N]
+                        [--executor local|dask] [--scheduler tcp://HOST:PORT] [--chunk N]
+                        [--only RUN_ID ...] [--quiet]
     voabench report DIR
     voabench solvers
     voabench validate CONFIG [--schemes ...] [--solvers ...] [--duration S] [--dump]
@@ -67,6 +69,16 @@ def _count(text: str) -> int:
         raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be at least 1, got {text!r}")
+    return value
+
+
+def _count0(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be 0 or more, got {text!r}")
     return value
 
 
@@ -137,32 +149,41 @@ def _out_dir(text: str) -> Path:
 
 def cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from voabench.config import load_experiment
+    from voabench.harness.runner import OutputRefused
     from voabench.pipeline import run_and_report
 
-    experiment = load_experiment(args.config, _overrides(args))
-    out = _out_dir(args.out if args.out is not None else str(Path("results") / experiment.name))
+    overrides = _overrides(args)
+    only = _names(args.only)
+    if only and args.ticks_every is None:
+        overrides["ticks_every"] = 1  # a run picked out of a study: every tick, for its figures
+    if args.scheduler is not None and args.executor != "dask":
+        raise UsageError("--scheduler needs --executor dask")
+    experiment = load_experiment(args.config, overrides)
+    default = Path("results") / experiment.name
+    if only:
+        default = Path("results") / f"{experiment.name}-only"
+    out = _out_dir(args.out if args.out is not None else str(default))
     show = not args.quiet and sys.stdout.isatty()
     if not args.quiet:
         n_s = len(experiment.scenarios)
-        print(f"{experiment.name}: {experiment.n_runs} run(s) over {n_s} scenario(s) -> {out}")
-    summary = run_and_report(
-        experiment,
-        out,
-        jobs=args.jobs,
-        resume=args.resume,
-        progress=show,
-        command=["voabench", *argv],
-    )
-    if not args.quiet:
-        for r in summary.itertuples():
-            print(
-                f"  {r.run_id:<40} {r.outcome:<10} max err {r.max_pos_err_m:.2e} m  "
-                f"min d {r.min_distance_m:.4f} m  infeasible {r.infeasible_ticks}"
-            )
-        print(
-            f"wrote {out}/summary.csv, ticks.parquet, report.md, report.html, manifest.json, "
-            "figures/"
+        n = f"{len(only)} of {experiment.n_runs}" if only else str(experiment.n_runs)
+        print(f"{experiment.name}: {n} run(s) over {n_s} scenario(s) -> {out}")
+    try:
+        summary = run_and_report(
+            experiment,
+            out,
+            jobs=args.jobs,
+            resume=args.resume,
+            progress=show,
+            command=["voabench", *argv],
+            executor=args.executor,
+            scheduler=args.scheduler,
+            chunk=args.chunk,
+            force=args.force,
+            only=only,
         )
+    except OutputRefused as exc:
+        raise UsageError(str(exc)) from None
     failed = summary[summary["outcome"] == "failed"]
     if len(summary) and len(failed) == len(summary):
         first = failed.iloc[0]
@@ -171,19 +192,44 @@ def cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
             file=sys.stderr,
         )
         return EXIT_ERROR
+    if not args.quiet:
+        if len(summary) <= 50:
+            for r in summary.itertuples():
+                print(
+                    f"  {r.run_id:<40} {r.outcome:<10} max err {r.max_pos_err_m:.2e} m  "
+                    f"min d {r.min_distance_m:.4f} m  infeasible {r.infeasible_ticks}"
+                )
+        else:
+            for (scheme, solver), df in summary.groupby(["scheme", "solver"], sort=False):
+                rate = (df["outcome"] == "success").mean()
+                print(f"  {scheme}/{solver}: {len(df)} runs, success {100 * rate:.1f} %")
+        print(f"wrote {out}: summary.parquet, summary.csv, report.md, manifest.json, figures/")
     return EXIT_OK
 
 
 def cmd_report(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from voabench.manifest import read_manifest
     from voabench.pipeline import write_outputs
+    from voabench.study_report import is_study
 
     out = Path(args.dir)
     if not out.is_dir():
         raise UsageError(f"report: {args.dir}: no such directory")
-    for name in ("summary.csv", "ticks.parquet", "manifest.json"):
-        if not (out / name).is_file():
-            raise UsageError(f"report: {args.dir}: no {name} (not a voabench run directory)")
-    _check_stored_tables(out)
+    if not (out / "summary.csv").is_file() and not (out / "summary.parquet").is_file():
+        raise UsageError(f"report: {args.dir}: no summary.csv (not a voabench run directory)")
+    if not (out / "manifest.json").is_file():
+        raise UsageError(f"report: {args.dir}: no manifest.json (not a voabench run directory)")
+    try:
+        manifest = read_manifest(out)
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise UsageError(f"report: {out / 'manifest.json'}: not valid JSON ({exc})") from None
+    if isinstance(manifest, dict) and is_study(manifest):
+        if not (out / "summary.parquet").is_file():
+            raise UsageError(f"report: {args.dir}: no summary.parquet")
+    else:
+        if not (out / "ticks.parquet").is_file():
+            raise UsageError(f"report: {args.dir}: no ticks.parquet (not a voabench run directory)")
+        _check_stored_tables(out)
     try:
         path, figures = write_outputs(out)
     except KeyError as exc:
@@ -281,6 +327,11 @@ def cmd_solvers(args: argparse.Namespace, argv: Sequence[str]) -> int:
     return EXIT_OK
 
 
+#: scenarios and runs ``validate`` lists (a plan can have a million)
+SHOW_SCENARIOS = 20
+SHOW_RUNS = 8
+
+
 def cmd_validate(args: argparse.Namespace, argv: Sequence[str]) -> int:
     import yaml
 
@@ -291,13 +342,26 @@ def cmd_validate(args: argparse.Namespace, argv: Sequence[str]) -> int:
         f"{experiment.source}: valid; config {experiment.name!r}, hash {experiment.hash[:16]}, "
         f"{experiment.n_runs} run(s)"
     )
-    for s in experiment.scenarios:
+    sample = experiment.sample
+    shown = experiment.templates if sample is not None else experiment.scenarios
+    for s in shown[:SHOW_SCENARIOS]:
         print(
             f"  scenario {s.name!r}: {s.mode}, {s.task.path} "
             f"for {s.duration:g} s at dt {s.control.dt:g} s "
             f"({s.n_ticks} ticks); schemes {', '.join(s.schemes)}; solvers "
             f"{', '.join(x.name for x in s.solvers)}; seeds {s.seeds}; repeat {s.repeat}"
         )
+    if len(shown) > SHOW_SCENARIOS:
+        print(f"  ... and {len(shown) - SHOW_SCENARIOS} more scenario(s)")
+    if sample is not None:
+        keys = ", ".join(v.key for v in sample.variables)
+        print(f"  sample: {sample.n} scene(s) per scenario, seed {sample.seed}, drawing {keys}")
+        from itertools import islice
+
+        from voabench.harness.plan import iter_jobs
+
+        runs = [r for job in islice(iter_jobs(experiment), SHOW_RUNS) for r in job.runs]
+        print("  first runs: " + ", ".join(r.run_id for r in runs[:SHOW_RUNS]))
     if args.dump:
         print(
             yaml.safe_dump(experiment.resolved(), sort_keys=False, default_flow_style=None), end=""
@@ -397,12 +461,42 @@ def build_parser() -> argparse.ArgumentParser:
         "--jobs", type=_count, default=1, metavar="N", help="parallel worker processes (default 1)"
     )
     p.add_argument("--resume", action="store_true", help="keep the runs already finished in DIR")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="write into a non-empty DIR that is not a voabench output (nothing there is removed)",
+    )
     _add_matrix_options(p)
     p.add_argument(
         "--ticks-every",
+        type=_count0,
+        metavar="N",
+        help="store every N-th tick of each run in ticks.parquet, 0 none (key ticks_every)",
+    )
+    p.add_argument(
+        "--executor",
+        choices=["local", "dask"],
+        default="local",
+        help="local: this machine, --jobs processes (default); dask: a Dask cluster",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="Dask scheduler address (tcp://HOST:PORT); without it --executor dask starts a "
+        "local cluster of --jobs workers",
+    )
+    p.add_argument(
+        "--chunk",
         type=_count,
         metavar="N",
-        help="store every N-th tick of each run in ticks.parquet (key ticks_every)",
+        help="runs per chunk sent to a worker (default: 1, or about 8 chunks per worker for a "
+        "study, at most 50)",
+    )
+    p.add_argument(
+        "--only",
+        nargs="+",
+        metavar="RUN_ID",
+        help="run only these run ids (e.g. a study's worst case), every tick stored",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bars, no summary lines")
     p.set_defaults(func=cmd_run)

@@ -122,9 +122,17 @@ def has_obstacle_map(summary: pd.DataFrame, manifest: dict[str, Any]) -> bool:
     return len({pos[s] for s in shown}) > 1 and len(tasks) == 1
 
 
+def stores_ticks(manifest: dict[str, Any]) -> bool:
+    """Whether any scenario keeps tick rows (``ticks_every`` > 0): tick figures need them."""
+    scenarios = manifest["config"]["resolved"]["scenarios"]
+    return any(int(s.get("ticks_every", 1)) > 0 for s in scenarios)
+
+
 def figure_files(summary: pd.DataFrame, manifest: dict[str, Any] | None = None) -> list[str]:
     """The figure file names :func:`write_figures` writes for this summary, in order."""
     names: list[str] = []
+    if manifest is not None and not stores_ticks(manifest):
+        return ["obstacle_map.png"] if has_obstacle_map(summary, manifest) else []
     for scenario, slug in figure_scenarios(summary).items():
         if len(_shown(summary, scenario)):
             names += [f"path3d_{slug}.png", f"min_distance_{slug}.png", f"pos_error_{slug}.png"]
@@ -358,11 +366,11 @@ def write_figures(out: Path, models: SceneModels) -> list[Path]:
     ticks = pd.read_parquet(out / "ticks.parquet")
     manifest = read_manifest(out)
     fig_dir = out / "figures"
-    fig_dir.mkdir(exist_ok=True)
-    for old in fig_dir.glob("*.png"):
-        old.unlink()
+    fig_dir.mkdir(exist_ok=True)  # figures are replaced by name; nothing else there is touched
     written: list[Path] = []
-    for scenario, slug in figure_scenarios(summary).items():
+    if not stores_ticks(manifest):
+        summary = summary.iloc[:0] if not has_obstacle_map(summary, manifest) else summary
+    for scenario, slug in figure_scenarios(summary).items() if stores_ticks(manifest) else []:
         runs = _shown(summary, scenario)
         if not len(runs):
             continue
@@ -395,7 +403,7 @@ def write_figures(out: Path, models: SceneModels) -> list[Path]:
             [(cfg.success_tolerance, "--", f"tolerance {cfg.success_tolerance:g} m")],
         )
         written += [p, q, e]
-    if len(summary) and (summary["ticks"] > 0).any():
+    if len(summary) and (summary["ticks"] > 0).any() and stores_ticks(manifest):
         s = fig_dir / "solve_time.png"
         _guarded(_solve_times, s, summary, ticks)
         written.append(s)

@@ -97,8 +97,8 @@ def build_manifest(
     experiment: Experiment, command: Sequence[str], runs: Sequence[ManifestRun]
 ) -> dict[str, Any]:
     """The manifest of ``experiment`` run by ``command`` as ``runs`` (in plan order)."""
-    adapters = {s.solver for sc in experiment.scenarios for s in sc.solvers}
-    adapters |= {sc.reference.solver for sc in experiment.scenarios if sc.mode == "replay"}
+    adapters = {s.solver for sc in experiment.templates for s in sc.solvers}
+    adapters |= {sc.reference.solver for sc in experiment.templates if sc.mode == "replay"}
     return {
         "voabench": __version__,
         "created": _dt.datetime.now(_dt.UTC).replace(microsecond=0).isoformat(),
@@ -112,6 +112,7 @@ def build_manifest(
             "raw": experiment.raw,
             "resolved": experiment.resolved(),
         },
+        "n_runs": experiment.n_runs,
         "runs": [asdict(r) for r in runs],
         "packages": {name: package_version(name) for name in CORE_PACKAGES},
         "solvers": solver_rows(adapters),

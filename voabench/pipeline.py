@@ -16,9 +16,23 @@ import pandas as pd
 from voabench.config import Experiment
 from voabench.figures import SceneModels, write_figures
 from voabench.harness import plan, run_experiment
+from voabench.harness.runner import finish, restrict, work_dir
 from voabench.harness.scene import build_path, build_robot
-from voabench.manifest import ManifestRun, write_manifest
+from voabench.harness.store import (
+    MANIFEST_FILE,
+    REPORT_HTML_FILE,
+    manifest_outputs,
+    read_summary_table,
+)
+from voabench.manifest import ManifestRun, read_manifest, write_manifest
 from voabench.report import write_report
+from voabench.study_report import (
+    PAIRED_FILE,
+    STATS_FILE,
+    WORST_FILE,
+    is_study,
+    write_study_outputs,
+)
 from voabench.view import write_report_html
 
 #: how figures rebuild a scenario's robot and path: exactly as the runs built them
@@ -26,7 +40,10 @@ SCENE_MODELS = SceneModels(robot=build_robot, path=build_path)
 
 
 def manifest_runs(experiment: Experiment) -> list[ManifestRun]:
-    """The manifest's run list: every planned run, in plan order."""
+    """The manifest's run list: every planned run, in plan order (none for a study: its runs
+    are the rows of summary.parquet, each with its sample index)."""
+    if experiment.sample is not None:
+        return []
     return [
         ManifestRun(
             run_id=r.run_id,
@@ -45,10 +62,21 @@ def manifest_runs(experiment: Experiment) -> list[ManifestRun]:
 
 def write_outputs(out: Path) -> tuple[Path, list[Path]]:
     """(Re)write ``report.md``, ``figures/`` and ``report.html`` of ``out`` from its stored
-    tables and manifest; return the report's path and the figures'."""
+    tables and manifest (a study: ``report.md``, its aggregate figures, ``stats.csv``,
+    ``paired.csv`` and ``worst_cases.csv``); return the report's path and the figures'."""
+    if is_study(read_manifest(out)):
+        names = write_study_outputs(out)
+        return out / "report.md", [out / n for n in names if n.startswith("figures/")]
     report, figures = write_report(out), write_figures(out, SCENE_MODELS)
     write_report_html(out, SCENE_MODELS)
     return report, figures
+
+
+def _written(out: Path, report: Path, figures: list[Path]) -> list[str]:
+    names = [MANIFEST_FILE, report.name, *(f"figures/{p.name}" for p in figures)]
+    extra = (STATS_FILE, PAIRED_FILE, WORST_FILE, REPORT_HTML_FILE)
+    names += [n for n in extra if (out / n).is_file()]
+    return names
 
 
 def run_and_report(
@@ -58,11 +86,31 @@ def run_and_report(
     resume: bool = False,
     progress: bool = True,
     command: Sequence[str] = (),
+    executor: str = "local",
+    scheduler: str | None = None,
+    chunk: int | None = None,
+    force: bool = False,
+    only: Sequence[str] | None = None,
 ) -> pd.DataFrame:
-    """Run ``experiment`` into ``out`` (see :func:`~voabench.harness.run_experiment`), then write
-    ``manifest.json``, ``report.md``, ``figures/`` and ``report.html``; return the summary
-    table."""
-    summary = run_experiment(experiment, out, jobs=jobs, resume=resume, progress=progress)
-    write_manifest(out, experiment, command, manifest_runs(experiment))
-    write_outputs(out)
-    return summary
+    """Run ``experiment`` into ``out`` (see :mod:`voabench.harness.runner` for what happens to
+    ``out``), then write ``manifest.json``, ``report.md`` and ``figures/`` (and a study's
+    tables); return the summary table."""
+    if only:
+        experiment = restrict(experiment, only)
+    work = work_dir(out, resume, force)
+    previous = manifest_outputs(out) if work == out else None
+    written = run_experiment(
+        experiment,
+        work,
+        jobs=jobs,
+        resume=resume,
+        progress=progress,
+        executor=executor,
+        scheduler=scheduler,
+        chunk=chunk,
+        only=only,
+    )
+    write_manifest(work, experiment, command, manifest_runs(experiment))
+    report, figures = write_outputs(work)
+    finish(out, work, [*written, *_written(work, report, figures)], previous)
+    return read_summary_table(out)

@@ -267,6 +267,11 @@ def _stored_ticks_note(manifest: dict[str, Any]) -> str:
     )
     if every == [1]:
         return "Times over every tick of every run of the solver."
+    if every == [0]:
+        return (
+            "No tick is stored (ticks_every: 0): the time columns below are empty; "
+            "summary.csv's per-run medians use every tick."
+        )
     return (
         "Times over the stored ticks of every run of the solver: ticks.parquet keeps one tick "
         f"in {' / '.join(str(e) for e in every)} and each run's last (key ticks_every), so the "
@@ -446,3 +451,18 @@ def write_report(out: Path) -> Path:
     tmp.write_text(text, encoding="utf-8")
     os.replace(tmp, path)
     return path
+
+
+def header_section(summary: pd.DataFrame, manifest: dict[str, Any]) -> str:
+    """The report's title, config and machine table."""
+    return _header(summary, manifest)
+
+
+def settings_section(manifest: dict[str, Any]) -> str:
+    """The report's table of scenario and solver settings."""
+    return _settings(manifest)
+
+
+def versions_section(manifest: dict[str, Any]) -> str:
+    """The report's package and solver versions."""
+    return _versions(manifest)

@@ -18,13 +18,15 @@ import copy
 import hashlib
 import itertools
 import json
-from collections.abc import Mapping
+import re
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, overload
 
 from pydantic import ValidationError
 
 from voabench.config.errors import ConfigError, KeyedError, format_validation_error
+from voabench.config.sample import Sample
 from voabench.config.schema import (
     TICK_BYTES,
     UNION_TAGS,
@@ -35,7 +37,83 @@ from voabench.config.schema import (
     solver_entries,
 )
 
-FILE_KEYS = ("name", "description", "scenarios", "sweep")
+FILE_KEYS = ("name", "description", "scenarios", "sweep", "sample")
+
+#: a config name (the default output directory's name): letters, digits, ``_ . + -``, not
+#: starting with a dot, so that it can never name a parent, the current directory or a path
+NAME_PATTERN = re.compile(r"[A-Za-z0-9_+-][A-Za-z0-9_.+-]{0,127}")
+
+
+def check_name(name: Any, key: str = "name") -> str:
+    """``name`` if it is usable as a directory name (see :data:`NAME_PATTERN`), else ConfigError."""
+    if not isinstance(name, str) or not NAME_PATTERN.fullmatch(name):
+        raise ConfigError(
+            f"{key}: must be a non-empty string without '/' or control characters: 1-128 "
+            f"letters, digits or '_ . + -', not starting with '.', got {name!r}"
+        )
+    return name
+
+
+#: sampled scenes validated by ``validate`` (all of them up to this many scenes in all)
+VALIDATE_ALL_UP_TO = 20_000
+#: otherwise the first scenes of each sweep point; a later scene whose draws the schema
+#: rejects becomes a failed run with the reason
+VALIDATE_FIRST = 1_000
+
+
+class SampledScenarios(Sequence[Scenario]):
+    """The scenes of a ``sample:``, generated on demand: ``n`` per template (sweep point),
+    template-major. Scene ``k`` is template ``k // n`` with the draws of scene ``k % n``."""
+
+    def __init__(
+        self,
+        templates: tuple[Scenario, ...],
+        data: tuple[dict[str, Any], ...],
+        sample: Sample,
+        overrides: Mapping[str, Any],
+        single: bool,
+    ) -> None:
+        self.templates = templates
+        self._data = data
+        self.sample = sample
+        self._overrides = dict(overrides)
+        self._single = single
+
+    def __len__(self) -> int:
+        return len(self.templates) * self.sample.n
+
+    def name(self, k: int) -> str:
+        t, i = divmod(k, self.sample.n)
+        label = self.sample.name(i)
+        return label if self._single else f"{self.templates[t].name}:{label}"
+
+    def columns(self, k: int) -> dict[str, Any]:
+        """Summary columns of scene ``k``: its sample index and drawn values."""
+        return self.sample.columns(k % self.sample.n)
+
+    def build(self, k: int) -> Scenario:
+        """Scene ``k`` validated; ConfigError naming the scene if its draws are invalid."""
+        if not 0 <= k < len(self):
+            raise IndexError(k)
+        t, i = divmod(k, self.sample.n)
+        data = copy.deepcopy(self._data[t])
+        for key, value in self.sample.draws(i).items():
+            set_dotted(data, key, copy.deepcopy(value))
+        _apply_overrides(data, self._overrides)
+        return _validate(data, self.name(k), f"scenario '{self.name(k)}'")
+
+    @overload
+    def __getitem__(self, k: int) -> Scenario: ...
+    @overload
+    def __getitem__(self, k: slice) -> list[Scenario]: ...
+    def __getitem__(self, k: int | slice) -> Scenario | list[Scenario]:
+        if isinstance(k, slice):
+            return [self.build(j) for j in range(*k.indices(len(self)))]
+        return self.build(k if k >= 0 else k + len(self))
+
+    def __iter__(self) -> Iterator[Scenario]:
+        for k in range(len(self)):
+            yield self.build(k)
 _EXCLUSIVE = (("theta", "theta_pi"), ("base", "place_base"))
 
 
@@ -47,15 +125,31 @@ class Experiment:
     description: str
     source: str
     raw: dict[str, Any]
-    scenarios: tuple[Scenario, ...]
+    scenarios: Sequence[Scenario]
     overrides: dict[str, Any] = field(default_factory=dict)
 
+    @property
+    def sample(self) -> Sample | None:
+        """The ``sample:`` of the config, or None."""
+        return self.scenarios.sample if isinstance(self.scenarios, SampledScenarios) else None
+
+    @property
+    def templates(self) -> Sequence[Scenario]:
+        """The scenarios before any draw (the scenarios themselves without ``sample:``)."""
+        if isinstance(self.scenarios, SampledScenarios):
+            return self.scenarios.templates
+        return self.scenarios
+
     def resolved(self) -> dict[str, Any]:
-        """Everything that determines the runs, as plain JSON-able data."""
-        return {
+        """Everything that determines the runs, as plain JSON-able data (with ``sample:``,
+        the scenarios before the draws and the sample that draws them)."""
+        out: dict[str, Any] = {
             "name": self.name,
-            "scenarios": [s.model_dump(mode="json") for s in self.scenarios],
+            "scenarios": [s.model_dump(mode="json") for s in self.templates],
         }
+        if self.sample is not None:
+            out["sample"] = self.sample.describe()
+        return out
 
     @property
     def hash(self) -> str:
@@ -64,8 +158,9 @@ class Experiment:
 
     @property
     def n_runs(self) -> int:
-        return sum(
-            len(s.schemes) * len(s.solvers) * len(s.seeds) * s.repeat for s in self.scenarios
+        per = self.sample.n if self.sample is not None else 1
+        return per * sum(
+            len(s.schemes) * len(s.solvers) * len(s.seeds) * s.repeat for s in self.templates
         )
 
 
@@ -218,8 +313,8 @@ def check_stored_memory(scenarios: list[Scenario]) -> None:
     """The stored ticks of every run are assembled into one table: refuse an experiment whose
     table would not fit the memory limit (each run alone is checked by the schema)."""
     stored = sum(
-        (s.n_ticks // s.ticks_every + 1) * len(s.schemes) * len(s.solvers) * len(s.seeds)
-        * s.repeat
+        (s.n_ticks // s.ticks_every + 1 if s.ticks_every else 0)  # 0: no tick is stored
+        * len(s.schemes) * len(s.solvers) * len(s.seeds) * s.repeat
         for s in scenarios
     )
     need = stored * TICK_BYTES
@@ -254,16 +349,13 @@ def expand(
     takes a list of names (see :func:`select_solvers`). Raises :class:`ConfigError`.
     """
     raw = dict(raw)
-    name = raw.get("name", default_name)
-    if not isinstance(name, str) or not name.strip() or "/" in name or _control(name):
-        raise ConfigError(
-            f"name: must be a non-empty string without '/' or control characters, got {name!r}"
-        )
+    name = check_name(raw.get("name", default_name))
     description = raw.get("description", "")
     if not isinstance(description, str):
         raise ConfigError("description: must be a string")
     scenarios_raw = raw.get("scenarios")
     sweep = raw.get("sweep")
+    sample = Sample.parse(raw["sample"]) if "sample" in raw else None
     base = {k: v for k, v in raw.items() if k not in FILE_KEYS}
 
     listed: list[tuple[str, dict[str, Any]]] = []
@@ -288,6 +380,8 @@ def expand(
         points = _sweep_points(sweep)
 
     scenarios: list[Scenario] = []
+    template_data: list[dict[str, Any]] = []
+    checked: set[tuple[Any, ...]] = set()
     for scen_name, override in listed:
         merged = merge(base, override)
         for point_name, assignments in points:
@@ -305,29 +399,65 @@ def expand(
             data = copy.deepcopy(merged)
             for key, value in assignments.items():
                 set_dotted(data, key, copy.deepcopy(value))
-            for key, value in (overrides or {}).items():
-                if key == "solvers":
-                    data["solvers"] = select_solvers(data.get("solvers"), list(value))
-                else:
-                    set_dotted(data, key, copy.deepcopy(value))
+            template_data.append(copy.deepcopy(data))
+            _apply_overrides(data, overrides or {})
             where = (
                 ""
                 if full_name == "base" and len(listed) * len(points) == 1
                 else f"scenario '{full_name}'"
             )
             scenario = _validate(data, full_name, where)
-            check_registries(scenario, where)
+            solver_key = (
+                tuple(repr(x) for x in scenario.solvers),
+                scenario.accuracy,
+                scenario.mode,
+                repr(scenario.reference),
+            )
+            if solver_key not in checked:  # adapters are built once per distinct solver set
+                check_registries(scenario, where)
+                checked.add(solver_key)
             scenarios.append(scenario)
-    names = [s.name for s in scenarios]
-    dup = sorted({n for n in names if names.count(n) > 1})
-    if dup:
-        raise ConfigError(f"scenarios: duplicate name {dup[0]!r}")
+    dup = first_duplicate(s.name for s in scenarios)
+    if dup is not None:
+        raise ConfigError(f"scenarios: duplicate name {dup!r}")
     check_stored_memory(scenarios)
+    result: Sequence[Scenario] = tuple(scenarios)
+    if sample is not None:
+        sampled = SampledScenarios(
+            tuple(scenarios),
+            tuple(template_data),
+            sample,
+            overrides or {},
+            single=len(scenarios) == 1 and scenarios_raw is None and sweep is None,
+        )
+        first = sample.n if len(sampled) <= VALIDATE_ALL_UP_TO else VALIDATE_FIRST
+        for t in range(len(scenarios)):
+            for i in range(min(first, sample.n)):
+                sampled.build(t * sample.n + i)
+        result = sampled
     return Experiment(
         name=name,
         description=description,
         source=source,
         raw=dict(raw),
-        scenarios=tuple(scenarios),
+        scenarios=result,
         overrides=dict(overrides or {}),
     )
+
+
+def first_duplicate(names: Iterator[str] | Sequence[str]) -> str | None:
+    """The first name seen twice (O(N)), or None."""
+    seen: set[str] = set()
+    for n in names:
+        if n in seen:
+            return n
+        seen.add(n)
+    return None
+
+
+def _apply_overrides(data: dict[str, Any], overrides: Mapping[str, Any]) -> None:
+    for key, value in overrides.items():
+        if key == "solvers":
+            data["solvers"] = select_solvers(data.get("solvers"), list(value))
+        else:
+            set_dotted(data, key, copy.deepcopy(value))

@@ -18,7 +18,7 @@ from typing import Any
 import yaml
 
 from voabench.config.errors import ConfigError
-from voabench.config.expand import Experiment, expand
+from voabench.config.expand import Experiment, check_name, expand, first_duplicate
 
 EMBEDDED_PACKAGE = "voabench.configs"
 
@@ -126,10 +126,8 @@ def load_experiment(
     items = raw["include"]
     if not isinstance(items, list) or not items or not all(isinstance(i, str) for i in items):
         raise ConfigError(f"{source}: include: must be a non-empty list of config names or paths")
-    name = raw.get("name", stem)
+    name = check_name(raw.get("name", stem))
     description = raw.get("description", "")
-    if not isinstance(name, str) or not name.strip() or "/" in name:
-        raise ConfigError(f"name: must be a non-empty string without '/', got {name!r}")
     here = Path(source).parent if not source.startswith("embedded:") else None
     scenarios = []
     included = {}
@@ -141,14 +139,15 @@ def load_experiment(
             sub = load_experiment(target, overrides, (*_seen, config))
         except ConfigError as exc:
             raise ConfigError(f"{source}: include {item}: {exc}") from None
+        if sub.sample is not None:
+            raise ConfigError(f"{source}: include {item}: a config with sample: runs on its own")
         included[sub.name] = sub.raw
         for scen in sub.scenarios:
             label = sub.name if len(sub.scenarios) == 1 else f"{sub.name}:{scen.name}"
             scenarios.append(scen.model_copy(update={"name": label}))
-    names = [s.name for s in scenarios]
-    dup = sorted({n for n in names if names.count(n) > 1})
-    if dup:
-        raise ConfigError(f"{source}: include: two scenarios named {dup[0]!r}")
+    dup = first_duplicate([s.name for s in scenarios])
+    if dup is not None:
+        raise ConfigError(f"{source}: include: two scenarios named {dup!r}")
     return Experiment(
         name,
         description,

@@ -877,11 +877,11 @@ class Scenario(Section):
         ),
     )
     repeat: Annotated[int, Field(ge=1)] = Field(1, description="timing repetitions of every run")
-    ticks_every: Annotated[int, Field(ge=1)] = Field(
+    ticks_every: Annotated[int, Field(ge=0)] = Field(
         1,
         description=(
             "ticks.parquet keeps every N-th tick of a run and its last (summaries use every "
-            "tick; 1 keeps all, for full-resolution figures)"
+            "tick; 1 keeps all, for full-resolution figures; 0 keeps none, for studies)"
         ),
     )
     seeds: Annotated[list[int], AfterValidator(_non_empty)] = Field(

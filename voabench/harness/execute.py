@@ -10,13 +10,19 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import replace
-from pathlib import Path
 
 import pandas as pd
 
 from voabench.harness.plan import Job, RunSpec
 from voabench.harness.scene import Scene, build_scene
-from voabench.harness.store import keep_every, tick_frame, write_part
+from voabench.harness.store import (
+    FINGERPRINT_COLUMN,
+    INDEX_COLUMN,
+    ChunkResult,
+    keep_every,
+    summary_frame,
+    tick_frame,
+)
 from voabench.results import RunSummary, summarize
 from voabench.sim import run_closed_loop, run_replay
 from voabench.solvers import make_adapter
@@ -28,7 +34,6 @@ Progress = Callable[[int, int], None]
 
 
 def failed_run(spec: RunSpec, reason: str, wall_s: float) -> tuple[RunSummary, pd.DataFrame]:
-    """The summary row and (empty) tick table of a run that could not run: why, and how long."""
     ticks = tick_frame(spec.run_id, pd.DataFrame(), None, [])
     return summarize(spec.coords, ticks, "failed", reason, wall_s), ticks
 
@@ -60,9 +65,13 @@ def closed_loop(spec: RunSpec, progress: Progress | None = None) -> tuple[RunSum
     """One closed-loop run: the run's solver drives its own robot.
 
     A process's first run of each (scheme, solver) is preceded by a short untimed warm-up, so
-    ``wall_s`` and the tick times measure the control loop, not numba's compilation.
+    ``wall_s`` and the tick times measure the control loop, not numba's compilation. With
+    ``ticks_every: 0`` the summary is computed from the simulator's table directly and no
+    tick rows are returned.
     """
     t0 = time.perf_counter()
+    if spec.setup_error:
+        return failed_run(spec, spec.setup_error, 0.0)
     try:
         scene: Scene = build_scene(spec.scenario, spec.coords.scheme, spec.coords.seed)
     except Exception as exc:  # an invalid setup is a recorded failure, not a crash
@@ -81,6 +90,9 @@ def closed_loop(spec: RunSpec, progress: Progress | None = None) -> tuple[RunSum
         )
     except Exception as exc:
         return failed_run(spec, f"solver crashed: {describe(exc)}", time.perf_counter() - t0)
+    if spec.scenario.ticks_every == 0:
+        summary = summarize(spec.coords, result.ticks, result.status, result.reason, result.wall_s)
+        return summary, result.ticks.iloc[:0]
     ticks = tick_frame(spec.run_id, result.ticks, result.pair_distances, result.pair_labels)
     return summarize(spec.coords, ticks, result.status, result.reason, result.wall_s), ticks
 
@@ -90,6 +102,8 @@ def replay(job: Job) -> list[tuple[RunSpec, RunSummary, pd.DataFrame]]:
     t0 = time.perf_counter()
     s = job.scenario
     out: list[tuple[RunSpec, RunSummary, pd.DataFrame]] = []
+    if job.runs[0].setup_error:
+        return [(spec, *failed_run(spec, spec.setup_error, 0.0)) for spec in job.runs]
     try:
         scene = build_scene(s, job.scheme, job.seed)
         reference = make_adapter(
@@ -126,13 +140,37 @@ def replay(job: Job) -> list[tuple[RunSpec, RunSummary, pd.DataFrame]]:
     return sorted(out, key=lambda r: order[r[0].index])
 
 
-def execute_job(job: Job, out: Path, progress: Progress | None = None) -> list[RunSummary]:
-    """Run ``job`` and write each of its runs' part file; return their summary rows."""
+def run_job(
+    job: Job, progress: Progress | None = None
+) -> list[tuple[RunSpec, RunSummary, pd.DataFrame]]:
+    """Run ``job``: ``(spec, summary, ticks kept)`` per run, in the job's order."""
     if job.scenario.mode == "replay":
         records = replay(job)
     else:
         spec = job.runs[0]
         records = [(spec, *closed_loop(spec, progress))]
-    for spec, summary, ticks in records:
-        write_part(out, spec, summary, keep_every(ticks, spec.scenario.ticks_every))
-    return [summary for _, summary, _ in records]
+    return [(spec, s, keep_every(t, spec.scenario.ticks_every)) for spec, s, t in records]
+
+
+def result_rows(records: list[tuple[RunSpec, RunSummary, pd.DataFrame]]) -> ChunkResult:
+    """Finished runs -> the chunk result sent to the writer (summary rows, ticks kept)."""
+    rows = [
+        {
+            INDEX_COLUMN: spec.index,
+            FINGERPRINT_COLUMN: spec.fingerprint,
+            **s.row(),
+            **dict(spec.columns),
+        }
+        for spec, s, _ in records
+    ]
+    if all(spec.scenario.ticks_every == 0 for spec, _, _ in records):
+        return ChunkResult(summary_frame(rows), None)
+    frames = [t for _, _, t in records if len(t)]
+    ticks = pd.concat(frames, ignore_index=True) if frames else None
+    return ChunkResult(summary_frame(rows), ticks)
+
+
+def run_chunk(jobs: list[Job], progress: Progress | None = None) -> ChunkResult:
+    """Run a chunk of jobs one after the other; their results as one :class:`ChunkResult`."""
+    records = [r for job in jobs for r in run_job(job, progress)]
+    return result_rows(records)

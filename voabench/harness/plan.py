@@ -3,15 +3,22 @@
 Closed-loop mode: one job per run (scenario x scheme x solver x seed x repeat). Replay mode: one
 job per (scenario, scheme, seed, repeat), in which the reference drives once and every solver
 replays its QPs; each solver still gets its own run row.
+
+:func:`iter_jobs` generates the jobs one scenario at a time (a sampled scenario is drawn and
+validated when its turn comes), so a plan of a million runs costs memory for one scenario, and
+the first job is ready at once.
 """
 
 from __future__ import annotations
 
 import hashlib
 import re
+from collections.abc import Iterator
 from dataclasses import dataclass
+from typing import Any
 
-from voabench.config import Experiment, Scenario, SolverSpec, canonical_hash
+from voabench.config import ConfigError, Experiment, Scenario, SolverSpec, canonical_hash
+from voabench.config.expand import SampledScenarios
 from voabench.results import RunCoordinates
 
 
@@ -23,6 +30,10 @@ class RunSpec:
     coords: RunCoordinates
     scenario: Scenario
     solver: SolverSpec
+    #: extra summary columns of the run (a sampled scene's index and drawn values)
+    columns: tuple[tuple[str, Any], ...] = ()
+    #: why the run cannot start (a drawn scene the schema rejects): recorded as a failed run
+    setup_error: str = ""
 
     @property
     def run_id(self) -> str:
@@ -38,6 +49,7 @@ class RunSpec:
                 "solver": self.solver.model_dump(mode="json"),
                 "seed": self.coords.seed,
                 "repeat": self.coords.repeat,
+                **({"setup_error": self.setup_error} if self.setup_error else {}),
             }
         )
 
@@ -76,11 +88,28 @@ def run_id(scenario: Scenario, scheme: str, solver: str, seed: int, repeat: int)
     return "/".join(parts)
 
 
-def plan(experiment: Experiment) -> list[Job]:
-    """All jobs of the experiment in a fixed order (the order of the summary rows)."""
-    jobs: list[Job] = []
+def _scenarios(experiment: Experiment) -> Iterator[tuple[Scenario, dict[str, Any], str]]:
+    """``(scenario, extra columns, setup error)`` in plan order."""
+    scenarios = experiment.scenarios
+    if not isinstance(scenarios, SampledScenarios):
+        for s in scenarios:
+            yield s, {}, ""
+        return
+    n = scenarios.sample.n
+    for k in range(len(scenarios)):
+        columns = scenarios.columns(k)
+        try:
+            yield scenarios.build(k), columns, ""
+        except ConfigError as exc:
+            template = scenarios.templates[k // n]
+            yield template.model_copy(update={"name": scenarios.name(k)}), columns, f"config: {exc}"
+
+
+def iter_jobs(experiment: Experiment) -> Iterator[Job]:
+    """The jobs of the experiment in a fixed order (the order of the summary rows), generated."""
     index = 0
-    for s in experiment.scenarios:
+    for s, columns, error in _scenarios(experiment):
+        extra = tuple(columns.items())
         for seed in s.seeds:
             for repeat in range(s.repeat):
                 for scheme in s.schemes:
@@ -104,10 +133,14 @@ def plan(experiment: Experiment) -> list[Job]:
                             agreement_tolerance=s.agreement_tolerance,
                             infeasible_tolerance=s.infeasible_tolerance,
                         )
-                        group.append(RunSpec(index, coords, s, spec))
+                        group.append(RunSpec(index, coords, s, spec, extra, error))
                         index += 1
                     if s.mode == "replay":
-                        jobs.append(Job(tuple(group)))
+                        yield Job(tuple(group))
                     else:
-                        jobs.extend(Job((r,)) for r in group)
-    return jobs
+                        yield from (Job((r,)) for r in group)
+
+
+def plan(experiment: Experiment) -> list[Job]:
+    """All jobs of the experiment in a fixed order (the order of the summary rows)."""
+    return list(iter_jobs(experiment))

@@ -1,55 +1,67 @@
-"""Running an experiment into an output directory: serial or in a process pool, resumable.
+"""Running an experiment into an output directory with an executor, resumable, never destructive.
 
-:func:`run_experiment` plans the jobs, skips those already stored (with ``resume``), executes
-the rest (in this process, or in a pool of ``jobs`` spawned worker processes), then assembles
-``summary.csv`` and ``ticks.parquet``. Progress bars show the runs done and, per running run,
-its ticks. The manifest, report and figures are written above the harness
-(:func:`voabench.pipeline.run_and_report`).
+:func:`run_experiment` generates the plan's jobs lazily, skips those already stored (with
+``resume``), sends the rest in chunks to the executor (this process, a local process pool, or
+a Dask cluster: :mod:`~voabench.harness.executors`), writes every chunk's results as they come
+back, compacts them into the tables, then writes ``manifest.json``, ``report.md`` and the
+figures. Progress bars show the runs done and, in a local pool, each running run's ticks.
 
-A worker process that dies (a backend that segfaults, say) takes down the pool: its unfinished
-jobs are retried one at a time, each in a fresh single-worker pool, and a job that kills its
-worker again is recorded as failed. An interrupt (Ctrl-C, SIGTERM) stops the workers and raises
-:class:`Interrupted`; the finished runs stay on disk for ``--resume``.
+What happens to the output directory:
+
+- empty or absent: the run writes there;
+- holding an earlier voabench result, without ``resume``: the new result is written beside it
+  (in ``DIR/.voabench-staging``) and swapped in only when complete; the swap removes only the
+  files the earlier result's manifest lists. An interrupted rerun leaves the earlier result as
+  it was, and ``--resume`` continues the staged one;
+- with ``resume``: finished runs stored under the same fingerprint are kept;
+- not empty and not a voabench result: refused (:class:`OutputRefused`) unless ``force``; with
+  ``force`` the run writes into it and still removes nothing it did not write.
+
+An interrupt (Ctrl-C, SIGTERM) cancels the outstanding work and raises :class:`Interrupted`;
+the finished chunks stay stored for ``--resume``.
 """
 
 from __future__ import annotations
 
-import multiprocessing as mp
-import queue as queue_mod
-import signal
-from collections.abc import Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
-from multiprocessing.managers import SyncManager
+import json
+import os
+import shutil
+from collections.abc import Iterator, Sequence
+from dataclasses import replace
 from pathlib import Path
-from typing import Any
 
-import pandas as pd
 from tqdm import tqdm
 
-from voabench.config import Experiment
-from voabench.harness.execute import execute_job, failed_run
-from voabench.harness.plan import Job, RunSpec, plan
-from voabench.harness.store import assemble, clear, finished, remove_temporaries, write_part
+from voabench.config import ConfigError, Experiment, Scenario
+from voabench.harness.executors import chunk_size, chunked, make_executor
+from voabench.harness.plan import Job, RunSpec, iter_jobs
+from voabench.harness.store import (
+    MANIFEST_FILE,
+    RUNS_DIR,
+    ChunkResult,
+    compact,
+    manifest_outputs,
+    prune,
+    remove_temporaries,
+    stored,
+    summary_parts,
+    ticks_part,
+    write_chunk,
+)
+
+#: where a rerun builds its result before it replaces the earlier one
+STAGING_DIR = ".voabench-staging"
+#: marks a directory as a voabench output from its first written chunk on
+MARKER_FILE = ".voabench"
 
 
 class Interrupted(RuntimeError):
-    """The sweep was interrupted; finished runs are kept."""
+    """The run was interrupted; finished runs are kept."""
 
 
-def _ignore_sigint() -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def _worker(job: Job, out: str, progress_queue: Any) -> list[int]:
-    report = None
-    if progress_queue is not None:
-
-        def report(index: int, done: int) -> None:
-            progress_queue.put((index, done))
-
-    execute_job(job, Path(out), report)
-    return [r.index for r in job.runs]
+class OutputRefused(ValueError):
+    """The output directory cannot be written (exit 2): not a voabench output, or not a
+    directory."""
 
 
 class _Bars:
@@ -69,15 +81,18 @@ class _Bars:
         self.specs: dict[int, RunSpec] = {}
 
     def expect(self, specs: Sequence[RunSpec]) -> None:
-        for s in specs:
-            self.specs[s.index] = s
+        if self.enabled:
+            for s in specs:
+                self.specs[s.index] = s
 
     def ticks(self, index: int, done: int) -> None:
         if not self.enabled:
             return
         bar = self.per_run.get(index)
         if bar is None:
-            spec = self.specs[index]
+            spec = self.specs.get(index)
+            if spec is None:
+                return
             bar = tqdm(
                 total=spec.coords.expected_ticks,
                 desc=spec.run_id,
@@ -91,6 +106,7 @@ class _Bars:
 
     def finished(self, specs: Sequence[RunSpec]) -> None:
         for s in specs:
+            self.specs.pop(s.index, None)
             bar = self.per_run.pop(s.index, None)
             if bar is not None:
                 bar.close()
@@ -102,122 +118,235 @@ class _Bars:
         self.overall.close()
 
 
-def _stop(executor: ProcessPoolExecutor) -> None:
-    processes = list(getattr(executor, "_processes", {}).values())
-    executor.shutdown(wait=False, cancel_futures=True)
-    for p in processes:
-        if p.is_alive():
-            p.terminate()
-    for p in processes:
-        p.join(timeout=5)
+# --- the output directory --------------------------------------------------------------------
 
 
-def _run_pool(todo: list[Job], out: Path, n_workers: int, bars: _Bars) -> list[Job]:
-    """Run ``todo`` in a pool; return the jobs left unfinished by a broken pool."""
-    ctx = mp.get_context("spawn")
-    manager = None
-    if bars.enabled:
-        manager = SyncManager(ctx=ctx)
-        manager.start(_ignore_sigint)
-    progress_queue = manager.Queue() if manager is not None else None
-    executor = ProcessPoolExecutor(
-        max_workers=n_workers, mp_context=ctx, initializer=_ignore_sigint
-    )
-    pending: dict[Future[list[int]], Job] = {}
-    left: list[Job] = []
-    try:
-        for job in todo:
-            pending[executor.submit(_worker, job, str(out), progress_queue)] = job
-        while pending:
-            done, _ = wait(list(pending), timeout=0.2, return_when=FIRST_COMPLETED)
-            if progress_queue is not None:
-                while True:
-                    try:
-                        bars.ticks(*progress_queue.get_nowait())
-                    except queue_mod.Empty:
-                        break
-            for fut in done:
-                job = pending.pop(fut)
-                try:
-                    fut.result()
-                except BrokenProcessPool:
-                    left.append(job)
-                    continue
-                bars.finished(job.runs)
-            if left:
-                left.extend(pending.values())
-                pending.clear()
-    except BaseException:
-        _stop(executor)
-        raise
-    finally:
-        executor.shutdown(wait=True, cancel_futures=True)
-        if manager is not None:
-            manager.shutdown()
-    return left
+def is_voabench_output(out: Path) -> bool:
+    return (out / MARKER_FILE).is_file() or manifest_outputs(out) is not None
 
 
-def _isolated(job: Job, out: Path) -> bool:
-    """Run one job alone in a fresh worker; False if the worker died."""
-    ctx = mp.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=1, mp_context=ctx, initializer=_ignore_sigint) as ex:
-        try:
-            ex.submit(_worker, job, str(out), None).result()
-        except BrokenProcessPool:
-            return False
-    return True
+def work_dir(out: Path, resume: bool, force: bool) -> Path:
+    """The directory the run writes into (``out``, or its staging directory)."""
+    if out.exists() and not out.is_dir():
+        raise OutputRefused(f"--out {out}: exists and is not a directory")
+    if not out.exists() or not any(out.iterdir()):
+        return out
+    staging = out / STAGING_DIR
+    if not is_voabench_output(out):
+        if not force:
+            raise OutputRefused(
+                f"--out {out}: not empty and not a voabench output (--force writes into it, "
+                "removing nothing of what is there)"
+            )
+        return out
+    if resume:
+        return staging if (staging / MARKER_FILE).is_file() else out
+    if staging.is_dir():
+        shutil.rmtree(staging)
+    return staging
 
 
-def execute(todo: list[Job], out: Path, n_workers: int, bars: _Bars) -> None:
-    if n_workers <= 1 or len(todo) <= 1:
-        for job in todo:
-            bars.expect(job.runs)
-            execute_job(job, out, bars.ticks)
-            bars.finished(job.runs)
+def _mark(work: Path) -> None:
+    work.mkdir(parents=True, exist_ok=True)
+    marker = work / MARKER_FILE
+    if not marker.is_file():
+        marker.write_text("a voabench output directory\n", encoding="utf-8")
+
+
+def _inside(out: Path, rel: str) -> Path | None:
+    """``out / rel`` if ``rel`` names a file strictly inside ``out``, else None."""
+    if not rel or os.path.isabs(rel) or ".." in Path(rel).parts:
+        return None
+    return out / rel
+
+
+def _remove_outputs(out: Path, names: Sequence[str], keep: set[str]) -> None:
+    for rel in names:
+        if rel in keep:
+            continue
+        path = _inside(out, rel)
+        if path is not None and path.is_file() and not path.is_symlink():
+            path.unlink()
+
+
+def outputs_of(work: Path, written: Sequence[str]) -> list[str]:
+    """Every file a run wrote in ``work``: the tables and reports named, and its result parts."""
+    parts = []
+    for _, _, p in summary_parts(work):
+        parts.append(f"{RUNS_DIR}/{p.name}")
+        if ticks_part(p).is_file():
+            parts.append(f"{RUNS_DIR}/{ticks_part(p).name}")
+    return [*written, *parts, MARKER_FILE]
+
+
+def record_outputs(out: Path, outputs: Sequence[str]) -> None:
+    """Store the list of files the run wrote in its manifest (what a later run may remove)."""
+    path = out / MANIFEST_FILE
+    data = json.loads(path.read_text(encoding="utf-8"))
+    data["outputs"] = sorted(set(outputs) | {MANIFEST_FILE})
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    tmp.write_text(json.dumps(data, indent=2, default=str) + "\n", encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def swap_in(out: Path, staging: Path) -> None:
+    """Replace the result in ``out`` by the complete one in ``staging``: remove the files the
+    earlier manifest lists, then move the new files in."""
+    old = manifest_outputs(out) or []
+    new = manifest_outputs(staging) or []
+    _remove_outputs(out, old, keep=set())
+    for rel in new:
+        src = staging / rel
+        if not src.is_file():
+            continue
+        dst = out / rel
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        os.replace(src, dst)
+    shutil.rmtree(staging, ignore_errors=True)
+    for sub in (out / RUNS_DIR, out / "figures"):
+        if sub.is_dir() and not any(sub.iterdir()):
+            sub.rmdir()
+
+
+# --- running ---------------------------------------------------------------------------------
+
+
+def _select(experiment: Experiment, only: Sequence[str] | None) -> Iterator[Job]:
+    jobs = iter_jobs(experiment)
+    if not only:
+        yield from jobs
         return
-    for job in todo:
-        bars.expect(job.runs)
-    left = _run_pool(todo, out, n_workers, bars)
-    for job in left:
-        if not _isolated(job, out):
-            for spec in job.runs:
-                summary, ticks = failed_run(
-                    spec, "worker process died (the solver crashed the interpreter)", 0.0
-                )
-                write_part(out, spec, summary, ticks)
-        bars.finished(job.runs)
+    wanted = set(only)
+    for job in jobs:
+        if any(r.run_id in wanted for r in job.runs):
+            yield job
+
+
+def restrict(experiment: Experiment, only: Sequence[str]) -> Experiment:
+    """``experiment`` reduced to the scenarios of the runs ``only`` names (a sampled scene
+    becomes an ordinary scenario, so its report has the per-run figures); ConfigError if a run
+    id is not in the plan."""
+    wanted = set(only)
+    found: set[str] = set()
+    scenarios: dict[str, Scenario] = {}
+    for job in iter_jobs(experiment):
+        hit = {r.run_id for r in job.runs} & wanted
+        if hit:
+            found |= hit
+            scenarios.setdefault(job.scenario.name, job.scenario)
+            if found == wanted:
+                break
+    missing = sorted(wanted - found)
+    if missing:
+        raise ConfigError(f"--only: no run {missing[0]!r} in this config")
+    return replace(experiment, scenarios=tuple(scenarios.values()))
+
+
+def _count(experiment: Experiment, only: Sequence[str] | None) -> int:
+    if not only:
+        return experiment.n_runs
+    wanted = set(only)
+    found: set[str] = set()
+    n = 0
+    for job in iter_jobs(experiment):
+        hit = {r.run_id for r in job.runs} & wanted
+        if hit:
+            found |= hit
+            n += len(job.runs)
+    missing = sorted(wanted - found)
+    if missing:
+        raise ConfigError(f"--only: no run {missing[0]!r} in this config")
+    return n
+
+
+def execute_runs(
+    experiment: Experiment,
+    work: Path,
+    jobs: int = 1,
+    resume: bool = False,
+    progress: bool = True,
+    executor: str = "local",
+    scheduler: str | None = None,
+    chunk: int | None = None,
+    only: Sequence[str] | None = None,
+) -> int:
+    """Run every job not yet stored in ``work``; return the number of runs of the plan."""
+    n_runs = _count(experiment, only)
+    _mark(work)
+    done: dict[int, str] = {}
+    if resume:
+        remove_temporaries(work)
+        done = stored(work)
+    study = experiment.sample is not None and not only
+    kept: set[int] = set()
+
+    def todo() -> Iterator[Job]:
+        for job in _select(experiment, only):
+            if all(done.get(r.index) == r.fingerprint for r in job.runs):
+                kept.update(r.index for r in job.runs)
+                continue
+            yield job
+
+    if resume:  # a first pass finds the runs to keep, so that stale parts go before new ones
+        for _ in todo():
+            pass
+        prune(work, kept)
+    n_todo = n_runs - len(kept)
+    size = chunk or chunk_size(n_todo, jobs, study)
+    bars = _Bars(n_runs, len(kept), progress)
+
+    def on_result(chunk_jobs: list[Job], result: ChunkResult) -> None:
+        write_chunk(work, result)
+        bars.finished([r for j in chunk_jobs for r in j.runs])
+
+    def chunks() -> Iterator[list[Job]]:
+        for c in chunked(todo(), size):
+            for job in c:
+                bars.expect(job.runs)
+            yield c
+
+    runner = make_executor(executor, jobs, scheduler, bars.ticks if progress else None)
+    try:
+        runner.run(chunks(), on_result)
+    except KeyboardInterrupt:
+        raise Interrupted(
+            f"interrupted; finished runs are kept in {work / RUNS_DIR} (rerun with --resume)"
+        ) from None
+    finally:
+        bars.close()
+    remove_temporaries(work)
+    return n_runs
 
 
 def run_experiment(
     experiment: Experiment,
-    out: Path,
+    work: Path,
     jobs: int = 1,
     resume: bool = False,
     progress: bool = True,
-) -> pd.DataFrame:
-    """Run every job of ``experiment`` into ``out``; write the two tables, return the summary.
+    executor: str = "local",
+    scheduler: str | None = None,
+    chunk: int | None = None,
+    only: Sequence[str] | None = None,
+) -> list[str]:
+    """Run every job of ``experiment`` not yet stored in ``work``, then compact the parts into
+    the tables; return the names of the tables written.
 
-    With ``resume``, runs already stored under the same fingerprint are skipped; without it,
-    earlier results in ``out`` are removed first.
+    ``work`` comes from :func:`work_dir`. With ``resume``, runs already stored under the same
+    fingerprint are skipped. ``only`` restricts the run to those run ids.
     """
-    all_jobs = plan(experiment)
-    specs = [r for j in all_jobs for r in j.runs]
-    out.mkdir(parents=True, exist_ok=True)
-    if resume:
-        remove_temporaries(out)
-        done = finished(out, specs)
-    else:
-        clear(out)
-        done = set()
-    todo = [j for j in all_jobs if not all(r.index in done for r in j.runs)]
-    bars = _Bars(len(specs), len(specs) - sum(len(j.runs) for j in todo), progress)
-    try:
-        execute(todo, out, jobs, bars)
-    except KeyboardInterrupt:
-        raise Interrupted(
-            f"interrupted; finished runs are kept in {out / 'runs'} (rerun with --resume)"
-        ) from None
-    finally:
-        bars.close()
-    remove_temporaries(out)
-    return assemble(out, specs)
+    n_runs = execute_runs(
+        experiment, work, jobs, resume, progress, executor, scheduler, chunk, only
+    )
+    return compact(work, n_runs, ticks=True)
+
+
+def finish(out: Path, work: Path, written: Sequence[str], previous: Sequence[str] | None) -> None:
+    """Record what the run wrote in its manifest, then swap a staged result into ``out`` (or,
+    writing in place, remove the earlier result's files the new one did not rewrite)."""
+    outputs = outputs_of(work, written)
+    record_outputs(work, outputs)
+    if work != out:
+        swap_in(out, work)
+    elif previous:
+        _remove_outputs(out, previous, keep=set(outputs))

@@ -1,17 +1,26 @@
-"""Results on disk: one part file per finished run, assembled into the output tables at the end.
+"""Results on disk: a Parquet dataset written one chunk of runs at a time, compacted at the end.
 
-Each run is written to ``DIR/runs/<key>.parquet`` (its tick rows, with the summary row and the
-run's fingerprint in the file's metadata) under a temporary name, then renamed: a part file is
-either complete or absent, so an interrupted sweep loses no finished run, and ``--resume``
-skips every run whose part file carries the same fingerprint. ``summary.csv`` and
-``ticks.parquet`` are assembled from the part files, in plan order, once all runs are done.
+Each finished chunk of runs is written to ``DIR/runs/`` as ``part-<first>-<last>.parquet`` (its
+summary rows, with each run's plan index and fingerprint) and, when ticks are kept,
+``ticks-<first>-<last>.parquet`` (its tick rows, one in ``ticks_every``), each under a temporary
+name and then renamed, the ticks first: a chunk is complete when its summary part exists, so an
+interrupted study loses no finished run, and ``--resume`` skips every run stored under the same
+fingerprint. At the end the parts are compacted, in plan order and one part in memory at a
+time, into ``summary.parquet`` (always), ``summary.csv`` (up to :data:`CSV_ROW_LIMIT` rows) and
+``ticks.parquet`` (unless ``ticks_every: 0``).
+
+Memory of the compaction: one part file (a chunk's rows, at most a few hundred) plus Arrow's
+write buffers, whatever the run count; the resume index holds one (index, fingerprint) pair per
+stored run (about 150 bytes each).
 """
 
 from __future__ import annotations
 
 import json
 import os
+import re
 from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
@@ -19,24 +28,49 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from voabench.harness.plan import RunSpec
 from voabench.results import SUMMARY_COLUMNS, RunSummary
 from voabench.sim import STATUS_NAMES
 
 RUNS_DIR = "runs"
 SUMMARY_FILE = "summary.csv"
+SUMMARY_PARQUET = "summary.parquet"
 TICKS_FILE = "ticks.parquet"
 MANIFEST_FILE = "manifest.json"
 REPORT_FILE = "report.md"
 REPORT_HTML_FILE = "report.html"
 FIGURES_DIR = "figures"
 
-_META_SUMMARY = b"voabench.summary"
-_META_FINGERPRINT = b"voabench.fingerprint"
+#: ``summary.csv`` is written beside ``summary.parquet`` up to this many runs (about 60 MB);
+#: beyond, only the Parquet file (a spreadsheet would not open it anyway)
+CSV_ROW_LIMIT = 100_000
+
+#: columns of a summary part that are not summary columns
+INDEX_COLUMN = "_index"
+FINGERPRINT_COLUMN = "_fingerprint"
+
+_PART = re.compile(r"part-(\d+)-(\d+)\.parquet")
+
+_ARROW_TYPES = {"str": pa.string(), "int": pa.int64(), "float": pa.float64(), "bool": pa.bool_()}
+#: Arrow schema of the summary columns (from :class:`RunSummary`'s field types)
+SUMMARY_SCHEMA = pa.schema(
+    [pa.field(f.name, _ARROW_TYPES[str(f.type)]) for f in fields(RunSummary)]
+)
 
 
-def part_path(out: Path, spec: RunSpec) -> Path:
-    return out / RUNS_DIR / f"{spec.key}.parquet"
+@dataclass(frozen=True)
+class ChunkResult:
+    """What a chunk of runs sends back: its summary rows and the tick rows kept (or None).
+
+    ``summary`` has the columns ``_index``, ``_fingerprint``, the summary columns and any
+    extra columns of the runs (a sampled scene's drawn values).
+    """
+
+    summary: pd.DataFrame
+    ticks: pd.DataFrame | None
+
+    @property
+    def indices(self) -> list[int]:
+        return [int(i) for i in self.summary[INDEX_COLUMN]]
 
 
 def tick_frame(
@@ -54,7 +88,10 @@ def tick_frame(
 
 
 def keep_every(ticks: pd.DataFrame, every: int) -> pd.DataFrame:
-    """Every ``every``-th tick row of one run (ticks 0, every, 2 every, ...) and its last."""
+    """Every ``every``-th tick row of one run (ticks 0, every, 2 every, ...) and its last;
+    none with ``every == 0``."""
+    if every == 0:
+        return ticks.iloc[:0]
     if every <= 1 or len(ticks) <= 1:
         return ticks
     keep = np.zeros(len(ticks), dtype=bool)
@@ -63,62 +100,102 @@ def keep_every(ticks: pd.DataFrame, every: int) -> pd.DataFrame:
     return ticks[keep].reset_index(drop=True)
 
 
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
+def summary_frame(rows: Sequence[dict[str, object]]) -> pd.DataFrame:
+    """Summary rows -> a frame with the summary columns first, extra columns after."""
+    df = pd.DataFrame(list(rows))
+    lead = [INDEX_COLUMN, FINGERPRINT_COLUMN, *SUMMARY_COLUMNS]
+    extra = [c for c in df.columns if c not in lead]
+    return df.reindex(columns=[c for c in lead if c in df.columns or c in SUMMARY_COLUMNS] + extra)
 
 
-def write_part(out: Path, spec: RunSpec, summary: RunSummary, ticks: pd.DataFrame) -> Path:
-    """Write one finished run atomically (temporary name, then rename)."""
-    path = part_path(out, spec)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    table = pa.Table.from_pandas(ticks, preserve_index=False)
-    meta = dict(table.schema.metadata or {})
-    meta[_META_SUMMARY] = json.dumps(summary.row()).encode()
-    meta[_META_FINGERPRINT] = spec.fingerprint.encode()
-    table = table.replace_schema_metadata(meta)
+def _atomic_table(table: pa.Table, path: Path) -> None:
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     pq.write_table(table, tmp, compression="zstd")
     os.replace(tmp, path)
+
+
+def _summary_table(df: pd.DataFrame) -> pa.Table:
+    table = pa.Table.from_pandas(df, preserve_index=False)
+    typed = []
+    for name in table.column_names:
+        col = table.column(name)
+        if name in SUMMARY_SCHEMA.names:
+            col = col.cast(SUMMARY_SCHEMA.field(name).type)
+        elif name == INDEX_COLUMN:
+            col = col.cast(pa.int64())
+        typed.append(col)
+    return pa.Table.from_arrays(typed, names=table.column_names)
+
+
+def write_chunk(out: Path, result: ChunkResult) -> Path:
+    """Write one finished chunk atomically (ticks first, then the summary part)."""
+    idx = result.indices
+    first, last = min(idx), max(idx)
+    runs = out / RUNS_DIR
+    runs.mkdir(parents=True, exist_ok=True)
+    if result.ticks is not None and len(result.ticks):
+        ticks = pa.Table.from_pandas(result.ticks, preserve_index=False)
+        _atomic_table(ticks, runs / f"ticks-{first:09d}-{last:09d}.parquet")
+    path = runs / f"part-{first:09d}-{last:09d}.parquet"
+    _atomic_table(_summary_table(result.summary), path)
     return path
 
 
-def read_part_meta(path: Path) -> tuple[str, dict[str, object]] | None:
-    """``(fingerprint, summary row)`` of a part file, or None if it is unreadable."""
-    try:
-        meta = pq.read_schema(path).metadata or {}
-        return meta[_META_FINGERPRINT].decode(), json.loads(meta[_META_SUMMARY])
-    except (OSError, KeyError, ValueError, pa.ArrowException):
-        return None
+def summary_parts(out: Path) -> list[tuple[int, int, Path]]:
+    """``(first, last, path)`` of every summary part in ``out``, by first index."""
+    runs = out / RUNS_DIR
+    if not runs.is_dir():
+        return []
+    parts = []
+    for p in runs.iterdir():
+        m = _PART.fullmatch(p.name)
+        if m:
+            parts.append((int(m.group(1)), int(m.group(2)), p))
+    return sorted(parts)
 
 
-def finished(out: Path, specs: Iterable[RunSpec]) -> set[int]:
-    """Indices of the runs whose part file exists and matches the run's fingerprint."""
-    done: set[int] = set()
-    for spec in specs:
-        path = part_path(out, spec)
-        if path.is_file():
-            meta = read_part_meta(path)
-            if meta is not None and meta[0] == spec.fingerprint:
-                done.add(spec.index)
+def ticks_part(summary_part: Path) -> Path:
+    return summary_part.with_name(summary_part.name.replace("part-", "ticks-", 1))
+
+
+def stored(out: Path) -> dict[int, str]:
+    """Plan index -> fingerprint of every run stored in ``out``'s parts (unreadable: skipped)."""
+    done: dict[int, str] = {}
+    for _, _, path in summary_parts(out):
+        try:
+            t = pq.read_table(path, columns=[INDEX_COLUMN, FINGERPRINT_COLUMN])
+        except (OSError, pa.ArrowException):
+            continue
+        for i, fp in zip(t.column(0).to_pylist(), t.column(1).to_pylist(), strict=True):
+            done[int(i)] = str(fp)
     return done
 
 
-def clear(out: Path) -> None:
-    """Remove the part files and assembled outputs of an earlier run in ``out``."""
-    runs = out / RUNS_DIR
-    if runs.is_dir():
-        for p in runs.iterdir():
-            if p.suffix == ".parquet" or ".tmp-" in p.name:
-                p.unlink()
-    for name in (SUMMARY_FILE, TICKS_FILE, REPORT_FILE, REPORT_HTML_FILE, MANIFEST_FILE):
-        if (out / name).is_file():
-            (out / name).unlink()
-    figures = out / FIGURES_DIR
-    if figures.is_dir():
-        for p in figures.glob("*.png"):
-            p.unlink()
+def prune(out: Path, keep: set[int]) -> None:
+    """Drop from the parts every run not in ``keep`` (a run whose config changed, or a
+    run no longer in the plan); a part left empty is removed with its ticks."""
+    for _, _, path in summary_parts(out):
+        try:
+            table = pq.read_table(path)
+        except (OSError, pa.ArrowException):
+            path.unlink()
+            ticks_part(path).unlink(missing_ok=True)
+            continue
+        idx = np.asarray(table.column(INDEX_COLUMN).to_pylist(), dtype=np.int64)
+        mask = np.isin(idx, np.fromiter(keep, dtype=np.int64, count=len(keep)))
+        if mask.all():
+            continue
+        tp = ticks_part(path)
+        if not mask.any():
+            path.unlink()
+            tp.unlink(missing_ok=True)
+            continue
+        ids = set(table.column("run_id").filter(pa.array(mask)).to_pylist())
+        if tp.is_file():
+            ticks = pq.read_table(tp)
+            keep_t = pa.array([r in ids for r in ticks.column("run_id").to_pylist()])
+            _atomic_table(ticks.filter(keep_t), tp)
+        _atomic_table(table.filter(pa.array(mask)), path)
 
 
 def remove_temporaries(out: Path) -> None:
@@ -129,30 +206,110 @@ def remove_temporaries(out: Path) -> None:
                 p.unlink(missing_ok=True)
 
 
-def assemble(out: Path, specs: Sequence[RunSpec]) -> pd.DataFrame:
-    """Write ``summary.csv`` and ``ticks.parquet`` from the part files, in plan order."""
-    rows: list[dict[str, object]] = []
-    frames: list[pd.DataFrame] = []
-    for spec in sorted(specs, key=lambda s: s.index):
-        path = part_path(out, spec)
-        meta = read_part_meta(path)
-        if meta is None:
-            raise RuntimeError(f"run {spec.run_id!r} has no readable result file ({path})")
-        rows.append(meta[1])
-        frames.append(pd.read_parquet(path))
-    summary = pd.DataFrame(rows, columns=list(SUMMARY_COLUMNS))
-    tmp = out / f".{SUMMARY_FILE}.tmp-{os.getpid()}"
-    summary.to_csv(tmp, index=False)
-    os.replace(tmp, out / SUMMARY_FILE)
-    nonempty = [f for f in frames if len(f)]
-    ticks = (
-        pd.concat(nonempty, ignore_index=True)
-        if nonempty
-        else pd.DataFrame({"run_id": pd.Series([], dtype="string")})
-    )
-    if "status" in ticks.columns:
-        ticks["status"] = pd.Categorical(ticks["status"].astype(str), categories=list(STATUS_NAMES))
+def _schema(paths: Iterable[Path]) -> pa.Schema:
+    schemas = [pq.read_schema(p) for p in paths]
+    return pa.unify_schemas(schemas, promote_options="permissive")
+
+
+def compact(out: Path, n_runs: int, ticks: bool = True) -> list[str]:
+    """Write ``summary.parquet`` (and ``summary.csv``, ``ticks.parquet``) from the parts, in
+    plan order; return the names written. Raises if the parts do not hold ``n_runs`` runs."""
+    parts = summary_parts(out)
+    for (_, last, _), (first, _, path) in zip(parts, parts[1:], strict=False):
+        if first <= last:
+            raise RuntimeError(f"overlapping result parts in {out / RUNS_DIR} ({path.name})")
+    count = sum(pq.read_metadata(p).num_rows for _, _, p in parts)
+    if count != n_runs:
+        raise RuntimeError(f"{out / RUNS_DIR} holds {count} of the {n_runs} runs")
+    written = [SUMMARY_PARQUET]
+    schema = _schema(p for _, _, p in parts)
+    drop = [INDEX_COLUMN, FINGERPRINT_COLUMN]
+    out_schema = pa.schema([f for f in schema if f.name not in drop])
+    csv = n_runs <= CSV_ROW_LIMIT
+    tmp = out / f".{SUMMARY_PARQUET}.tmp-{os.getpid()}"
+    tmp_csv = out / f".{SUMMARY_FILE}.tmp-{os.getpid()}"
+    with pq.ParquetWriter(tmp, out_schema, compression="zstd") as writer:
+        header = True
+        for _, _, path in parts:
+            table = pq.read_table(path).drop_columns(drop)
+            table = _conform(table, out_schema)
+            writer.write_table(table)
+            if csv:
+                table.to_pandas().to_csv(tmp_csv, index=False, header=header, mode="a")
+                header = False
+    if csv:
+        if header:  # no parts: an empty table with its columns
+            pd.DataFrame(columns=out_schema.names).to_csv(tmp_csv, index=False)
+        os.replace(tmp_csv, out / SUMMARY_FILE)
+        written.append(SUMMARY_FILE)
+    os.replace(tmp, out / SUMMARY_PARQUET)
+    if ticks:
+        _compact_ticks(out, [ticks_part(p) for _, _, p in parts])
+        written.append(TICKS_FILE)
+    return written
+
+
+def _conform(table: pa.Table, schema: pa.Schema) -> pa.Table:
+    cols = []
+    for f in schema:
+        if f.name in table.column_names:
+            cols.append(table.column(f.name).cast(f.type))
+        else:
+            cols.append(pa.nulls(len(table), f.type))
+    return pa.Table.from_arrays(cols, schema=schema)
+
+
+def _compact_ticks(out: Path, paths: Sequence[Path]) -> None:
+    present = [p for p in paths if p.is_file()]
     tmp = out / f".{TICKS_FILE}.tmp-{os.getpid()}"
-    ticks.to_parquet(tmp, index=False, compression="zstd")
+    status_type = pa.dictionary(pa.int32(), pa.string())
+    if not present:
+        pq.write_table(pa.table({"run_id": pa.array([], pa.string())}), tmp)
+        os.replace(tmp, out / TICKS_FILE)
+        return
+    schema = _schema(present)
+    if "status" in schema.names:
+        schema = schema.set(schema.get_field_index("status"), pa.field("status", status_type))
+    with pq.ParquetWriter(tmp, schema, compression="zstd") as writer:
+        for p in present:
+            table = pq.read_table(p)
+            if "status" in table.column_names:
+                status = pd.Categorical(
+                    table.column("status").to_pandas().astype(str), categories=list(STATUS_NAMES)
+                )
+                table = table.set_column(
+                    table.column_names.index("status"),
+                    "status",
+                    pa.DictionaryArray.from_pandas(status).cast(status_type),
+                )
+            writer.write_table(_conform(table, schema))
     os.replace(tmp, out / TICKS_FILE)
-    return summary
+
+
+def read_summary_table(out: Path) -> pd.DataFrame:
+    """The summary of ``out``: ``summary.parquet`` if present, else ``summary.csv``."""
+    from voabench.results import read_summary
+
+    if (out / SUMMARY_PARQUET).is_file():
+        return pd.read_parquet(out / SUMMARY_PARQUET)
+    return read_summary(str(out / SUMMARY_FILE))
+
+
+def manifest_outputs(out: Path) -> list[str] | None:
+    """The files a voabench run wrote into ``out`` (from its manifest), or None if ``out``
+    holds no readable voabench manifest."""
+    path = out / MANIFEST_FILE
+    if not path.is_file():
+        return None
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if not isinstance(data, dict) or "voabench" not in data:
+        return None
+    outputs = data.get("outputs")
+    if isinstance(outputs, list) and all(isinstance(o, str) for o in outputs):
+        return outputs
+    # a manifest from before the outputs list: only the tables it certainly wrote (its
+    # figures cannot be told from a user's pictures; those of the new run replace them by name)
+    return [SUMMARY_FILE, TICKS_FILE, REPORT_FILE, MANIFEST_FILE]

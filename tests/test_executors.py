@@ -1,0 +1,196 @@
+"""Executors: chunking, and a study on a real Dask cluster (scheduler and two workers on
+127.0.0.1, started and stopped here by pid) that loses a worker mid-study."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from voabench.cli import main
+from voabench.config import load_experiment
+from voabench.harness.executors import chunk_size, chunked
+from voabench.harness.plan import iter_jobs
+from voabench.results import DETERMINISTIC_COLUMNS
+
+ROOT = Path(__file__).resolve().parents[1]
+
+STUDY = """\
+name: dk
+task: {duration: 0.4}
+schemes: [woa, voa]
+solvers: [daqp]
+obstacles: [{position: [0.45, -0.05, 0.85]}]
+ticks_every: 0
+sample:
+  n: 10
+  seed: 3
+  vars:
+    obstacles.0.position: {uniform: {low: [0.40, -0.10, 0.80], high: [0.50, 0.0, 0.90]}}
+    initial.heading: {uniform: {low: 5.3, high: 5.5}}
+"""
+
+
+def write(tmp_path: Path, text: str, name: str = "cfg.yaml") -> str:
+    path = tmp_path / name
+    path.write_text(text, encoding="utf-8")
+    return str(path)
+
+
+def test_chunks_hold_consecutive_runs_only(tmp_path: Path) -> None:
+    jobs = list(iter_jobs(load_experiment(write(tmp_path, STUDY))))
+    chunks = list(chunked(jobs, 3))
+    assert [[j.runs[0].index for j in c] for c in chunks] == [
+        [0, 1, 2],
+        [3, 4, 5],
+        [6, 7, 8],
+        [9, 10, 11],
+        [12, 13, 14],
+        [15, 16, 17],
+        [18, 19],
+    ]
+    gappy = [j for j in jobs if j.runs[0].index not in (4, 5)]
+    assert [[j.runs[0].index for j in c] for c in chunked(gappy, 3)][1:3] == [[3], [6, 7, 8]]
+    assert chunk_size(20, 2, study=False) == 1
+    assert chunk_size(8000, 2, study=True) == 50 and chunk_size(40, 2, study=True) == 2
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _dask(*args: str, log: Path) -> subprocess.Popen[bytes]:
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.Popen(
+        [sys.executable, "-m", "distributed.cli.dask_" + args[0], *args[1:]],
+        env=env,
+        stdout=log.open("wb"),
+        stderr=subprocess.STDOUT,
+        cwd=ROOT,
+    )
+
+
+def _wait_for_workers(address: str, n: int, timeout: float = 120.0) -> None:
+    from distributed import Client
+
+    with Client(address, timeout="60s") as client:
+        client.wait_for_workers(n, timeout=timeout)
+
+
+def _stop(procs: list[subprocess.Popen[bytes]]) -> None:
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(signal.SIGTERM)
+    for p in procs:
+        try:
+            p.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+def test_a_study_on_a_dask_cluster_matches_local_and_survives_a_lost_worker(
+    tmp_path: Path,
+) -> None:
+    pytest.importorskip("distributed")
+    cfg = write(tmp_path, STUDY)
+    local = tmp_path / "local"
+    assert main(["run", cfg, "--out", str(local), "--quiet"]) == 0
+
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    procs: list[subprocess.Popen[bytes]] = []
+    try:
+        procs.append(
+            _dask(
+                "scheduler",
+                "--host",
+                "127.0.0.1",
+                "--port",
+                str(port),
+                "--no-dashboard",
+                log=tmp_path / "scheduler.log",
+            )
+        )
+        for i in range(2):
+            procs.append(
+                _dask(
+                    "worker",
+                    address,
+                    "--nthreads",
+                    "1",
+                    "--no-nanny",
+                    "--no-dashboard",
+                    "--name",
+                    f"w{i}",
+                    log=tmp_path / f"worker{i}.log",
+                )
+            )
+        _wait_for_workers(address, 2)
+        out = tmp_path / "dask"
+        run = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "voabench.cli",
+                "run",
+                cfg,
+                "--out",
+                str(out),
+                "--quiet",
+                "--executor",
+                "dask",
+                "--scheduler",
+                address,
+                "--chunk",
+                "1",
+            ],
+            env={**os.environ, "PYTHONPATH": str(ROOT)},
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            cwd=ROOT,
+        )
+        runs = out / "runs"
+        t0 = time.monotonic()
+        while not (runs.is_dir() and len(list(runs.glob("part-*.parquet"))) >= 2):
+            assert run.poll() is None, run.stderr.read().decode() if run.stderr else ""
+            assert time.monotonic() - t0 < 240, "no chunk came back"
+            time.sleep(0.05)
+        procs[1].kill()  # one worker dies mid-study, by pid
+        procs[1].wait()
+        _, err = run.communicate(timeout=400)
+        assert run.returncode == 0, err.decode()
+    finally:
+        _stop(procs)
+    a = pd.read_parquet(local / "summary.parquet")
+    b = pd.read_parquet(out / "summary.parquet")
+    assert len(b) == 20 and b["run_id"].is_unique
+    assert list(b["run_id"]) == list(a["run_id"])
+    assert (b["status"] == "ok").all()
+    cols = [*DETERMINISTIC_COLUMNS, "sample_index", "obstacles.0.position.0", "initial.heading"]
+    pd.testing.assert_frame_equal(a[cols], b[cols])
+    assert (out / "stats.csv").read_text() == (local / "stats.csv").read_text()
+    assert (out / "paired.csv").read_text() == (local / "paired.csv").read_text()
+
+
+def test_dask_without_a_scheduler_starts_a_local_cluster(tmp_path: Path) -> None:
+    pytest.importorskip("distributed")
+    cfg = write(tmp_path, STUDY.replace("n: 10", "n: 2"))
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert main(["run", cfg, "--out", str(a), "--quiet"]) == 0
+    args = ["run", cfg, "--out", str(b), "--quiet", "--executor", "dask", "--jobs", "2"]
+    assert main(args) == 0
+    cols = list(DETERMINISTIC_COLUMNS)
+    pd.testing.assert_frame_equal(
+        pd.read_parquet(a / "summary.parquet")[cols], pd.read_parquet(b / "summary.parquet")[cols]
+    )
+    assert main(["run", cfg, "--out", str(b), "--scheduler", "tcp://127.0.0.1:1"]) == 2

@@ -1,0 +1,339 @@
+"""Executors: where the chunks of a plan run. One interface, chosen per run.
+
+- :class:`SerialExecutor`: in this process (``--jobs 1``);
+- :class:`LocalExecutor`: a pool of ``--jobs`` spawned worker processes on this machine;
+- :class:`DaskExecutor`: a Dask distributed cluster, an existing one (``--scheduler
+  tcp://HOST:PORT``: ``dask scheduler`` / ``dask worker``, dask-jobqueue, Kubernetes ...) or a
+  ``LocalCluster`` of ``--jobs`` worker processes.
+
+Each executor takes the chunks of jobs lazily (a plan of a million runs is never held whole),
+keeps a bounded number of chunks in flight, and hands every finished chunk's
+:class:`~voabench.harness.store.ChunkResult` (summary rows and kept ticks as pandas frames:
+no shared filesystem is assumed) to ``on_result`` in this process, which writes it. A chunk
+whose worker died is retried (the pool: each job alone in a fresh process; Dask: its own
+retries), and a chunk that still cannot finish is returned as failed runs with the reason.
+Ctrl-C (KeyboardInterrupt) cancels the outstanding chunks and propagates; every chunk already
+handed to ``on_result`` stays written.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing as mp
+import os
+import queue as queue_mod
+import signal
+import threading
+import time
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from itertools import islice
+from multiprocessing.managers import SyncManager
+from typing import Any, Protocol
+
+from voabench.harness.execute import Progress, failed_run, result_rows, run_chunk
+from voabench.harness.plan import Job
+from voabench.harness.store import ChunkResult
+
+#: ``on_result(chunk_jobs, result)``: a finished chunk, in this process
+OnResult = Callable[[list[Job], ChunkResult], None]
+
+EXECUTORS = ("local", "dask")
+
+#: seconds between a worker's checks that the process that started it is still alive
+PARENT_POLL_S = 0.5
+
+#: chunks in flight per worker: enough to keep a worker busy while its result travels back
+IN_FLIGHT_PER_WORKER = 2
+
+
+def failed_chunk(jobs: list[Job], reason: str) -> ChunkResult:
+    """Every run of ``jobs`` recorded failed with ``reason``."""
+    return result_rows(
+        [(spec, *failed_run(spec, reason, 0.0)) for job in jobs for spec in job.runs]
+    )
+
+
+class Executor(Protocol):
+    """Runs chunks of jobs and hands each finished chunk's result to ``on_result``."""
+
+    workers: int
+
+    def run(self, chunks: Iterable[list[Job]], on_result: OnResult) -> None: ...
+
+
+# --- in this process -------------------------------------------------------------------------
+
+
+class SerialExecutor:
+    """Every chunk in this process, one after the other."""
+
+    workers = 1
+
+    def __init__(self, progress: Progress | None = None) -> None:
+        self.progress = progress
+
+    def run(self, chunks: Iterable[list[Job]], on_result: OnResult) -> None:
+        for chunk in chunks:
+            on_result(chunk, run_chunk(chunk, self.progress))
+
+
+# --- a local process pool --------------------------------------------------------------------
+
+
+def _watch_parent(parent: int) -> None:
+    while True:
+        time.sleep(PARENT_POLL_S)
+        if os.getppid() != parent:  # re-parented: the process that started us is gone
+            os._exit(1)
+
+
+def worker_init(parent: int | None = None) -> None:
+    """Initializer of a pool process: Ctrl-C is the parent's to handle, and the process exits
+    when its parent dies (a ``kill -9`` of ``voabench run`` leaves no orphan computing)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    parent = os.getppid() if parent is None else parent
+    threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
+
+
+def _pool_chunk(chunk: list[Job], progress_queue: Any) -> ChunkResult:
+    report = None
+    if progress_queue is not None:
+
+        def report(index: int, done: int) -> None:
+            progress_queue.put((index, done))
+
+    return run_chunk(chunk, report)
+
+
+def _stop(executor: ProcessPoolExecutor) -> None:
+    processes = list(getattr(executor, "_processes", {}).values())
+    executor.shutdown(wait=False, cancel_futures=True)
+    for p in processes:
+        if p.is_alive():
+            p.terminate()
+    for p in processes:
+        p.join(timeout=5)
+
+
+class LocalExecutor:
+    """A pool of ``workers`` spawned processes on this machine (today's ``--jobs N``).
+
+    A worker that dies (a backend that segfaults) breaks the pool: the unfinished chunks'
+    jobs are then run one at a time, each in a fresh single-worker pool, and a job that kills
+    its worker again is recorded as failed.
+    """
+
+    def __init__(self, workers: int, ticks: Callable[[int, int], None] | None = None) -> None:
+        self.workers = workers
+        self.ticks = ticks
+
+    def run(self, chunks: Iterable[list[Job]], on_result: OnResult) -> None:
+        source = iter(chunks)
+        left: list[list[Job]] = []
+        while True:
+            broken = self._pool(source, on_result)
+            if broken is None:
+                break
+            left.extend(broken)
+        for chunk in left:
+            for job in chunk:
+                on_result([job], self._isolated(job))
+
+    def _pool(self, source: Iterator[list[Job]], on_result: OnResult) -> list[list[Job]] | None:
+        """Run chunks from ``source`` until it is empty (None) or the pool breaks (the
+        chunks left unfinished)."""
+        ctx = mp.get_context("spawn")
+        manager = None
+        if self.ticks is not None:
+            manager = SyncManager(ctx=ctx)
+            manager.start(worker_init, (os.getpid(),))
+        progress_queue = manager.Queue() if manager is not None else None
+        executor = ProcessPoolExecutor(
+            max_workers=self.workers,
+            mp_context=ctx,
+            initializer=worker_init,
+            initargs=(os.getpid(),),
+        )
+        pending: dict[Future[ChunkResult], list[Job]] = {}
+        broken: list[list[Job]] = []
+        limit = IN_FLIGHT_PER_WORKER * self.workers
+
+        def fill() -> None:
+            for chunk in islice(source, max(0, limit - len(pending))):
+                pending[executor.submit(_pool_chunk, chunk, progress_queue)] = chunk
+
+        try:
+            fill()
+            while pending:
+                done, _ = wait(list(pending), timeout=0.2, return_when=FIRST_COMPLETED)
+                if progress_queue is not None and self.ticks is not None:
+                    while True:
+                        try:
+                            self.ticks(*progress_queue.get_nowait())
+                        except queue_mod.Empty:
+                            break
+                for fut in done:
+                    chunk = pending.pop(fut)
+                    try:
+                        result = fut.result()
+                    except BrokenProcessPool:
+                        broken.append(chunk)
+                        continue
+                    on_result(chunk, result)
+                if broken:
+                    broken.extend(pending.values())
+                    pending.clear()
+                    return broken
+                fill()
+        except BaseException:
+            _stop(executor)
+            raise
+        finally:
+            executor.shutdown(wait=True, cancel_futures=True)
+            if manager is not None:
+                manager.shutdown()
+        return None
+
+    @staticmethod
+    def _isolated(job: Job) -> ChunkResult:
+        ctx = mp.get_context("spawn")
+        with ProcessPoolExecutor(
+            max_workers=1, mp_context=ctx, initializer=worker_init, initargs=(os.getpid(),)
+        ) as ex:
+            try:
+                return ex.submit(_pool_chunk, [job], None).result()
+            except BrokenProcessPool:
+                return failed_chunk(
+                    [job], "worker process died (the solver crashed the interpreter)"
+                )
+
+
+# --- Dask ------------------------------------------------------------------------------------
+
+#: Dask retries of a chunk whose task raised (a worker that dies is retried by the scheduler
+#: itself, up to its ``distributed.scheduler.allowed-failures``, 3 by default)
+DASK_RETRIES = 2
+
+
+def _dask_chunk(chunk: list[Job]) -> ChunkResult:
+    return run_chunk(chunk)
+
+
+class DaskExecutor:
+    """Chunks as tasks of a Dask distributed cluster; results come back to this client.
+
+    ``scheduler``: the address of an existing cluster (``tcp://HOST:PORT``); without it a
+    ``LocalCluster`` of ``workers`` single-threaded worker processes is started and stopped.
+    The workers need voabench installed (the same version as the client).
+    """
+
+    def __init__(self, workers: int, scheduler: str | None = None) -> None:
+        self.workers = workers
+        self.scheduler = scheduler
+
+    def run(self, chunks: Iterable[list[Job]], on_result: OnResult) -> None:
+        try:
+            from distributed import Client, LocalCluster, as_completed
+        except ImportError:
+            raise RuntimeError(
+                "--executor dask needs Dask: pip install 'voabench[dask]'"
+            ) from None
+
+        cluster = None
+        if self.scheduler is None:
+            cluster = LocalCluster(
+                n_workers=self.workers,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=":0",
+                silence_logs=logging.ERROR,
+            )
+            client = Client(cluster)
+        else:
+            client = Client(self.scheduler, timeout="30s")
+        try:
+            n = max(1, len(client.scheduler_info().get("workers", {})) or self.workers)
+            self.workers = n
+            source = iter(chunks)
+            pending: dict[Any, list[Job]] = {}
+
+            def submit(chunk: list[Job]) -> Any:
+                fut = client.submit(_dask_chunk, chunk, pure=False, retries=DASK_RETRIES)
+                pending[fut.key] = chunk
+                return fut
+
+            first = [submit(c) for c in islice(source, IN_FLIGHT_PER_WORKER * n)]
+            stream = as_completed(first, with_results=False)
+            try:
+                for fut in stream:
+                    chunk = pending.pop(fut.key)
+                    try:
+                        result = fut.result()
+                    except Exception as exc:  # KilledWorker after the retries, or a lost task
+                        text = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+                        reason = f"dask worker failed: {type(exc).__name__}" + (
+                            f": {text}" if text else ""
+                        )
+                        result = failed_chunk(chunk, reason[:300])
+                    on_result(chunk, result)
+                    fut.release()
+                    nxt = next(source, None)
+                    if nxt is not None:
+                        stream.add(submit(nxt))
+            except BaseException:
+                for key in list(pending):
+                    client.cancel([key], force=True)
+                raise
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+
+
+def make_executor(
+    name: str,
+    jobs: int,
+    scheduler: str | None = None,
+    ticks: Callable[[int, int], None] | None = None,
+) -> Executor:
+    """The executor ``name`` (``local`` or ``dask``) with ``jobs`` workers."""
+    if name == "dask":
+        return DaskExecutor(jobs, scheduler)
+    if name != "local":
+        raise ValueError(f"--executor: unknown executor {name!r} ({', '.join(EXECUTORS)})")
+    if jobs <= 1:
+        return SerialExecutor(ticks)
+    return LocalExecutor(jobs, ticks)
+
+
+def chunked(jobs: Iterable[Job], size: int) -> Iterator[list[Job]]:
+    """``jobs`` in chunks of at most ``size`` runs of consecutive plan indices (a chunk never
+    spans a run that is not in ``jobs``, so the stored parts stay in plan order)."""
+    chunk: list[Job] = []
+    runs = 0
+    last = -2
+    for job in jobs:
+        first = job.runs[0].index
+        if chunk and (runs + len(job.runs) > size or first != last + 1):
+            yield chunk
+            chunk, runs = [], 0
+        chunk.append(job)
+        runs += len(job.runs)
+        last = job.runs[-1].index
+    if chunk:
+        yield chunk
+
+
+def chunk_size(n_runs: int, workers: int, study: bool) -> int:
+    """Runs per chunk: 1 for an ordinary experiment (each finished run is stored at once);
+    for a study, enough to amortize the round trip (about eight chunks per worker), at most
+    :data:`MAX_CHUNK` so that an interrupt loses little."""
+    if not study:
+        return 1
+    return max(1, min(MAX_CHUNK, n_runs // (8 * max(1, workers))))
+
+
+#: most runs in one chunk of a study (about 10 s of circle runs)
+MAX_CHUNK = 50
