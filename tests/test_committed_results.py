@@ -97,3 +97,31 @@ def test_moving_obstacle_relative_rows_avoid_static_rows_collide_as_committed(
     voa = new.loc["relative_rows/voa/daqp"]
     assert voa.outcome == "success" and voa.min_distance_m > 0.09 and voa.max_pos_err_m < 1e-4
     assert new.loc["static_rows/voa/daqp", "min_distance_m"] < 0.0
+
+
+STUDY = ROOT / "results" / "study_circle_random"
+
+
+@pytest.mark.skipif("daqp" not in available_adapters(), reason="daqp not installed")
+def test_study_scenes_match_the_committed_study(tmp_path: Path) -> None:
+    """Two scenes of the committed study rerun alone (--only) from the committed config: every
+    deterministic summary column equals the committed summary.parquet's row."""
+    committed = pd.read_parquet(STUDY / "summary.parquet").set_index("run_id")
+    woa = committed[committed["scheme"] == "woa"]
+    collided = woa[woa["outcome"] == "collided"].index[0].split("/")[0]
+    fine = woa[woa["outcome"] == "success"].index[0].split("/")[0]
+    ids = [f"{scene}/{scheme}/daqp" for scene in (collided, fine) for scheme in ("woa", "voa")]
+    out = tmp_path / "study"
+    cfg = CONFIGS / "study_circle_random.yaml"
+    assert main(["run", str(cfg), "--only", *ids, "--out", str(out), "--quiet"]) == 0
+    new = pd.read_parquet(out / "summary.parquet").set_index("run_id")
+    assert sorted(new.index) == sorted(ids)
+    for col in DETERMINISTIC_COLUMNS:
+        if col == "run_id":
+            continue
+        a, b = committed.loc[new.index, col], new[col]
+        if pd.api.types.is_float_dtype(a) and pd.api.types.is_float_dtype(b):
+            same = np.isclose(a, b, rtol=1e-6, atol=1e-12) | (a.isna() & b.isna())
+        else:
+            same = (a.astype(str) == b.astype(str)).to_numpy()
+        assert same.all(), (col, list(a[~same]), list(b[~same]))
