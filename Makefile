@@ -15,10 +15,12 @@ demo: $(STAMP)
 	$(VENV)/bin/voabench run configs/paper.yaml --out results/demo --jobs 2
 
 test: $(STAMP)
+	$(VENV)/bin/ruff format --check voabench tests benchmarks scripts
 	$(PY) -m pytest -q
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check voabench tests benchmarks scripts
+	$(VENV)/bin/ruff format --check voabench tests benchmarks scripts
 
 bench: $(STAMP)
 	$(VENV)/bin/voabench bench --out results/bench

@@ -29,8 +29,19 @@ from voabench.qpset import read_problem_list
 from voabench.solvers import ADAPTERS, NATIVE, available_adapters, make_adapter
 
 ROOT = Path(__file__).resolve().parent.parent
-COLUMNS = ("adapter", "kind", "accuracy", "start", "qps", "found", "solve_us_median",
-           "solve_us_p95", "solve_us_max", "call_us_median", "iterations_median")
+COLUMNS = (
+    "adapter",
+    "kind",
+    "accuracy",
+    "start",
+    "qps",
+    "found",
+    "solve_us_median",
+    "solve_us_p95",
+    "solve_us_max",
+    "call_us_median",
+    "iterations_median",
+)
 
 
 def order(names: list[str]) -> list[tuple[str, dict]]:
@@ -59,8 +70,9 @@ def kind(label: str) -> str:
     return "reference" if label == "reference" else "native"
 
 
-def bench(label: str, options: dict, accuracy: str, warm: bool, repeat: int,
-          problems: list) -> dict:
+def bench(
+    label: str, options: dict, accuracy: str, warm: bool, repeat: int, problems: list
+) -> dict:
     name = label.split(":continuous")[0]
     adapter = make_adapter(name, accuracy=accuracy, **options)
     adapter.setup(8, 3, 18, dt=1e-3)
@@ -115,16 +127,20 @@ def main() -> None:
         starts = (True,) if label == "reference" else (True, False)
         for warm in starts:
             rows.append(bench(label, options, args.accuracy, warm, args.repeat, problems))
-    head = (f"{'adapter':22s} {'kind':9s} {'start':5s} {'found':>9s} {'median us':>10s} "
-            f"{'p95 us':>10s} {'max us':>10s} {'call us':>9s} {'iters':>6s}")
+    head = (
+        f"{'adapter':22s} {'kind':9s} {'start':5s} {'found':>9s} {'median us':>10s} "
+        f"{'p95 us':>10s} {'max us':>10s} {'call us':>9s} {'iters':>6s}"
+    )
     print(f"{len(problems)} snapshot QPs, accuracy {args.accuracy}, {args.repeat} passes")
     print(head)
     print("-" * len(head))
     for r in rows:
-        print(f"{r['adapter']:22s} {r['kind']:9s} {r['start']:5s} "
-              f"{r['found']:>4d}/{r['qps']:<4d} {r['solve_us_median']:10.1f} "
-              f"{r['solve_us_p95']:10.1f} {r['solve_us_max']:10.1f} {r['call_us_median']:9.1f} "
-              f"{r['iterations_median']:6.0f}")
+        print(
+            f"{r['adapter']:22s} {r['kind']:9s} {r['start']:5s} "
+            f"{r['found']:>4d}/{r['qps']:<4d} {r['solve_us_median']:10.1f} "
+            f"{r['solve_us_p95']:10.1f} {r['solve_us_max']:10.1f} {r['call_us_median']:9.1f} "
+            f"{r['iterations_median']:6.0f}"
+        )
     if args.out:
         with open(args.out, "w", newline="") as fh:
             w = csv.DictWriter(fh, fieldnames=COLUMNS)

@@ -88,8 +88,8 @@ def test_setting_a_key_inside_a_list_is_a_config_error() -> None:
         ("repeat: true\n", "repeat: input should be a valid integer"),
         ("links: none\n", "links: must be 'all' or a list of 1-based link numbers, got 'none'"),
         ("robot: {radius: 0.1}\n", "unknown key 'robot.radius' ('radius' is a key of another"),
-        ("name: \"a\\0b\"\n", "name: must be a non-empty string without '/' or control"),
-        ("solvers: [\"d\\0aqp\"]\n", "control characters"),
+        ('name: "a\\0b"\n', "name: must be a non-empty string without '/' or control"),
+        ('solvers: ["d\\0aqp"]\n', "control characters"),
     ],
 )
 def test_bad_values_exit_2_with_one_line(
@@ -210,7 +210,10 @@ def _copy(run_dir: Path, tmp_path: Path) -> Path:
     ],
 )
 def test_report_on_a_damaged_table_exits_2_naming_the_file(
-    damage: str, expected: str, run_dir: Path, tmp_path: Path,
+    damage: str,
+    expected: str,
+    run_dir: Path,
+    tmp_path: Path,
     capsys: pytest.CaptureFixture[str],
 ) -> None:
     out = _copy(run_dir, tmp_path)

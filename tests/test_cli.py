@@ -216,8 +216,21 @@ def test_bench_tables_on_a_short_run(tmp_path: Path) -> None:
     from voabench.bench import main as bench_main
 
     solvers = [s for s in ("daqp", "piqp") if s in available_adapters()]
-    args = ["--duration", "0.05", "--schemes", "voa", "--solvers", *solvers, "--repeat", "1",
-            "--skip", "compile", "study", "--out", str(tmp_path)]
+    args = [
+        "--duration",
+        "0.05",
+        "--schemes",
+        "voa",
+        "--solvers",
+        *solvers,
+        "--repeat",
+        "1",
+        "--skip",
+        "compile",
+        "study",
+        "--out",
+        str(tmp_path),
+    ]
     assert bench_main(args) == 0
     loop = pd.read_csv(tmp_path / "closed_loop.csv")
     assert list(loop["solver"]) == solvers and (loop["ticks"] == 50).all()

@@ -106,7 +106,11 @@ def test_importing_the_test_set_changes_nothing_in_qpbenchmark(
     assert done.stdout.strip() == str(2 * TICKS // EVERY)
     # listing the problems writes nothing
     listing = qpbenchmark_command(
-        export, "-m", "qpbenchmark.benchmark", str(export / f"{NAME}.py"), "list_problems",
+        export,
+        "-m",
+        "qpbenchmark.benchmark",
+        str(export / f"{NAME}.py"),
+        "list_problems",
         cwd=tmp_path,
     )
     assert listing.returncode == 0, listing.stderr[-2000:]
@@ -118,7 +122,13 @@ def test_qpbenchmark_runs_the_fresh_export_as_suggested(export: Path, tmp_path: 
     assert not (export / "results").exists()  # a fresh export: qpbenchmark must make results/
     test_set = export / f"{NAME}.py"
     done = qpbenchmark_command(
-        export, str(test_set), "run", "--solver", "daqp", "--author", "voabench-tests",
+        export,
+        str(test_set),
+        "run",
+        "--solver",
+        "daqp",
+        "--author",
+        "voabench-tests",
         cwd=tmp_path,
     )
     assert done.returncode == 0, done.stderr[-3000:]

@@ -424,8 +424,10 @@ def test_mount_auto_starts_the_end_effector_on_the_path(tmp_path: Path) -> None:
 
 
 def test_ticks_every_stores_a_sample_and_keeps_the_full_summary(tmp_path: Path) -> None:
-    cfg = write(tmp_path, f"task: {{duration: 0.205}}\nschemes: [woa, voa]\nsolvers: [{DAQP}]\n"
-                f"obstacles: {NEAR}\n")
+    cfg = write(
+        tmp_path,
+        f"task: {{duration: 0.205}}\nschemes: [woa, voa]\nsolvers: [{DAQP}]\nobstacles: {NEAR}\n",
+    )
     full, thin = tmp_path / "full", tmp_path / "thin"
     assert main(["run", cfg, "--out", str(full), "--quiet"]) == 0
     assert main(["run", cfg, "--out", str(thin), "--quiet", "--ticks-every", "50"]) == 0
@@ -440,15 +442,17 @@ def test_ticks_every_stores_a_sample_and_keeps_the_full_summary(tmp_path: Path) 
         )
     s_full = read_summary(str(full / "summary.csv"))
     s_thin = read_summary(str(thin / "summary.csv"))
-    pd.testing.assert_frame_equal(s_full[list(DETERMINISTIC_COLUMNS)],
-                                  s_thin[list(DETERMINISTIC_COLUMNS)])
+    pd.testing.assert_frame_equal(
+        s_full[list(DETERMINISTIC_COLUMNS)], s_thin[list(DETERMINISTIC_COLUMNS)]
+    )
     assert "one tick in 50" in (thin / "report.md").read_text()
     none = tmp_path / "none"
     assert main(["run", cfg, "--out", str(none), "--quiet", "--ticks-every", "0"]) == 0
     assert len(pd.read_parquet(none / "ticks.parquet")) == 0
     s_none = read_summary(str(none / "summary.csv"))
-    pd.testing.assert_frame_equal(s_full[list(DETERMINISTIC_COLUMNS)],
-                                  s_none[list(DETERMINISTIC_COLUMNS)])
+    pd.testing.assert_frame_equal(
+        s_full[list(DETERMINISTIC_COLUMNS)], s_none[list(DETERMINISTIC_COLUMNS)]
+    )
     assert main(["run", cfg, "--out", str(tmp_path / "bad"), "--quiet", "--ticks-every", "-1"]) == 2
     bad = write(tmp_path, "ticks_every: -1\n", "bad.yaml")
     assert main(["validate", bad]) == 2

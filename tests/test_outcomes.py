@@ -367,23 +367,30 @@ def test_collisions_are_judged_on_every_link(
     ticks = pd.read_parquet(out / "ticks.parquet")
     scenario = load_experiment(cfg).scenarios[0]
     robot = build_scene(scenario, "woa", 0).builder.robot
-    guarded = np.arange(1, 7) if links == "all" else np.array(
-        [int(x) for x in links.strip("[]").split(",")]
+    guarded = (
+        np.arange(1, 7)
+        if links == "all"
+        else np.array([int(x) for x in links.strip("[]").split(",")])
     )
     obstacle = np.array([0.641, -0.062, 0.297])
     for scheme in ("woa", "voa"):
         t = ticks[ticks["run_id"] == summary.loc[scheme, "run_id"]]
         th = t[[f"theta_{i}" for i in range(1, 7)]].to_numpy()
         pose = t[["x_o", "y_o", "heading"]].to_numpy()
-        d = np.array([_segment_distances(robot.link_points(a, b), obstacle)
-                      for a, b in zip(th, pose, strict=True)]) - link_radius
+        d = (
+            np.array(
+                [
+                    _segment_distances(robot.link_points(a, b), obstacle)
+                    for a, b in zip(th, pose, strict=True)
+                ]
+            )
+            - link_radius
+        )
         np.testing.assert_allclose(t["min_distance_m"], d.min(axis=1), rtol=1e-9, atol=1e-12)
         row = summary.loc[scheme]
         assert row["min_distance_m"] == pytest.approx(d.min(), rel=1e-9)
         if extended == "false":
-            assert row["guarded_min_distance_m"] == pytest.approx(
-                d[:, guarded - 1].min(), rel=1e-9
-            )
+            assert row["guarded_min_distance_m"] == pytest.approx(d[:, guarded - 1].min(), rel=1e-9)
         assert bool(row["collided"]) == (d.min() < 0.05)
     if links == "[1]":
         # the scene of the report: links 2-4 pass 8.6 mm from the obstacle, link 1 keeps 0.16 m

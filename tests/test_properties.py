@@ -53,8 +53,24 @@ RAW = {name: parse_yaml(*read_text(name)[:2]) for name in embedded_names()}
 
 #: replacement values: other types, and numbers a careless user or a broken script writes
 ODD_VALUES: list[Any] = [
-    math.nan, math.inf, -math.inf, 1e308, -1e308, 0, -1, -0.5, 10**30, 1e-300,
-    True, None, "text", "", [], {}, [1, 2], {"bogus": 1},
+    math.nan,
+    math.inf,
+    -math.inf,
+    1e308,
+    -1e308,
+    0,
+    -1,
+    -0.5,
+    10**30,
+    1e-300,
+    True,
+    None,
+    "text",
+    "",
+    [],
+    {},
+    [1, 2],
+    {"bogus": 1},
 ]
 
 
@@ -151,8 +167,9 @@ def test_a_mutated_config_that_validates_runs_5_ticks(tmp_path_factory, case) ->
     except ConfigError:
         return  # not a config that validates: the test above covers it
     dt = max(s.control.dt for s in exp.scenarios)
-    code, err = _cli(["run", str(path), "--out", str(base / "out"), "--quiet",
-                      "--duration", repr(5 * dt)])
+    code, err = _cli(
+        ["run", str(path), "--out", str(base / "out"), "--quiet", "--duration", repr(5 * dt)]
+    )
     assert "Traceback" not in err, (what, err)
     assert code == 0 or (code == 1 and "every run failed" in err), (what, err)
     if code == 0:
@@ -172,9 +189,13 @@ N_ARM = ROBOT.n_arm
 def scenes(draw: st.DrawFn) -> dict[str, Any]:
     angle = st.floats(-2 * np.pi, 2 * np.pi, allow_nan=False)
     theta = np.array(draw(st.lists(angle, min_size=N_ARM, max_size=N_ARM)))
-    pose = np.array([
-        draw(st.floats(-2, 2)), draw(st.floats(-2, 2)), draw(st.floats(-np.pi, np.pi)),
-    ])
+    pose = np.array(
+        [
+            draw(st.floats(-2, 2)),
+            draw(st.floats(-2, 2)),
+            draw(st.floats(-np.pi, np.pi)),
+        ]
+    )
     pts = ROBOT.link_points(theta, pose)
     obstacles: list[np.ndarray] = []
     for _ in range(draw(st.integers(1, 4))):
@@ -194,9 +215,11 @@ def scenes(draw: st.DrawFn) -> dict[str, Any]:
         o = o + draw(st.sampled_from([0.0, 1e-13, 1e-9, 1e-4])) * np.array([1.0, -1.0, 0.5])
         obstacles.append(o)
     radii = [draw(st.sampled_from([0.0, 0.0, 0.02, 0.3])) for _ in obstacles]
-    links = draw(st.one_of(
-        st.none(), st.lists(st.integers(1, N_ARM), min_size=1, max_size=N_ARM, unique=True)
-    ))
+    links = draw(
+        st.one_of(
+            st.none(), st.lists(st.integers(1, N_ARM), min_size=1, max_size=N_ARM, unique=True)
+        )
+    )
     rate = st.floats(-10, 10, allow_nan=False)
     return {
         "theta": theta,
@@ -209,8 +232,9 @@ def scenes(draw: st.DrawFn) -> dict[str, Any]:
             nu_mode=draw(st.sampled_from(["previous", "latched"])),
             extended_line=draw(st.booleans()),
         ),
-        "refs": [np.array(draw(st.lists(rate, min_size=N_ARM + 2, max_size=N_ARM + 2)))
-                 for _ in range(2)],
+        "refs": [
+            np.array(draw(st.lists(rate, min_size=N_ARM + 2, max_size=N_ARM + 2))) for _ in range(2)
+        ],
         "r_d": pts[-1] + np.array([draw(st.floats(-0.1, 0.1)) for _ in range(3)]),
     }
 
@@ -222,15 +246,17 @@ def test_the_builder_hands_solvers_finite_qps(scene: dict[str, Any]) -> None:
     every array of the QP is finite, the bounds are ordered, every pair's record is finite."""
     try:
         builder = ProblemBuilder(
-            ROBOT, scene["scheme"], Obstacles.from_points(scene["obstacles"], scene["radii"]),
-            scene["links"], scene["avoidance"],
+            ROBOT,
+            scene["scheme"],
+            Obstacles.from_points(scene["obstacles"], scene["radii"]),
+            scene["links"],
+            scene["avoidance"],
         )
     except ValueError as exc:  # a clear refusal is allowed; a crash or NaN is not
         assert str(exc)
         return
     for ref in scene["refs"]:
-        qp = builder.build_checked(scene["theta"], scene["pose"], scene["r_d"],
-                                   np.zeros(3), ref)
+        qp = builder.build_checked(scene["theta"], scene["pose"], scene["r_d"], np.zeros(3), ref)
         for name in ("P", "q", "A", "b", "G", "h"):
             value = getattr(qp, name)
             assert value is None or np.all(np.isfinite(value)), (name, value)

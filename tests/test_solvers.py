@@ -39,16 +39,25 @@ def halfspace_projection() -> tuple[Problem, np.ndarray, float]:
     a = np.array([1.0, 1.0, 0.0, 2.0])
     beta = 1.0
     t = (a @ c - beta) / (a @ a)
-    problem = Problem(np.eye(4), -c, a[None, :], np.array([beta]), None, None,
-                      -10 * np.ones(4), 10 * np.ones(4))
+    problem = Problem(
+        np.eye(4), -c, a[None, :], np.array([beta]), None, None, -10 * np.ones(4), 10 * np.ones(4)
+    )
     return problem, c - t * a, t
 
 
 def equality_and_row() -> Problem:
     """``min 1/2 |x|^2`` s.t. ``x1 + x2 = 1``, ``x1 <= 0.2``: ``x = (0.2, 0.8)``, ``y = -0.8``,
     ``z = 0.6``."""
-    return Problem(np.eye(2), np.zeros(2), np.array([[1.0, 0.0]]), np.array([0.2]),
-                   np.array([[1.0, 1.0]]), np.array([1.0]), -np.ones(2), np.ones(2))
+    return Problem(
+        np.eye(2),
+        np.zeros(2),
+        np.array([[1.0, 0.0]]),
+        np.array([0.2]),
+        np.array([[1.0, 1.0]]),
+        np.array([1.0]),
+        -np.ones(2),
+        np.ones(2),
+    )
 
 
 def solve(name: str, problem: Problem, **kw: object):
@@ -117,14 +126,37 @@ def test_equality_with_active_row(name: str) -> None:
 
 # -- failures --------------------------------------------------------------------------------
 INFEASIBLE = {
-    "equality beyond the bounds": Problem(np.eye(2), np.zeros(2), None, None,
-                                          np.array([[1.0, 1.0]]), np.array([3.0]),
-                                          -np.ones(2), np.ones(2)),
-    "row beyond the bounds": Problem(np.eye(2), np.zeros(2), np.array([[1.0, 0.0]]),
-                                     np.array([-2.0]), None, None, -np.ones(2), np.ones(2)),
+    "equality beyond the bounds": Problem(
+        np.eye(2),
+        np.zeros(2),
+        None,
+        None,
+        np.array([[1.0, 1.0]]),
+        np.array([3.0]),
+        -np.ones(2),
+        np.ones(2),
+    ),
+    "row beyond the bounds": Problem(
+        np.eye(2),
+        np.zeros(2),
+        np.array([[1.0, 0.0]]),
+        np.array([-2.0]),
+        None,
+        None,
+        -np.ones(2),
+        np.ones(2),
+    ),
 }
-UNBOUNDED = Problem(np.diag([1.0, 0.0]), np.array([0.0, -1.0]), None, None, None, None,
-                    np.array([-1.0, -np.inf]), np.array([1.0, np.inf]))
+UNBOUNDED = Problem(
+    np.diag([1.0, 0.0]),
+    np.array([0.0, -1.0]),
+    None,
+    None,
+    None,
+    None,
+    np.array([-1.0, -np.inf]),
+    np.array([1.0, np.inf]),
+)
 
 
 @pytest.mark.parametrize("name", ALL)
@@ -237,8 +269,16 @@ def _sequence(rng: np.random.Generator) -> list[Problem]:
     """QPs of one size (n = 5) whose inequality count goes 0, 2, 4, 1, 0, 3, 6 (beyond the
     ``max_ineq = 4`` given to setup) and whose equality comes and goes."""
     out = []
-    for k, with_eq in ((0, True), (2, True), (4, True), (1, False), (0, True), (3, False),
-                       (6, True), (2, True)):
+    for k, with_eq in (
+        (0, True),
+        (2, True),
+        (4, True),
+        (1, False),
+        (0, True),
+        (3, False),
+        (6, True),
+        (2, True),
+    ):
         c = rng.normal(size=5)
         G = rng.normal(size=(k, 5)) if k else None
         h = np.abs(rng.normal(size=k)) * 0.2 if k else None
@@ -272,9 +312,18 @@ def _slow_sequence(n_ticks: int = 40) -> list[Problem]:
     out = []
     for t in np.linspace(0.0, 1.0, n_ticks):
         c = np.array([0.5 + t, -0.2 + 1.5 * t, np.sin(3 * t)])
-        out.append(Problem(np.eye(3), -c, a[None, :], np.array([1.2]),
-                           np.array([[0.0, 0.0, 1.0]]), np.array([0.2 * t]),
-                           -np.ones(3), np.ones(3)))
+        out.append(
+            Problem(
+                np.eye(3),
+                -c,
+                a[None, :],
+                np.array([1.2]),
+                np.array([[0.0, 0.0, 1.0]]),
+                np.array([0.2 * t]),
+                -np.ones(3),
+                np.ones(3),
+            )
+        )
     return out
 
 
@@ -330,8 +379,14 @@ def test_backend_table_covers_every_known_adapter() -> None:
     for name in available_adapters():
         row = rows[name]
         assert row["installed"] is True
-        assert set(row) >= {"name", "backend", "version", "supports_warm_start", "persistent",
-                            "installed"}
+        assert set(row) >= {
+            "name",
+            "backend",
+            "version",
+            "supports_warm_start",
+            "persistent",
+            "installed",
+        }
     assert rows["osqp"]["version"] is not None and rows["osqp"]["persistent"] is True
     assert rows["qpsolvers:osqp"]["persistent"] is False
     assert rows["piqp"]["supports_warm_start"] is False

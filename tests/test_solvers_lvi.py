@@ -86,8 +86,12 @@ def test_distance_to_the_solution_decreases_every_update(step: float) -> None:
 def test_discrete_converges_to_the_tolerance_with_and_without_help() -> None:
     p = small_qp()
     cs = chi_star(p)
-    for opts in ({}, {"newton": False}, {"precondition": False}, {"newton": False,
-                                                                   "precondition": False}):
+    for opts in (
+        {},
+        {"newton": False},
+        {"precondition": False},
+        {"newton": False, "precondition": False},
+    ):
         res = make_adapter("lvi_pdnn", tol=1e-10, max_iter=500_000, **opts).solve(p)
         assert res.found, (opts, res.status)
         assert np.max(np.abs(res.solution.x - cs[:4])) <= 1e-8, opts
@@ -120,8 +124,16 @@ def test_options_are_validated() -> None:
 
 
 def test_infeasible_qp_ends_with_a_farkas_certificate() -> None:
-    p = Problem(np.eye(3), np.zeros(3), np.array([[1.0, 1.0, 0.0]]), np.array([-2.5]),
-                np.array([[0.0, 0.0, 1.0]]), np.array([0.5]), -np.ones(3), np.ones(3))
+    p = Problem(
+        np.eye(3),
+        np.zeros(3),
+        np.array([[1.0, 1.0, 0.0]]),
+        np.array([-2.5]),
+        np.array([[0.0, 0.0, 1.0]]),
+        np.array([0.5]),
+        -np.ones(3),
+        np.ones(3),
+    )
     res = make_adapter("lvi_pdnn").solve(p)
     assert not res.found and res.status.startswith("primal infeasible (Farkas")
     assert res.solution.extras["updates"] <= 1000
@@ -131,22 +143,54 @@ def toa_infeasible_tick() -> Problem:
     """Tick 9028 of TOA on the paper's circle: the obstacle rows contradict the task within the
     rate limits. Its Newton system is singular, and the regularized step jumps the multipliers to
     ~1e9 while lowering ||e||; from there the plain iteration drifts without a certificate."""
-    A = np.array([
-        [5.0116201906096203e-01, -1.0567851014539515e-03, 1.7730908949685176e-01,
-         4.0784581532015217e-02, -1.1176437433782806e-01, -3.7171671821418684e-17,
-         -6.9876372510333629e-02, 1.5844522725947360e-01],
-        [-3.7222894373725468e-01, -6.6366126037044359e-04, 1.1135014455513360e-01,
-         1.2965925892801361e-01, -8.4756942231169197e-04, 3.8165460407931610e-18,
-         2.4661138868190255e-02, -7.1089125777227632e-02],
-        [0.0, 5.8175409937456179e-01, -2.2850683808135630e-01, -2.1237529023255064e-01,
-         -1.3545591881574068e-01, -4.8572257327350599e-17, 0.0, 0.0],
-    ])
+    A = np.array(
+        [
+            [
+                5.0116201906096203e-01,
+                -1.0567851014539515e-03,
+                1.7730908949685176e-01,
+                4.0784581532015217e-02,
+                -1.1176437433782806e-01,
+                -3.7171671821418684e-17,
+                -6.9876372510333629e-02,
+                1.5844522725947360e-01,
+            ],
+            [
+                -3.7222894373725468e-01,
+                -6.6366126037044359e-04,
+                1.1135014455513360e-01,
+                1.2965925892801361e-01,
+                -8.4756942231169197e-04,
+                3.8165460407931610e-18,
+                2.4661138868190255e-02,
+                -7.1089125777227632e-02,
+            ],
+            [
+                0.0,
+                5.8175409937456179e-01,
+                -2.2850683808135630e-01,
+                -2.1237529023255064e-01,
+                -1.3545591881574068e-01,
+                -4.8572257327350599e-17,
+                0.0,
+                0.0,
+            ],
+        ]
+    )
     b = np.array([0.3226080799749731, 0.11661552666695796, 0.020753832700834973])
     G = np.zeros((3, 8))
-    G[0, [0, 1, 6, 7]] = [0.0673442026022454, 0.0631811701925082, 0.016887190781409694,
-                          0.07168166396773029]
-    G[1, [0, 1, 6, 7]] = [-0.10723595639683564, 0.03967778783401399, -0.028337458599893554,
-                          -0.01809052830914383]
+    G[0, [0, 1, 6, 7]] = [
+        0.0673442026022454,
+        0.0631811701925082,
+        0.016887190781409694,
+        0.07168166396773029,
+    ]
+    G[1, [0, 1, 6, 7]] = [
+        -0.10723595639683564,
+        0.03967778783401399,
+        -0.028337458599893554,
+        -0.01809052830914383,
+    ]
     G[2, 1] = 0.12662855905551604
     h = np.array([1.8746564360378945e-06, 3.9478843269895108e-07, 6.3163628491003571e-07])
     ub = np.array([1.0] * 6 + [5.0] * 2)
@@ -177,8 +221,7 @@ def test_warm_start_follows_rows_that_move() -> None:
 
 
 @pytest.mark.parametrize("cholesky", [False, True])
-def test_preconditioning_maps_points_back_exactly(cholesky: bool,
-                                                  rng: np.random.Generator) -> None:
+def test_preconditioning_maps_points_back_exactly(cholesky: bool, rng: np.random.Generator) -> None:
     p = small_qp()
     n, m, k = 4, 1, 2
     P = p.P + (5.0 * np.outer([1, 1, 0, 0], [1, 1, 0, 0]) if cholesky else 0.0)
@@ -210,8 +253,11 @@ def snapshots() -> dict[str, Problem]:
 
 def window(snapshots: dict[str, Problem], run: str, length: int = 6) -> list[Problem]:
     """The first ``length`` consecutive recorded ticks of ``run``."""
-    ticks = sorted(int(n.rsplit("-", 1)[1]) for n in snapshots
-                   if n.startswith(run + "-") and not n.endswith("relaxed"))
+    ticks = sorted(
+        int(n.rsplit("-", 1)[1])
+        for n in snapshots
+        if n.startswith(run + "-") and not n.endswith("relaxed")
+    )
     for i in range(len(ticks) - length + 1):
         if ticks[i + length - 1] - ticks[i] == length - 1:
             return [snapshots[f"{run}-{t:05d}"] for t in ticks[i : i + length]]
@@ -226,8 +272,7 @@ def two_ticks(p: Problem, integrator: str, **kw: object):
 
 
 @pytest.mark.parametrize("which", ["ordinary", "stiff"])
-def test_compiled_integrators_match_scipy_radau(which: str,
-                                                snapshots: dict[str, Problem]) -> None:
+def test_compiled_integrators_match_scipy_radau(which: str, snapshots: dict[str, Problem]) -> None:
     """Two ticks of the network from rest: compiled integrators against Radau (analytic
     Jacobian)."""
     name = "circle-voa-08611" if which == "ordinary" else "circle-toa1-08606-relaxed"
@@ -273,15 +318,24 @@ def test_continuous_network_settles_on_a_held_qp_and_follows_a_moving_one(
 
 
 def test_continuous_returns_the_network_state_on_an_infeasible_qp() -> None:
-    p = Problem(np.eye(2), np.zeros(2), None, None, np.array([[1.0, 1.0]]), np.array([3.0]),
-                -np.ones(2), np.ones(2))
+    p = Problem(
+        np.eye(2),
+        np.zeros(2),
+        None,
+        None,
+        np.array([[1.0, 1.0]]),
+        np.array([3.0]),
+        -np.ones(2),
+        np.ones(2),
+    )
     net = make_adapter("lvi_pdnn", mode="continuous")
     net.setup(2, 1, 0, dt=1e-3)
     for _ in range(3):
         res = net.solve(p)
     assert res.found and res.status.startswith("unconverged")
     assert np.all(np.isfinite(res.solution.x))
-    bad = Problem(np.eye(2), np.array([np.nan, 0.0]), None, None, None, None, -np.ones(2),
-                  np.ones(2))
+    bad = Problem(
+        np.eye(2), np.array([np.nan, 0.0]), None, None, None, None, -np.ones(2), np.ones(2)
+    )
     res = net.solve(bad)
     assert not res.found and "non-finite" in res.status

@@ -20,18 +20,47 @@ qpbenchmark = pytest.importorskip("qpbenchmark")
 
 
 def problems(rng: np.random.Generator) -> list[tuple[str, Problem]]:
-    full = Problem(np.eye(4), rng.normal(size=4), rng.normal(size=(3, 4)), rng.normal(size=3),
-                   rng.normal(size=(2, 4)), rng.normal(size=2), -np.ones(4),
-                   np.array([1.0, np.inf, 2.0, 3.0]))
+    full = Problem(
+        np.eye(4),
+        rng.normal(size=4),
+        rng.normal(size=(3, 4)),
+        rng.normal(size=3),
+        rng.normal(size=(2, 4)),
+        rng.normal(size=2),
+        -np.ones(4),
+        np.array([1.0, np.inf, 2.0, 3.0]),
+    )
     bare = Problem(np.diag([1.0, 2.0]), np.array([0.5, -1.0]))
-    no_eq = Problem(np.eye(3), np.zeros(3), np.array([[1.0, 2.0, 3.0]]), np.array([0.5]),
-                    None, None, -np.ones(3), None)
-    empty_rows = Problem(np.eye(2), np.ones(2), np.zeros((0, 2)), np.zeros(0), np.ones((1, 2)),
-                         np.ones(1), -np.ones(2), np.ones(2))
-    sparse = Problem(spa.csc_matrix(np.eye(2)), np.ones(2), None, None, None, None,
-                     -np.ones(2), np.ones(2))
-    return [("full", full), ("bare", bare), ("no_eq", no_eq), ("empty_rows", empty_rows),
-            ("sparse", sparse)]
+    no_eq = Problem(
+        np.eye(3),
+        np.zeros(3),
+        np.array([[1.0, 2.0, 3.0]]),
+        np.array([0.5]),
+        None,
+        None,
+        -np.ones(3),
+        None,
+    )
+    empty_rows = Problem(
+        np.eye(2),
+        np.ones(2),
+        np.zeros((0, 2)),
+        np.zeros(0),
+        np.ones((1, 2)),
+        np.ones(1),
+        -np.ones(2),
+        np.ones(2),
+    )
+    sparse = Problem(
+        spa.csc_matrix(np.eye(2)), np.ones(2), None, None, None, None, -np.ones(2), np.ones(2)
+    )
+    return [
+        ("full", full),
+        ("bare", bare),
+        ("no_eq", no_eq),
+        ("empty_rows", empty_rows),
+        ("sparse", sparse),
+    ]
 
 
 def same(a: Problem, b: Problem) -> bool:
@@ -106,11 +135,13 @@ def test_bad_input_is_reported(tmp_path: Path) -> None:
     import pandas as pd
 
     with pytest.raises(ValueError, match="clashes"):
-        write_problem_list(tmp_path / "x.parquet", [("a", Problem(np.eye(1), np.ones(1)))],
-                           {"q": [1]})
+        write_problem_list(
+            tmp_path / "x.parquet", [("a", Problem(np.eye(1), np.ones(1)))], {"q": [1]}
+        )
     with pytest.raises(ValueError, match="1 values for 2 problems"):
-        write_problem_list(tmp_path / "x.parquet", [("a", Problem(np.eye(1), np.ones(1)))] * 2,
-                           {"tick": [1]})
+        write_problem_list(
+            tmp_path / "x.parquet", [("a", Problem(np.eye(1), np.ones(1)))] * 2, {"tick": [1]}
+        )
     pd.DataFrame({"name": ["a"]}).to_parquet(tmp_path / "y.parquet")
     with pytest.raises(ValueError, match="missing column"):
         read_problem_list(tmp_path / "y.parquet")

@@ -67,8 +67,12 @@ def relative_kkt(p: Problem, s: Solution) -> tuple[float, float, float]:
     """qpsolvers' primal residual, and its dual residual and gap over ``1 +`` their largest term."""
     x = s.x
     terms = [np.abs(p.P @ x), np.abs(p.q), np.abs(s.z_box)]
-    gaps = [abs(x @ p.P @ x), abs(p.q @ x), abs(p.lb @ np.minimum(s.z_box, 0)),
-            abs(p.ub @ np.maximum(s.z_box, 0))]
+    gaps = [
+        abs(x @ p.P @ x),
+        abs(p.q @ x),
+        abs(p.lb @ np.minimum(s.z_box, 0)),
+        abs(p.ub @ np.maximum(s.z_box, 0)),
+    ]
     if p.A is not None:
         terms.append(np.abs(p.A.T @ s.y))
         gaps.append(abs(p.b @ s.y))
@@ -101,8 +105,9 @@ def error_bound(p: Problem, s: Solution) -> float:
     return (rho + np.sqrt(rho**2 + 2.0 * mu * c)) / mu
 
 
-def test_snapshot_set_covers_what_it_should(snapshots: list[tuple[str, Problem]],
-                                            references: list[Solution | None]) -> None:
+def test_snapshot_set_covers_what_it_should(
+    snapshots: list[tuple[str, Problem]], references: list[Solution | None]
+) -> None:
     assert DATA.stat().st_size < 1_000_000
     assert 300 <= len(snapshots) <= 1000
     frame = read_problem_frame(DATA)
@@ -115,18 +120,23 @@ def test_snapshot_set_covers_what_it_should(snapshots: list[tuple[str, Problem]]
     feasible = [(p, s) for (_, p), s in zip(snapshots, references, strict=True) if s is not None]
     active_rows = sum(p.G is not None and bool(np.any(s.z > 1e-6)) for p, s in feasible)
     active_bounds = sum(bool(np.any(np.abs(s.z_box) > 1e-6)) for _, s in feasible)
-    both = sum(p.G is not None and bool(np.any(s.z > 1e-6)) and bool(np.any(np.abs(s.z_box) > 1e-6))
-               for p, s in feasible)
+    both = sum(
+        p.G is not None and bool(np.any(s.z > 1e-6)) and bool(np.any(np.abs(s.z_box) > 1e-6))
+        for p, s in feasible
+    )
     assert active_rows >= 50 and active_bounds >= 50 and both >= 20
     relaxed = frame["relaxed"].to_numpy()
     infeasible = np.array([s is None for s in references])
     assert np.all(~infeasible[relaxed])  # a relaxed QP is feasible (x = 0 is)
-    assert infeasible.sum() >= 20 and np.array_equal(infeasible, np.isin(
-        frame["name"], [n.removesuffix("-relaxed") for n in frame["name"][relaxed]]))
+    assert infeasible.sum() >= 20 and np.array_equal(
+        infeasible,
+        np.isin(frame["name"], [n.removesuffix("-relaxed") for n in frame["name"][relaxed]]),
+    )
 
 
-def test_reference_satisfies_kkt(snapshots: list[tuple[str, Problem]],
-                                 references: list[Solution | None]) -> None:
+def test_reference_satisfies_kkt(
+    snapshots: list[tuple[str, Problem]], references: list[Solution | None]
+) -> None:
     worst = np.zeros(3)
     for (_, p), s in zip(snapshots, references, strict=True):
         if s is not None:
@@ -149,8 +159,12 @@ def solve_all(name: str, accuracy: str, snapshots: list[tuple[str, Problem]]):
 
 @pytest.mark.parametrize("accuracy", ["high", "default"])
 @pytest.mark.parametrize("name", ADAPTERS)
-def test_agreement_with_reference(name: str, accuracy: str, snapshots: list[tuple[str, Problem]],
-                                  references: list[Solution | None]) -> None:
+def test_agreement_with_reference(
+    name: str,
+    accuracy: str,
+    snapshots: list[tuple[str, Problem]],
+    references: list[Solution | None],
+) -> None:
     results = solve_all(name, accuracy, snapshots)
     floor = 1e-6 if accuracy == "high" else 1e-4
     certified = (name in INTERIOR_POINT) if accuracy == "high" else True
@@ -196,9 +210,11 @@ def test_lvi_pdnn_agrees_warm_started_and_reports_iterations(
         newton.append(res.solution.extras["newton_accepted"])
         assert res.solution.extras["residual"] <= 1e-9
     iters_a = np.array(iters)
-    print(f"\nlvi_pdnn on {len(iters)} snapshot QPs: iterations median {np.median(iters_a):.0f}, "
-          f"p95 {np.percentile(iters_a, 95):.0f}, max {iters_a.max()}; "
-          f"max |x - x_ref| {max(errs):.1e}")
+    print(
+        f"\nlvi_pdnn on {len(iters)} snapshot QPs: iterations median {np.median(iters_a):.0f}, "
+        f"p95 {np.percentile(iters_a, 95):.0f}, max {iters_a.max()}; "
+        f"max |x - x_ref| {max(errs):.1e}"
+    )
     assert max(errs) <= 1e-6
     assert np.all(iters_a >= 0)
     assert np.median(iters_a) <= 10  # a warm start plus a Newton step on most ticks
@@ -207,8 +223,9 @@ def test_lvi_pdnn_agrees_warm_started_and_reports_iterations(
     assert sum(newton) >= len(newton) // 2
 
 
-def test_lvi_pdnn_pure_iteration_agrees_too(snapshots: list[tuple[str, Problem]],
-                                            references: list[Solution | None]) -> None:
+def test_lvi_pdnn_pure_iteration_agrees_too(
+    snapshots: list[tuple[str, Problem]], references: list[Solution | None]
+) -> None:
     """Without Newton steps (the network's iteration alone) on the circle's feasible QPs."""
     adapter = make_adapter("lvi_pdnn", newton=False, max_iter=200_000)
     last = None

@@ -413,9 +413,7 @@ def study_table(n_runs: int = 400, duration: float | None = None) -> pd.DataFram
     ):
         with tempfile.TemporaryDirectory(prefix="voabench-study-") as tmp:
             t0 = time.perf_counter()
-            run_experiment(
-                experiment, FsPath(tmp), jobs=workers, progress=False, executor=executor
-            )
+            run_experiment(experiment, FsPath(tmp), jobs=workers, progress=False, executor=executor)
             wall = time.perf_counter() - t0
             summary = pd.read_parquet(FsPath(tmp) / "summary.parquet")
         rate = len(summary) / wall
@@ -570,6 +568,8 @@ def _obstacle_main(args: argparse.Namespace) -> int:
     table.to_csv(out / "obstacle_scaling.csv", index=False)
     print(f"\nwrote obstacle_scaling.csv to {out}")
     return 0
+
+
 def _at_least_one(text: str) -> int:
     try:
         value = int(text)

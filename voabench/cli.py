@@ -257,8 +257,9 @@ def _check_stored_tables(out: Path) -> None:
         raise UsageError(
             f"report: {path}: not a readable summary table ({_first_line(exc)})"
         ) from None
-    missing = [c for c in ("run_id", "scenario", "scheme", "solver", "outcome")
-               if c not in summary.columns]
+    missing = [
+        c for c in ("run_id", "scenario", "scheme", "solver", "outcome") if c not in summary.columns
+    ]
     if missing:
         raise UsageError(f"report: {path}: no column {missing[0]!r}")
     for col in SUMMARY_COLUMNS:

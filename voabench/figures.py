@@ -423,6 +423,7 @@ def _guarded(draw: Callable[..., None], path: Path, *args: Any) -> None:
         path.unlink(missing_ok=True)
         text = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
         warnings.warn(
-            f"figure {path.name} left out: {type(exc).__name__}: {text}", RuntimeWarning,
+            f"figure {path.name} left out: {type(exc).__name__}: {text}",
+            RuntimeWarning,
             stacklevel=2,
         )

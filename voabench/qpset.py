@@ -38,11 +38,13 @@ def problems_to_frame(
     data: dict[str, list[object]] = {key: [] for key in KEYS}
     for name, problem in problems:
         if problem.G is not None and np.shape(problem.G)[0] == 0:
-            problem = Problem(problem.P, problem.q, None, None, problem.A, problem.b,
-                              problem.lb, problem.ub)
+            problem = Problem(
+                problem.P, problem.q, None, None, problem.A, problem.b, problem.lb, problem.ub
+            )
         if problem.A is not None and np.shape(problem.A)[0] == 0:
-            problem = Problem(problem.P, problem.q, problem.G, problem.h, None, None,
-                              problem.lb, problem.ub)
+            problem = Problem(
+                problem.P, problem.q, problem.G, problem.h, None, None, problem.lb, problem.ub
+            )
         for key in KEYS[:-1]:
             data[key].append(_flat(getattr(problem, key)))
         data["name"].append(str(name))

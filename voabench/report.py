@@ -74,11 +74,7 @@ def _header(summary: pd.DataFrame, manifest: dict[str, Any]) -> str:
     cfg = manifest["config"]
     mach = manifest["machine"]
     counts = summary["outcome"].value_counts()
-    outcome_text = ", ".join(
-        f"{int(counts[o])} {o}"
-        for o in OUTCOMES
-        if o in counts
-    )
+    outcome_text = ", ".join(f"{int(counts[o])} {o}" for o in OUTCOMES if o in counts)
     modes = ", ".join(_ordered(summary["mode"])) or "-"
     rows = [
         ("Config", f"`{cfg['source'] or cfg['name']}`"),

@@ -348,8 +348,10 @@ def run_closed_loop(
                 elif rres.error:
                     x, code = zero, FAILED
                     status = "failed"
-                    reason = (f"solver error at tick {k} (t={times[k]:.4f} s), relaxed problem: "
-                              f"{_bare(rres.status)}")
+                    reason = (
+                        f"solver error at tick {k} (t={times[k]:.4f} s), relaxed problem: "
+                        f"{_bare(rres.status)}"
+                    )
                 else:
                     x, code = zero, HOLD
             else:

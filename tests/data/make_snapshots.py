@@ -45,20 +45,26 @@ accuracy: high
 infeasible: relax
 mode: closed_loop
 """
-CIRCLE = """
+CIRCLE = (
+    """
 name: snap_circle
 initial: {theta_pi: [-1.46, 1.44, 0.48, 1.27, 0.58, 0.77], heading: 5.4, place_base: on_path_start}
 task: {path: circle, center: [0, 0, 0.7], radius: 0.5, start_angle: 5.6, period: 10.0,
        duration: 10.0}
 obstacles: [[0.45, -0.05, 0.85]]
-""" + _COMMON
-LISSAJOUS = """
+"""
+    + _COMMON
+)
+LISSAJOUS = (
+    """
 name: snap_lissajous
 initial: {theta_pi: [-1.46, 1.44, 0.48, 1.27, 0.58, 0.77], heading: 3.6, place_base: on_path_start}
 task: {path: lissajous, center: [0.1639, 0.6031, 0.7], amplitude: [0.5, 0.3], freq: [1, 2],
        phase: 1.5707963267948966, period: 10.0, duration: 10.0}
 obstacles: [[0.6, 0.3, 0.8]]
-""" + _COMMON
+"""
+    + _COMMON
+)
 
 
 def scenario(text: str, label: str):
@@ -74,8 +80,14 @@ def tick_facts(qps: list[Problem], ticks) -> list[dict]:
         rows = 0 if qp.G is None else qp.G.shape[0]
         active = 0 if not rows else int(np.sum(qp.G @ x >= qp.h - 1e-9))
         bounds = int(np.sum((x <= qp.lb + 1e-9) | (x >= qp.ub - 1e-9)))
-        out.append({"k": rows, "active": active, "bounds": bounds,
-                    "infeasible": str(ticks["status"].iloc[k]) != "solved"})
+        out.append(
+            {
+                "k": rows,
+                "active": active,
+                "bounds": bounds,
+                "infeasible": str(ticks["status"].iloc[k]) != "solved",
+            }
+        )
     return out
 
 
@@ -116,8 +128,9 @@ def main() -> None:
         for scheme in SCHEMES:
             scene = build_scene(s, scheme, 0)
             adapter = make_adapter("daqp", accuracy="high")
-            res = run_closed_loop(scene.builder, scene.path, adapter, scene.initial,
-                                  scene.control, record_qps=True)
+            res = run_closed_loop(
+                scene.builder, scene.path, adapter, scene.initial, scene.control, record_qps=True
+            )
             qps = res.qps or []
             facts = tick_facts(qps, res.ticks)
             run_name = f"{label}-{scheme}"

@@ -114,6 +114,8 @@ class SampledScenarios(Sequence[Scenario]):
     def __iter__(self) -> Iterator[Scenario]:
         for k in range(len(self)):
             yield self.build(k)
+
+
 _EXCLUSIVE = (("theta", "theta_pi"), ("base", "place_base"))
 
 
@@ -314,7 +316,10 @@ def check_stored_memory(scenarios: list[Scenario]) -> None:
     table would not fit the memory limit (each run alone is checked by the schema)."""
     stored = sum(
         (s.n_ticks // s.ticks_every + 1 if s.ticks_every else 0)  # 0: no tick is stored
-        * len(s.schemes) * len(s.solvers) * len(s.seeds) * s.repeat
+        * len(s.schemes)
+        * len(s.solvers)
+        * len(s.seeds)
+        * s.repeat
         for s in scenarios
     )
     need = stored * TICK_BYTES

@@ -561,6 +561,7 @@ class ObstacleSection(Section):
 
     def to_shape(self) -> ObstacleShape:
         """The obstacle as :class:`voabench.obstacles.shapes.Shape` (with its motion)."""
+
         def arr(v: list[float] | None) -> np.ndarray | None:
             return None if v is None else np.asarray(v, dtype=float)
 
@@ -674,9 +675,7 @@ class ControlSection(Section):
     )
     feedback_gain: NonNegative = Field(
         5.0,
-        description=(
-            "k_p [1/s] (not in the paper; its tiny errors need some position feedback)"
-        ),
+        description=("k_p [1/s] (not in the paper; its tiny errors need some position feedback)"),
     )
     relax_weight: Positive = Field(
         RELAX_WEIGHT,

@@ -237,9 +237,7 @@ class DaskExecutor:
         try:
             from distributed import Client, LocalCluster, as_completed
         except ImportError:
-            raise RuntimeError(
-                "--executor dask needs Dask: pip install 'voabench[dask]'"
-            ) from None
+            raise RuntimeError("--executor dask needs Dask: pip install 'voabench[dask]'") from None
 
         cluster = None
         if self.scheduler is None:

@@ -48,13 +48,12 @@ KINOVA_Q_LOWER = tuple(np.deg2rad([-np.inf, 47.0, 19.0, -np.inf, -np.inf, -np.in
 KINOVA_Q_UPPER = tuple(np.deg2rad([np.inf, 313.0, 341.0, np.inf, np.inf, np.inf]))
 
 
-def dh_angle_limits(
-    dh: DHTable, q_lower: Any, q_upper: Any
-) -> tuple[np.ndarray, np.ndarray]:
+def dh_angle_limits(dh: DHTable, q_lower: Any, q_upper: Any) -> tuple[np.ndarray, np.ndarray]:
     """Physical joint-angle limits -> limits of the D-H variables ``sign * q + offset``."""
     a = dh.sign * np.asarray(q_lower, dtype=float) + dh.offset
     b = dh.sign * np.asarray(q_upper, dtype=float) + dh.offset
     return np.minimum(a, b), np.maximum(a, b)
+
 
 # The paper gives no platform geometry or limits; these defaults are ours:
 JACO2_WHEELCHAIR_DEFAULTS: dict[str, Any] = {
@@ -100,8 +99,7 @@ def jaco2_wheelchair(limits: str = "reproduction", **overrides: Any) -> WMRRM:
     """
     if limits not in JACO2_LIMIT_SETS:
         raise ValueError(
-            f"jaco2_wheelchair: limits must be one of {', '.join(JACO2_LIMIT_SETS)}, "
-            f"got {limits!r}"
+            f"jaco2_wheelchair: limits must be one of {', '.join(JACO2_LIMIT_SETS)}, got {limits!r}"
         )
     params: dict[str, Any] = {
         "dh": JACO2_DH,

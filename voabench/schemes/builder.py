@@ -342,7 +342,13 @@ class ProblemBuilder:
         radius = self._link_radius_arg
         av = replace(self.avoidance, nu_mode="previous", extended_line=False)
         return ProblemBuilder(
-            self.robot, "woa", self.obstacles, links, av, self.p, self.feedback_gain,
+            self.robot,
+            "woa",
+            self.obstacles,
+            links,
+            av,
+            self.p,
+            self.feedback_gain,
             radius if radius is not None and np.ndim(radius) == 0 else None,
         )
 

@@ -89,9 +89,7 @@ def make_adapter(name: str, accuracy: str = "default", **options: Any) -> Solver
     if cls is None:
         known = {k.name for k in KNOWN}
         why = "not installed" if name in known or name.startswith("qpsolvers:") else "unknown"
-        raise ValueError(
-            f"solver {name!r} is {why}; available: {', '.join(available_adapters())}"
-        )
+        raise ValueError(f"solver {name!r} is {why}; available: {', '.join(available_adapters())}")
     why = rejected_option(cls, accuracy, options)
     if why is not None:
         raise ValueError(why)

@@ -68,16 +68,23 @@ def sanity_limits(accuracy: str, options: dict) -> tuple[float, float]:
     )
 
 
-def failed(problem: Problem, status: str, solve_ns: int = 0, iterations: int = -1,
-           extras: dict | None = None, error: bool = False) -> SolveResult:
+def failed(
+    problem: Problem,
+    status: str,
+    solve_ns: int = 0,
+    iterations: int = -1,
+    extras: dict | None = None,
+    error: bool = False,
+) -> SolveResult:
     """A failed tick: ``found = False``, no ``x``, the reason in ``status`` (``error``: the
     backend failed, e.g. rejected its settings, rather than judged the problem)."""
     sol = Solution(problem)
     sol.found = False
     if extras:
         sol.extras = dict(extras)
-    return SolveResult(solution=sol, status=status, iterations=iterations, solve_ns=int(solve_ns),
-                       error=error)
+    return SolveResult(
+        solution=sol, status=status, iterations=iterations, solve_ns=int(solve_ns), error=error
+    )
 
 
 def error_result(problem: Problem, exc: BaseException, solve_ns: int = 0) -> SolveResult:
@@ -120,8 +127,27 @@ def captured_c_output() -> Iterator[list[str]]:
 
 @njit(cache=True)
 def load_dense(
-    P, q, A, b, m, G, h, k, lb, ub, loaded, m_prev, k_prev,
-    bP, bq, bA, bb, bG, bh, blb, bub,
+    P,
+    q,
+    A,
+    b,
+    m,
+    G,
+    h,
+    k,
+    lb,
+    ub,
+    loaded,
+    m_prev,
+    k_prev,
+    bP,
+    bq,
+    bA,
+    bb,
+    bG,
+    bh,
+    blb,
+    bub,
 ):  # pragma: no cover - documented in DenseQP.load
     """Copy a problem into :class:`DenseQP`'s buffers (zeroing rows past ``m``/``k`` that were
     in use; empty ``lb``/``ub`` mean none). Returns ``1`` if ``P`` changed plus ``2`` if ``q``
@@ -185,15 +211,31 @@ class DenseQP:
         A, G = problem.A, problem.G
         m = 0 if A is None else A.shape[0]
         k = 0 if G is None else G.shape[0]
-        changed = int(load_dense(
-            _f64(dense(problem.P)), _f64(problem.q),
-            EMPTY_2D if not m else _f64(dense(A)), EMPTY_1D if not m else _f64(problem.b), m,
-            EMPTY_2D if not k else _f64(dense(G)), EMPTY_1D if not k else _f64(problem.h), k,
-            EMPTY_1D if problem.lb is None else _f64(problem.lb),
-            EMPTY_1D if problem.ub is None else _f64(problem.ub),
-            self.loaded, self.m, self.k,
-            self.P, self.q, self.A, self.b, self.G, self.h, self.lb, self.ub,
-        ))
+        changed = int(
+            load_dense(
+                _f64(dense(problem.P)),
+                _f64(problem.q),
+                EMPTY_2D if not m else _f64(dense(A)),
+                EMPTY_1D if not m else _f64(problem.b),
+                m,
+                EMPTY_2D if not k else _f64(dense(G)),
+                EMPTY_1D if not k else _f64(problem.h),
+                k,
+                EMPTY_1D if problem.lb is None else _f64(problem.lb),
+                EMPTY_1D if problem.ub is None else _f64(problem.ub),
+                self.loaded,
+                self.m,
+                self.k,
+                self.P,
+                self.q,
+                self.A,
+                self.b,
+                self.G,
+                self.h,
+                self.lb,
+                self.ub,
+            )
+        )
         self.P_changed, self.q_changed = bool(changed & 1), bool(changed & 2)
         self.m, self.k = m, k
         self.loaded = True
@@ -201,16 +243,49 @@ class DenseQP:
     def violation(self, x: NDArray[np.float64]) -> float:
         return primal_violation(self.A, self.b, self.m, self.G, self.h, self.k, self.lb, self.ub, x)
 
-    def gap(self, x: NDArray[np.float64], y: NDArray[np.float64], z: NDArray[np.float64],
-            z_box: NDArray[np.float64]) -> float:
-        return relative_gap(self.P, self.q, self.b, self.m, self.h, self.k, self.lb, self.ub,
-                            x, _f64(y), _f64(z), _f64(z_box))
+    def gap(
+        self,
+        x: NDArray[np.float64],
+        y: NDArray[np.float64],
+        z: NDArray[np.float64],
+        z_box: NDArray[np.float64],
+    ) -> float:
+        return relative_gap(
+            self.P,
+            self.q,
+            self.b,
+            self.m,
+            self.h,
+            self.k,
+            self.lb,
+            self.ub,
+            x,
+            _f64(y),
+            _f64(z),
+            _f64(z_box),
+        )
 
-    def checks(self, x: NDArray[np.float64], y: NDArray[np.float64], z: NDArray[np.float64],
-               z_box: NDArray[np.float64]) -> tuple[float, float]:
+    def checks(
+        self,
+        x: NDArray[np.float64],
+        y: NDArray[np.float64],
+        z: NDArray[np.float64],
+        z_box: NDArray[np.float64],
+    ) -> tuple[float, float]:
         """``(primal violation, relative duality gap)`` of a solution, in one compiled call."""
-        return solution_checks(self.P, self.q, self.A, self.b, self.m, self.G, self.h, self.k,
-                               self.lb, self.ub, (_f64(x), _f64(y), _f64(z), _f64(z_box)))
+        return solution_checks(
+            self.P,
+            self.q,
+            self.A,
+            self.b,
+            self.m,
+            self.G,
+            self.h,
+            self.k,
+            self.lb,
+            self.ub,
+            (_f64(x), _f64(y), _f64(z), _f64(z_box)),
+        )
 
 
 def _f64(a: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -313,7 +388,9 @@ class PersistentAdapter(SolverAdapter):
             if why:
                 self.reset()
                 return failed(
-                    problem, f"{result.status}: rejected, {why}", result.solve_ns,
+                    problem,
+                    f"{result.status}: rejected, {why}",
+                    result.solve_ns,
                     result.iterations,
                 )
         else:

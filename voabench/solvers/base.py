@@ -97,7 +97,12 @@ class SolveResult:
         if sol is None:
             problem, x, obj, lam, (n, k, eq0, m) = self._packed  # type: ignore[misc]
             sol = self._solution = Solution(
-                problem, found=True, obj=obj, x=x, y=lam[eq0 : eq0 + m], z=lam[n : n + k],
+                problem,
+                found=True,
+                obj=obj,
+                x=x,
+                y=lam[eq0 : eq0 + m],
+                z=lam[n : n + k],
                 z_box=lam[:n],
             )
         return sol
@@ -167,8 +172,14 @@ def probe_problem() -> Problem:
     """``minimize 1/2 |x|^2  s.t.  x_1 + x_2 = 0,  x_1 - x_2 <= 1,  -1 <= x <= 1`` (``x = 0``):
     every kind of row, none of them active but the equality; any usable settings solve it."""
     return Problem(
-        np.eye(2), np.zeros(2), np.array([[1.0, -1.0]]), np.array([1.0]),
-        np.array([[1.0, 1.0]]), np.array([0.0]), -np.ones(2), np.ones(2),
+        np.eye(2),
+        np.zeros(2),
+        np.array([[1.0, -1.0]]),
+        np.array([1.0]),
+        np.array([[1.0, 1.0]]),
+        np.array([0.0]),
+        -np.ones(2),
+        np.ones(2),
     )
 
 

@@ -117,8 +117,9 @@ class ClarabelAdapter(PersistentAdapter):
             setattr(settings, key, value)
         n = buf.n
         P = spa.csc_matrix((self._Px.copy(), self._p_indices, self._p_indptr), shape=(n, n))
-        A = spa.csc_matrix((self._Ax.copy(), self._a_indices, self._a_indptr),
-                           shape=(self._rows, n))
+        A = spa.csc_matrix(
+            (self._Ax.copy(), self._a_indices, self._a_indptr), shape=(self._rows, n)
+        )
         return clarabel.DefaultSolver(P, buf.q.copy(), A, self._b.copy(), self._cones, settings)
 
     def _solve_loaded(self, problem: Problem, buf: DenseQP, warm_start: bool) -> SolveResult:

@@ -48,8 +48,17 @@ _EXITFLAGS = {
 
 @njit(cache=True)
 def fill_daqp(
-    G: np.ndarray, h: np.ndarray, k: int, A: np.ndarray, b: np.ndarray, m: int,
-    lb: np.ndarray, ub: np.ndarray, Ad: np.ndarray, bu: np.ndarray, bl: np.ndarray,
+    G: np.ndarray,
+    h: np.ndarray,
+    k: int,
+    A: np.ndarray,
+    b: np.ndarray,
+    m: int,
+    lb: np.ndarray,
+    ub: np.ndarray,
+    Ad: np.ndarray,
+    bu: np.ndarray,
+    bl: np.ndarray,
 ) -> None:
     """DAQP's rows ``[G padded; A]`` and bounds (simple bounds first), infinities as 1e30.
 
@@ -75,8 +84,17 @@ def fill_daqp(
 
 @njit(cache=True)
 def fast_load(
-    P: np.ndarray, q: np.ndarray, G: np.ndarray, h: np.ndarray, A: np.ndarray, b: np.ndarray,
-    lb: np.ndarray, ub: np.ndarray, Hf: np.ndarray, Ad: np.ndarray, bounds: np.ndarray,
+    P: np.ndarray,
+    q: np.ndarray,
+    G: np.ndarray,
+    h: np.ndarray,
+    A: np.ndarray,
+    b: np.ndarray,
+    lb: np.ndarray,
+    ub: np.ndarray,
+    Hf: np.ndarray,
+    Ad: np.ndarray,
+    bounds: np.ndarray,
     ints: np.ndarray,
 ) -> int:
     """The fast path's whole load in one compiled call.
@@ -112,9 +130,7 @@ def fast_load(
 
 
 @njit(cache=True)
-def loaded_violation(
-    Ad: np.ndarray, bounds: np.ndarray, ints: np.ndarray, x: np.ndarray
-) -> float:
+def loaded_violation(Ad: np.ndarray, bounds: np.ndarray, ints: np.ndarray, x: np.ndarray) -> float:
     """:func:`~voabench.solvers.residuals.primal_violation` of ``x`` on the problem
     :func:`fast_load` loaded (its layout ``[k, m]`` is the tail of ``ints``)."""
     bu, bl = bounds[0], bounds[1]
@@ -180,8 +196,9 @@ class DAQPAdapter(PersistentAdapter):
             self._G0 = np.zeros((0, self.n))
         return result
 
-    def _solve_fast(self, problem: Problem, A: np.ndarray, G: np.ndarray | None
-                    ) -> SolveResult | None:
+    def _solve_fast(
+        self, problem: Problem, A: np.ndarray, G: np.ndarray | None
+    ) -> SolveResult | None:
         """Fast path (``P`` a dense array, ``A`` present: numba would otherwise compile for
         every new argument type); ``None`` sends the tick to the general path."""
         if G is None:
@@ -191,8 +208,18 @@ class DAQPAdapter(PersistentAdapter):
         Ad, bounds, ints = self._A, self._bounds, self._ints
         try:
             code = fast_load(
-                problem.P, problem.q, G, h, A, problem.b, problem.lb, problem.ub,
-                self._Hf, Ad, bounds, ints,
+                problem.P,
+                problem.q,
+                G,
+                h,
+                A,
+                problem.b,
+                problem.lb,
+                problem.ub,
+                self._Hf,
+                Ad,
+                bounds,
+                ints,
             )
         except Exception:  # None blocks, sparse or odd dtypes: the general path copes
             return None
@@ -212,13 +239,20 @@ class DAQPAdapter(PersistentAdapter):
         self._layout = (k, m)
         lam = self._lam = info["lam"]
         return SolveResult.packed(
-            problem, x, fval, lam, (n, k, Ad.shape[0] - m + n, m), "optimal", info["iterations"],
+            problem,
+            x,
+            fval,
+            lam,
+            (n, k, Ad.shape[0] - m + n, m),
+            "optimal",
+            info["iterations"],
             solve_ns,
         )
 
     def _fill(self, buf: DenseQP) -> None:
-        fill_daqp(buf.G, buf.h, buf.k, buf.A, buf.b, buf.m, buf.lb, buf.ub,
-                  self._A, self._bu, self._bl)
+        fill_daqp(
+            buf.G, buf.h, buf.k, buf.A, buf.b, buf.m, buf.lb, buf.ub, self._A, self._bu, self._bl
+        )
 
     def _base_sense(self, buf: DenseQP, out: np.ndarray) -> None:
         n, mi, k, m = buf.n, buf.max_ineq, buf.k, buf.m
@@ -283,8 +317,10 @@ class DAQPAdapter(PersistentAdapter):
         if not fresh:
             model.update(
                 H=self._H if buf.P_changed else None,
-                f=self._f, A=self._A if self._A.shape[0] else None,  # DAQP rejects 0 rows
-                bupper=self._bu, blower=self._bl,
+                f=self._f,
+                A=self._A if self._A.shape[0] else None,  # DAQP rejects 0 rows
+                bupper=self._bu,
+                blower=self._bl,
                 sense=self._sense if (cold or not same_layout) else None,
             )
         x, fval, flag, info = model.solve()

@@ -115,12 +115,24 @@ def _checks(problem: Problem, sol: qpsolvers.Solution) -> tuple[float, float]:
     P = np.ascontiguousarray(dense(problem.P), dtype=float)
     q = np.ascontiguousarray(problem.q, dtype=float)
     n = q.shape[0]
-    A, b, m = (EMPTY_2D, EMPTY_1D, 0) if problem.A is None else (
-        np.ascontiguousarray(dense(problem.A), dtype=float),
-        np.ascontiguousarray(problem.b, dtype=float).reshape(-1), problem.A.shape[0])
-    G, h, k = (EMPTY_2D, EMPTY_1D, 0) if problem.G is None else (
-        np.ascontiguousarray(dense(problem.G), dtype=float),
-        np.ascontiguousarray(problem.h, dtype=float).reshape(-1), problem.G.shape[0])
+    A, b, m = (
+        (EMPTY_2D, EMPTY_1D, 0)
+        if problem.A is None
+        else (
+            np.ascontiguousarray(dense(problem.A), dtype=float),
+            np.ascontiguousarray(problem.b, dtype=float).reshape(-1),
+            problem.A.shape[0],
+        )
+    )
+    G, h, k = (
+        (EMPTY_2D, EMPTY_1D, 0)
+        if problem.G is None
+        else (
+            np.ascontiguousarray(dense(problem.G), dtype=float),
+            np.ascontiguousarray(problem.h, dtype=float).reshape(-1),
+            problem.G.shape[0],
+        )
+    )
     lb = np.full(n, -np.inf) if problem.lb is None else np.asarray(problem.lb, dtype=float)
     ub = np.full(n, np.inf) if problem.ub is None else np.asarray(problem.ub, dtype=float)
     x = np.ascontiguousarray(sol.x, dtype=float)
@@ -156,15 +168,19 @@ class GenericAdapter(SolverAdapter):
         with captured_c_output() as lines, warnings.catch_warnings():
             warnings.simplefilter("ignore")
             try:
-                qpsolvers.solve_problem(probe_problem(), solver=self.solver, verbose=False,
-                                        **self.kwargs)
+                qpsolvers.solve_problem(
+                    probe_problem(), solver=self.solver, verbose=False, **self.kwargs
+                )
             except Exception as exc:
                 error = exc
         if error is not None:
             said = [ln for ln in lines if "error" in ln.lower()]
             text = str(error).strip().splitlines()[0] if str(error).strip() else ""
-            raise ValueError("; ".join([f"{type(error).__name__}: {text}" if text
-                                        else type(error).__name__, *said]))
+            raise ValueError(
+                "; ".join(
+                    [f"{type(error).__name__}: {text}" if text else type(error).__name__, *said]
+                )
+            )
 
     def solve(self, problem: Problem, warm_start: bool = True) -> SolveResult:
         t0 = time.perf_counter_ns()
@@ -194,8 +210,9 @@ class GenericAdapter(SolverAdapter):
         sol.x = np.asarray(sol.x, dtype=float)
         sol.y = np.asarray(sol.y if sol.y is not None else np.zeros(0), dtype=float).reshape(-1)
         sol.z = np.asarray(sol.z if sol.z is not None else np.zeros(0), dtype=float).reshape(-1)
-        sol.z_box = np.asarray(sol.z_box if sol.z_box is not None else np.zeros(n),
-                               dtype=float).reshape(-1)
+        sol.z_box = np.asarray(
+            sol.z_box if sol.z_box is not None else np.zeros(n), dtype=float
+        ).reshape(-1)
         x = sol.x
         viol, gap = _checks(problem, sol)
         why = ""
@@ -207,8 +224,16 @@ class GenericAdapter(SolverAdapter):
         if why:
             return failed(problem, f"{status}: rejected, {why}", solve_ns, iters, extras)
         return make_result(
-            problem, x=x, y=sol.y, z=sol.z, z_box=sol.z_box, status=status, iterations=iters,
-            solve_ns=solve_ns, obj=sol.obj, extras=extras,
+            problem,
+            x=x,
+            y=sol.y,
+            z=sol.z,
+            z_box=sol.z_box,
+            status=status,
+            iterations=iters,
+            solve_ns=solve_ns,
+            obj=sol.obj,
+            extras=extras,
         )
 
 

@@ -153,14 +153,18 @@ class LVIPDNNAdapter(SolverAdapter):
         super().__init__(accuracy, **options)
         unknown = set(self.options) - set(_DEFAULTS) - {"tol"}
         if unknown:
-            raise ValueError(f"lvi_pdnn: unknown option(s) {sorted(unknown)}; known: "
-                             f"{sorted([*_DEFAULTS, 'tol'])}")
+            raise ValueError(
+                f"lvi_pdnn: unknown option(s) {sorted(unknown)}; known: "
+                f"{sorted([*_DEFAULTS, 'tol'])}"
+            )
         opts = {**_DEFAULTS, **self.options}
         if opts["mode"] not in _MODES:
             raise ValueError(f"lvi_pdnn: mode must be one of {_MODES}, got {opts['mode']!r}")
         if opts["integrator"] not in _INTEGRATORS:
-            raise ValueError(f"lvi_pdnn: integrator must be one of {sorted(_INTEGRATORS)}, "
-                             f"got {opts['integrator']!r}")
+            raise ValueError(
+                f"lvi_pdnn: integrator must be one of {sorted(_INTEGRATORS)}, "
+                f"got {opts['integrator']!r}"
+            )
         if not 0.0 < float(opts["gamma"]) < 2.0:
             raise ValueError(f"lvi_pdnn: gamma must be in (0, 2), got {opts['gamma']}")
         if opts["step"] is not None and not float(opts["step"]) > 0.0:
@@ -260,25 +264,47 @@ class LVIPDNNAdapter(SolverAdapter):
         if self.step is not None:
             _, k2, _ = K.precondition(qp, self.precondition, *self._ws.args[:2])
             step, note = self._step_for(self._ws.transformed_qp(m, k2))
-        opts = (self.precondition, self.gamma, step, self.tol, self.max_iter,
-                self.newton_every, self.varpi)
+        opts = (
+            self.precondition,
+            self.gamma,
+            step,
+            self.tol,
+            self.max_iter,
+            self.newton_every,
+            self.varpi,
+        )
         t0 = time.perf_counter_ns()
-        it, emax, code, trials, acc, pmode = K.solve_discrete(qp, bool(warm), opts,
-                                                              *self._ws.args, out)
+        it, emax, code, trials, acc, pmode = K.solve_discrete(
+            qp, bool(warm), opts, *self._ws.args, out
+        )
         solve_ns = time.perf_counter_ns() - t0
-        extras = {"residual": emax, "updates": it, "newton_trials": trials,
-                  "newton_accepted": acc, "precondition_mode": int(pmode)}
+        extras = {
+            "residual": emax,
+            "updates": it,
+            "newton_trials": trials,
+            "newton_accepted": acc,
+            "precondition_mode": int(pmode),
+        }
         iterations = it + acc
         if code == K.MAX_ITER:
-            return failed(problem, f"max_iter ({it} updates, ||e||_inf = {emax:.3g}){note}",
-                          solve_ns, iterations, extras)
+            return failed(
+                problem,
+                f"max_iter ({it} updates, ||e||_inf = {emax:.3g}){note}",
+                solve_ns,
+                iterations,
+                extras,
+            )
         if code == K.INFEASIBLE:
-            return failed(problem, f"primal infeasible (Farkas certificate after {it} updates)"
-                          f"{note}", solve_ns, iterations, extras)
+            return failed(
+                problem,
+                f"primal infeasible (Farkas certificate after {it} updates){note}",
+                solve_ns,
+                iterations,
+                extras,
+            )
         if code != K.CONVERGED:
             return failed(problem, f"non-finite state{note}", solve_ns, iterations, extras)
-        return make_result(problem, *out, f"converged{note}", iterations, solve_ns,
-                           extras=extras)
+        return make_result(problem, *out, f"converged{note}", iterations, solve_ns, extras=extras)
 
     def _solve_continuous(self, problem: Problem, qp: tuple, warm: bool) -> SolveResult:
         if not self.dt > 0.0:
@@ -288,18 +314,32 @@ class LVIPDNNAdapter(SolverAdapter):
         if self.integrator == "radau":
             return self._solve_radau(problem, qp, warm, span)
         out = (np.empty(n), np.empty(m), np.empty(k), np.empty(n))
-        opts = (self.varpi, span, self.rtol, self.atol, self.max_steps,
-                _INTEGRATORS[self.integrator], self.stiff_limit)
+        opts = (
+            self.varpi,
+            span,
+            self.rtol,
+            self.atol,
+            self.max_steps,
+            _INTEGRATORS[self.integrator],
+            self.stiff_limit,
+        )
         t0 = time.perf_counter_ns()
-        acc, rej, emax, code, which = K.solve_continuous(qp, bool(warm), opts, *self._ws.args,
-                                                         out)
+        acc, rej, emax, code, which = K.solve_continuous(qp, bool(warm), opts, *self._ws.args, out)
         solve_ns = time.perf_counter_ns() - t0
         used = "dopri5" if which == K.DOPRI5 else "rosenbrock"
         extras = {"residual": emax, "rejected_steps": rej, "integrator": used}
         return self._continuous_result(problem, code, emax, acc, solve_ns, extras, out)
 
-    def _continuous_result(self, problem: Problem, code: int, emax: float, steps: int,
-                           solve_ns: int, extras: dict[str, Any], out: tuple) -> SolveResult:
+    def _continuous_result(
+        self,
+        problem: Problem,
+        code: int,
+        emax: float,
+        steps: int,
+        solve_ns: int,
+        extras: dict[str, Any],
+        out: tuple,
+    ) -> SolveResult:
         if code == K.NOT_FINITE:
             return failed(problem, "non-finite network state", solve_ns, steps, extras)
         status = "converged" if emax <= self.tol else f"unconverged (||e||_inf = {emax:.3g})"
@@ -307,8 +347,7 @@ class LVIPDNNAdapter(SolverAdapter):
             status += f"; integration stopped after {self.max_steps} steps"
         return make_result(problem, *out, status, steps, solve_ns, extras=extras)
 
-    def _solve_radau(self, problem: Problem, qp: tuple, warm: bool,
-                     span: float) -> SolveResult:
+    def _solve_radau(self, problem: Problem, qp: tuple, warm: bool, span: float) -> SolveResult:
         """The same tick with scipy's Radau (analytic Jacobian): slow, a reference for tests."""
         from scipy.integrate import solve_ivp
 
@@ -322,8 +361,9 @@ class LVIPDNNAdapter(SolverAdapter):
         istate = ws.i[LviI.ISTATE]
         if warm and istate[0] == 1:
             ztmp = ws.f[LviF.ZTMP]
-            K.match_rows(G, k, ws.f[LviF.ST_G], int(istate[2]), ws.f[LviF.ST_Z],
-                         ws.i[LviI.USED], ztmp)
+            K.match_rows(
+                G, k, ws.f[LviF.ST_G], int(istate[2]), ws.f[LviF.ST_Z], ws.i[LviI.USED], ztmp
+            )
             stored = (ws.f[LviF.ST_X], ws.f[LviF.ST_Y], ztmp, ws.f[LviF.ST_ZB])
             K.to_chi(fbuf, flay, 0, False, qp, stored, int(istate[1]) == m, chi)
         lo, hi = np.empty(N), np.empty(N)
@@ -343,8 +383,9 @@ class LVIPDNNAdapter(SolverAdapter):
             return -IMt @ B
 
         t0 = time.perf_counter_ns()
-        sol = solve_ivp(rhs, (0.0, span), chi, method="Radau", jac=jac, rtol=self.rtol,
-                        atol=self.atol)
+        sol = solve_ivp(
+            rhs, (0.0, span), chi, method="Radau", jac=jac, rtol=self.rtol, atol=self.atol
+        )
         solve_ns = time.perf_counter_ns() - t0
         chi = sol.y[:, -1].copy()
         r, e = np.empty(N), np.empty(N)
@@ -355,5 +396,6 @@ class LVIPDNNAdapter(SolverAdapter):
         if code == K.CONVERGED:
             K.store_state(qp, out, *ws.args)
         extras = {"residual": emax, "integrator": "radau", "nfev": sol.nfev}
-        return self._continuous_result(problem, code, emax, int(sol.t.size - 1), solve_ns,
-                                       extras, out)
+        return self._continuous_result(
+            problem, code, emax, int(sol.t.size - 1), solve_ns, extras, out
+        )

@@ -62,7 +62,9 @@ class PIQPAdapter(PersistentAdapter):
     def __init__(self, accuracy: str = "default", **options: Any) -> None:
         super().__init__(accuracy, **options)
         self.settings: dict[str, Any] = {
-            **DEFAULT_SETTINGS, **solver_options("piqp", accuracy), **self.backend_options
+            **DEFAULT_SETTINGS,
+            **solver_options("piqp", accuracy),
+            **self.backend_options,
         }
         self._layouts: dict[tuple[int, int], _Layout] = {}
         self._P = np.zeros((0, 0), order="F")
@@ -114,7 +116,12 @@ class PIQPAdapter(PersistentAdapter):
             solver.update(
                 P=self._P if layout.P_version != self._P_version else None,
                 c=buf.q if layout.q_version != self._q_version else None,
-                A=A, b=b, G=G, h_u=h, x_l=buf.lb, x_u=buf.ub,
+                A=A,
+                b=b,
+                G=G,
+                h_u=h,
+                x_l=buf.lb,
+                x_u=buf.ub,
             )
         layout.P_version, layout.q_version = self._P_version, self._q_version
         status = solver.solve()
@@ -123,8 +130,9 @@ class PIQPAdapter(PersistentAdapter):
         text = str(status).rsplit(".", 1)[-1]
         iters = int(res.info.iter)
         if status != piqp.PIQP_SOLVED:
-            return failed(problem, text, solve_ns, iters,
-                          error=status == piqp.PIQP_INVALID_SETTINGS)
+            return failed(
+                problem, text, solve_ns, iters, error=status == piqp.PIQP_INVALID_SETTINGS
+            )
         extras = None
         if self.settings.get("compute_timings"):
             info = res.info

@@ -116,8 +116,15 @@ class ProxQPAdapter(PersistentAdapter):
         if not fresh:
             qp.update(
                 H=buf.P if buf.P_changed else None,
-                g=buf.q, A=buf.A, b=buf.b, C=buf.G, l=self._l, u=self._u,
-                l_box=buf.lb, u_box=buf.ub, update_preconditioner=self._update_precond,
+                g=buf.q,
+                A=buf.A,
+                b=buf.b,
+                C=buf.G,
+                l=self._l,
+                u=self._u,
+                l_box=buf.lb,
+                u_box=buf.ub,
+                update_preconditioner=self._update_precond,
             )
         qp.solve()
         iters = int(qp.results.info.iter)

@@ -40,9 +40,18 @@ if importlib.util.find_spec("cvxpy") is None:  # the registry lists the adapter 
 
 
 def kkt_residuals(
-    P: NDArray, q: NDArray, A: NDArray | None, b: NDArray | None, G: NDArray | None,
-    h: NDArray | None, lb: NDArray, ub: NDArray,
-    x: NDArray, y: NDArray, z: NDArray, z_box: NDArray,
+    P: NDArray,
+    q: NDArray,
+    A: NDArray | None,
+    b: NDArray | None,
+    G: NDArray | None,
+    h: NDArray | None,
+    lb: NDArray,
+    ub: NDArray,
+    x: NDArray,
+    y: NDArray,
+    z: NDArray,
+    z_box: NDArray,
 ) -> tuple[float, float, float]:
     """``(primal, dual, complementarity)`` inf-norm residuals of a point in qpsolvers' convention.
 
@@ -152,12 +161,26 @@ class ReferenceAdapter(SolverAdapter):
                     base = res
                     status += " (polished)"
         solve_ns = time.perf_counter_ns() - t0
-        return make_result(problem, xv, y, z, zb, status, iters, solve_ns,
-                           obj=float(0.5 * xv @ P @ xv + q @ xv),
-                           extras={"kkt": base})
+        return make_result(
+            problem,
+            xv,
+            y,
+            z,
+            zb,
+            status,
+            iters,
+            solve_ns,
+            obj=float(0.5 * xv @ P @ xv + q @ xv),
+            extras={"kkt": base},
+        )
 
-    def _polish(self, data: tuple, x: NDArray, z: NDArray, zb: NDArray,
-                ) -> tuple[NDArray, NDArray, NDArray, NDArray] | None:
+    def _polish(
+        self,
+        data: tuple,
+        x: NDArray,
+        z: NDArray,
+        zb: NDArray,
+    ) -> tuple[NDArray, NDArray, NDArray, NDArray] | None:
         P, q, A, b, G, h, lb, ub = data
         n = q.shape[0]
         m = 0 if A is None else A.shape[0]

@@ -18,9 +18,15 @@ EMPTY_2D = np.zeros((0, 0))
 
 @njit(cache=True)
 def qp_residuals(
-    A: NDArray[np.float64], b: NDArray[np.float64], m: int,
-    G: NDArray[np.float64], h: NDArray[np.float64], k: int,
-    lb: NDArray[np.float64], ub: NDArray[np.float64], x: NDArray[np.float64],
+    A: NDArray[np.float64],
+    b: NDArray[np.float64],
+    m: int,
+    G: NDArray[np.float64],
+    h: NDArray[np.float64],
+    k: int,
+    lb: NDArray[np.float64],
+    ub: NDArray[np.float64],
+    x: NDArray[np.float64],
 ) -> tuple[float, float, float]:
     """``(|A x - b|_inf, max(G x - h)^+, max(lb - x, x - ub)^+)`` over the first m / k rows."""
     n = x.shape[0]
@@ -44,9 +50,15 @@ def qp_residuals(
 
 @njit(cache=True)
 def primal_violation(
-    A: NDArray[np.float64], b: NDArray[np.float64], m: int,
-    G: NDArray[np.float64], h: NDArray[np.float64], k: int,
-    lb: NDArray[np.float64], ub: NDArray[np.float64], x: NDArray[np.float64],
+    A: NDArray[np.float64],
+    b: NDArray[np.float64],
+    m: int,
+    G: NDArray[np.float64],
+    h: NDArray[np.float64],
+    k: int,
+    lb: NDArray[np.float64],
+    ub: NDArray[np.float64],
+    x: NDArray[np.float64],
 ) -> float:
     """The largest of :func:`qp_residuals`; ``inf`` if ``x`` has a non-finite entry."""
     for i in range(x.shape[0]):
@@ -58,10 +70,17 @@ def primal_violation(
 
 @njit(cache=True)
 def relative_gap(
-    P: NDArray[np.float64], q: NDArray[np.float64],
-    b: NDArray[np.float64], m: int, h: NDArray[np.float64], k: int,
-    lb: NDArray[np.float64], ub: NDArray[np.float64],
-    x: NDArray[np.float64], y: NDArray[np.float64], z: NDArray[np.float64],
+    P: NDArray[np.float64],
+    q: NDArray[np.float64],
+    b: NDArray[np.float64],
+    m: int,
+    h: NDArray[np.float64],
+    k: int,
+    lb: NDArray[np.float64],
+    ub: NDArray[np.float64],
+    x: NDArray[np.float64],
+    y: NDArray[np.float64],
+    z: NDArray[np.float64],
     z_box: NDArray[np.float64],
 ) -> float:
     """qpsolvers' duality gap ``|x'Px + q'x + b'y + h'z + lb'z_box^- + ub'z_box^+|`` divided by
@@ -95,10 +114,16 @@ def relative_gap(
 
 @njit(cache=True)
 def solution_checks(
-    P: NDArray[np.float64], q: NDArray[np.float64],
-    A: NDArray[np.float64], b: NDArray[np.float64], m: int,
-    G: NDArray[np.float64], h: NDArray[np.float64], k: int,
-    lb: NDArray[np.float64], ub: NDArray[np.float64],
+    P: NDArray[np.float64],
+    q: NDArray[np.float64],
+    A: NDArray[np.float64],
+    b: NDArray[np.float64],
+    m: int,
+    G: NDArray[np.float64],
+    h: NDArray[np.float64],
+    k: int,
+    lb: NDArray[np.float64],
+    ub: NDArray[np.float64],
     point: tuple,
 ) -> tuple[float, float]:
     """:func:`primal_violation` and :func:`relative_gap` of ``point = (x, y, z, z_box)`` together
