@@ -252,7 +252,7 @@ def test_a_million_run_plan_validates_lazily(tmp_path: Path) -> None:
     cfg = write(tmp_path, BIG)
     code = textwrap.dedent(
         f"""
-        import resource, sys, time
+        import sys, time
         t0 = time.perf_counter()
         from voabench.cli import main
         rc = main(["validate", {cfg!r}])
@@ -260,7 +260,10 @@ def test_a_million_run_plan_validates_lazily(tmp_path: Path) -> None:
         from voabench.config import load_experiment
         from voabench.harness.plan import iter_jobs
         first = next(iter(iter_jobs(load_experiment({cfg!r}))))
-        rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        # VmHWM: this process's own peak (ru_maxrss would carry over the RSS of the pytest
+        # process that spawned it, which Linux keeps across exec)
+        hwm = [x for x in open("/proc/self/status") if x.startswith("VmHWM:")][0]
+        rss = int(hwm.split()[1]) / 1024
         print("RESULT", rc, time.perf_counter() - t0, rss, first.runs[0].run_id)
         """
     )
