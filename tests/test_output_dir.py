@@ -172,3 +172,30 @@ def test_pool_workers_exit_when_the_parent_is_killed(tmp_path: Path) -> None:
     parts = len(list((out / "runs").glob("*.parquet")))
     time.sleep(2.0)
     assert len(list((out / "runs").glob("*.parquet"))) == parts
+
+
+def test_a_rerun_over_an_interrupted_first_run_removes_its_parts(tmp_path: Path) -> None:
+    # an interrupted first run leaves its marker and its parts, and no manifest
+    big = write(tmp_path, CFG.replace("schemes: [woa, voa]", "schemes: [woa, toa, voa]"), "b.yaml")
+    done = tmp_path / "done"
+    assert main(["run", big, "--out", str(done), "--quiet"]) == 0
+    out = tmp_path / "out"
+    (out / "runs").mkdir(parents=True)
+    (out / ".voabench").write_bytes((done / ".voabench").read_bytes())
+    stale = sorted(p.name for p in (done / "runs").iterdir())
+    assert len([n for n in stale if n.startswith("part-")]) == 3
+    for name in stale:
+        (out / "runs" / name).write_bytes((done / "runs" / name).read_bytes())
+    # files whose names the store does not write stay, even if they look like parts
+    (out / "runs" / "part-1-2.parquet").write_bytes(b"mine")
+    (out / "runs" / "mine.parquet").write_bytes(b"mine")
+    cfg = write(tmp_path, CFG.replace("schemes: [woa, voa]", "schemes: [voa]"))
+    assert main(["run", cfg, "--out", str(out), "--quiet"]) == 0
+    left = sorted(p.name for p in (out / "runs").iterdir())
+    parts = [n for n in left if n.startswith("part-0")]
+    assert len(parts) == 1 and (out / "runs" / "part-1-2.parquet").read_bytes() == b"mine"
+    assert (out / "runs" / "mine.parquet").read_bytes() == b"mine"
+    assert list(read_summary(str(out / "summary.csv"))["scheme"]) == ["voa"]
+    # and a later --resume sees the one run, not the interrupted run's three
+    assert main(["run", cfg, "--out", str(out), "--quiet", "--resume"]) == 0
+    assert list(read_summary(str(out / "summary.csv"))["scheme"]) == ["voa"]

@@ -169,14 +169,22 @@ def _remove_outputs(out: Path, names: Sequence[str], keep: set[str]) -> None:
             path.unlink()
 
 
+def own_parts(out: Path) -> list[str]:
+    """The result parts in ``out/runs`` named exactly as the store names them (summary and
+    ticks parts), relative to ``out``."""
+    names = []
+    for first, last, p in summary_parts(out):
+        if p.name != f"part-{first:09d}-{last:09d}.parquet":
+            continue
+        names.append(f"{RUNS_DIR}/{p.name}")
+        if ticks_part(p).is_file():
+            names.append(f"{RUNS_DIR}/{ticks_part(p).name}")
+    return names
+
+
 def outputs_of(work: Path, written: Sequence[str]) -> list[str]:
     """Every file a run wrote in ``work``: the tables and reports named, and its result parts."""
-    parts = []
-    for _, _, p in summary_parts(work):
-        parts.append(f"{RUNS_DIR}/{p.name}")
-        if ticks_part(p).is_file():
-            parts.append(f"{RUNS_DIR}/{ticks_part(p).name}")
-    return [*written, *parts, MARKER_FILE]
+    return [*written, *own_parts(work), MARKER_FILE]
 
 
 def record_outputs(out: Path, outputs: Sequence[str]) -> None:
@@ -192,7 +200,9 @@ def record_outputs(out: Path, outputs: Sequence[str]) -> None:
 def swap_in(out: Path, staging: Path) -> None:
     """Replace the result in ``out`` by the complete one in ``staging``: remove the files the
     earlier manifest lists, then move the new files in."""
-    old = manifest_outputs(out) or []
+    old = manifest_outputs(out)
+    if old is None:  # an interrupted first run: no manifest, only its marker and parts
+        old = own_parts(out)
     new = manifest_outputs(staging) or []
     _remove_outputs(out, old, keep=set())
     for rel in new:
