@@ -194,3 +194,72 @@ def test_dask_without_a_scheduler_starts_a_local_cluster(tmp_path: Path) -> None
         pd.read_parquet(a / "summary.parquet")[cols], pd.read_parquet(b / "summary.parquet")[cols]
     )
     assert main(["run", cfg, "--out", str(b), "--scheduler", "tcp://127.0.0.1:1"]) == 2
+
+
+def test_a_dask_chunk_that_fails_after_its_retries_is_recorded_failed(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    distributed = pytest.importorskip("distributed")
+    import voabench.harness.executors as executors
+
+    calls: dict[int, int] = {}
+    real = executors.run_chunk
+
+    def chunk_or_raise(chunk: list, progress: object = None) -> object:
+        first = chunk[0].runs[0].index
+        calls[first] = calls.get(first, 0) + 1
+        if first == 2:
+            raise RuntimeError("disk full on the worker")
+        return real(chunk, progress)
+
+    # an in-process cluster: its worker threads run this module's patched chunk function
+    monkeypatch.setattr(executors, "run_chunk", chunk_or_raise)
+    cfg = write(tmp_path, STUDY.replace("n: 10", "n: 3").replace("0.4", "0.2"))
+    out = tmp_path / "out"
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0"
+    ) as cluster:
+        args = ["run", cfg, "--out", str(out), "--quiet", "--executor", "dask"]
+        assert main([*args, "--scheduler", cluster.scheduler_address, "--chunk", "2"]) == 0
+    assert calls == {0: 1, 2: 1 + executors.DASK_RETRIES, 4: 1}
+    summary = pd.read_parquet(out / "summary.parquet")
+    assert len(summary) == 6 and summary["run_id"].is_unique
+    bad = summary.iloc[2:4]
+    assert (bad["status"] == "failed").all()
+    assert (bad["reason"] == "dask worker failed: RuntimeError: disk full on the worker").all()
+    assert (summary.drop(index=[2, 3])["status"] == "ok").all()
+
+
+def test_an_interrupt_under_dask_cancels_the_outstanding_chunks_and_keeps_the_finished(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    distributed = pytest.importorskip("distributed")
+    import voabench.harness.executors as executors
+
+    started: list[int] = []
+    real = executors.run_chunk
+
+    def chunk_or_interrupt(chunk: list, progress: object = None) -> object:
+        first = chunk[0].runs[0].index
+        started.append(first)
+        if first == 4:  # Ctrl-C while this chunk runs, once the client has stored the others
+            t0 = time.monotonic()
+            while len(list(out.glob("runs/part-*"))) < 2 and time.monotonic() - t0 < 60:
+                time.sleep(0.02)
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(1.0)
+        return real(chunk, progress)
+
+    out = tmp_path / "out"
+    monkeypatch.setattr(executors, "run_chunk", chunk_or_interrupt)
+    cfg = write(tmp_path, STUDY.replace("n: 10", "n: 5").replace("0.4", "0.2"))
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0"
+    ) as cluster:
+        args = ["run", cfg, "--out", str(out), "--quiet", "--executor", "dask"]
+        assert main([*args, "--scheduler", cluster.scheduler_address, "--chunk", "2"]) == 1
+        time.sleep(1.5)  # the interrupted chunk's thread ends; nothing else may start
+    assert started == [0, 2, 4]
+    parts = sorted(p.name for p in (out / "runs").glob("part-*"))
+    assert parts == ["part-000000000-000000001.parquet", "part-000000002-000000003.parquet"]
+    assert not (out / "summary.parquet").exists()
