@@ -18,6 +18,7 @@ from qpsolvers import Problem, Solution
 
 import voabench.solvers as registry
 from voabench.cli import main
+from voabench.harness.store import stored
 from voabench.results import DETERMINISTIC_COLUMNS, SUMMARY_COLUMNS, read_summary
 from voabench.solvers.base import SolverAdapter, SolveResult
 
@@ -302,10 +303,12 @@ SWEEP = (
 )
 
 
-def _wait_for_parts(runs: Path, n: int, proc: subprocess.Popen, timeout: float = 120.0) -> None:
+def _wait_for_parts(
+    runs: Path, n: int, proc: subprocess.Popen, timeout: float = 120.0, pattern: str = "*.parquet"
+) -> None:
     t0 = time.monotonic()
     while time.monotonic() - t0 < timeout:
-        if runs.is_dir() and len(list(runs.glob("*.parquet"))) >= n:
+        if runs.is_dir() and len(list(runs.glob(pattern))) >= n:
             return
         if proc.poll() is not None:
             raise AssertionError(
@@ -378,12 +381,53 @@ def test_sigterm_stops_a_pool_sweep_and_keeps_finished_runs(tmp_path: Path) -> N
         stderr=subprocess.PIPE,
         text=True,
     )
-    _wait_for_parts(out / "runs", 1, proc)
+    _wait_for_parts(out / "runs", 1, proc, pattern="part-*.parquet")  # a run's summary is stored
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 1, err
-    assert "interrupted; finished runs are kept" in err and "Traceback" not in err
+    assert "Traceback" not in err
+    # the message counts the runs that are really stored, no more
+    n_stored = len(stored(out))
+    assert n_stored >= 1, (err, sorted(p.name for p in (out / "runs").iterdir()))
+    assert f"interrupted: {n_stored} of 10 run(s) are kept in {out / 'runs'}" in err, err
     assert list((out / "runs").glob("*.parquet")) and not (out / "summary.csv").exists()
+
+
+class _InterruptAfter:
+    """An executor that delivers the first ``n`` chunks, then meets Ctrl-C."""
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+
+    def run(self, chunks, on_result) -> None:  # type: ignore[no-untyped-def]
+        from voabench.harness.execute import run_chunk
+
+        for k, chunk in enumerate(chunks):
+            if k == self.n:
+                raise KeyboardInterrupt
+            on_result(chunk, run_chunk(chunk))
+
+
+@pytest.mark.parametrize("delivered", [0, 1])
+def test_an_interrupt_says_how_many_runs_are_kept(
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+    delivered: int,
+) -> None:
+    import voabench.harness.runner as runner
+
+    monkeypatch.setattr(runner, "make_executor", lambda *a, **k: _InterruptAfter(delivered))
+    cfg = write(tmp_path, SWEEP)
+    out = tmp_path / "out"
+    assert main(["run", cfg, "--out", str(out), "--quiet", "--duration", "0.02"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    n_stored = len(stored(out)) if (out / "runs").is_dir() else 0
+    assert n_stored == delivered  # chunks of one run each here
+    if delivered == 0:
+        assert "interrupted before any of the 10 run(s) finished; nothing was kept" in err, err
+    else:
+        assert f"interrupted: 1 of 10 run(s) are kept in {out / 'runs'}" in err, err
 
 
 # --- scenario features -------------------------------------------------------------------------

@@ -269,6 +269,17 @@ def _count(experiment: Experiment, only: Sequence[str] | None) -> int:
     return n
 
 
+def interrupt_message(work: Path, n_runs: int) -> str:
+    """What an interrupt leaves: the runs whose results are on disk, counted from the parts."""
+    n_stored = len(stored(work))
+    if n_stored == 0:
+        return f"interrupted before any of the {n_runs} run(s) finished; nothing was kept"
+    return (
+        f"interrupted: {n_stored} of {n_runs} run(s) are kept in {work / RUNS_DIR} "
+        "(rerun with --resume)"
+    )
+
+
 def execute_runs(
     experiment: Experiment,
     work: Path,
@@ -319,9 +330,7 @@ def execute_runs(
     try:
         runner.run(chunks(), on_result)
     except KeyboardInterrupt:
-        raise Interrupted(
-            f"interrupted; finished runs are kept in {work / RUNS_DIR} (rerun with --resume)"
-        ) from None
+        raise Interrupted(interrupt_message(work, n_runs)) from None
     finally:
         bars.close()
     remove_temporaries(work)
