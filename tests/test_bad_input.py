@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from cli_helpers import one_line_error, write
 
 from voabench.cli import main
 from voabench.config import ConfigError, expand, load_experiment
@@ -18,20 +19,6 @@ from voabench.solvers import available_adapters
 
 DAQP = "daqp" if "daqp" in available_adapters() else "qpsolvers:daqp"
 SHORT = f"task: {{duration: 0.02}}\nschemes: [voa]\nsolvers: [{DAQP}]\n"
-
-
-def write(tmp_path: Path, text: str, name: str = "cfg.yaml") -> str:
-    path = tmp_path / name
-    path.write_text(text, encoding="utf-8")
-    return str(path)
-
-
-def one_line_error(capsys: pytest.CaptureFixture[str]) -> str:
-    captured = capsys.readouterr()
-    lines = [ln for ln in captured.err.splitlines() if ln.strip()]
-    assert len(lines) == 1, captured.err
-    assert "Traceback" not in captured.err + captured.out
-    return lines[0]
 
 
 # --- sweeps over either obstacle form ------------------------------------------------------------

@@ -11,26 +11,13 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
+from cli_helpers import one_line_error, write
 
 from voabench.cli import main
 from voabench.solvers import available_adapters
 
 DAQP = "daqp" if "daqp" in available_adapters() else "qpsolvers:daqp"
 VOABENCH = [sys.executable, "-m", "voabench.cli"]
-
-
-def write(tmp_path: Path, text: str, name: str = "cfg.yaml") -> str:
-    path = tmp_path / name
-    path.write_text(text, encoding="utf-8")
-    return str(path)
-
-
-def one_line_error(capsys: pytest.CaptureFixture[str]) -> str:
-    captured = capsys.readouterr()
-    lines = [ln for ln in captured.err.splitlines() if ln.strip()]
-    assert len(lines) == 1, captured.err
-    assert "Traceback" not in captured.err and "Traceback" not in captured.out
-    return lines[0]
 
 
 @pytest.mark.parametrize("command", ["run", "report", "solvers", "validate", "export-qps"])

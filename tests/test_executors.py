@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
+from cli_helpers import write
 
 from voabench.cli import main
 from voabench.config import load_experiment
@@ -36,12 +37,6 @@ sample:
     obstacles.0.position: {uniform: {low: [0.40, -0.10, 0.80], high: [0.50, 0.0, 0.90]}}
     initial.heading: {uniform: {low: 5.3, high: 5.5}}
 """
-
-
-def write(tmp_path: Path, text: str, name: str = "cfg.yaml") -> str:
-    path = tmp_path / name
-    path.write_text(text, encoding="utf-8")
-    return str(path)
 
 
 def test_chunks_hold_consecutive_runs_only(tmp_path: Path) -> None:

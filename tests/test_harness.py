@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import qpsolvers
+from cli_helpers import write
 from qpsolvers import Problem, Solution
 
 import voabench.solvers as registry
@@ -75,12 +76,6 @@ CONTRACT_SUMMARY_COLUMNS = [
     "wall_s",
     "max_dev_ref",
 ]
-
-
-def write(tmp_path: Path, text: str, name: str = "cfg.yaml") -> str:
-    path = tmp_path / name
-    path.write_text(text, encoding="utf-8")
-    return str(path)
 
 
 @pytest.fixture(scope="module")

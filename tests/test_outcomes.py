@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_helpers import one_line_error, write
 from qpsolvers import Problem, Solution
 
 from voabench import solvers as registry
@@ -24,20 +25,6 @@ SHORT = (
     "task: {path: circle, center: [0, 0, 0.7], radius: 0.5, start_angle: 5.6, duration: 0.3}\n"
     "obstacles: [[0.641, -0.062, 0.297]]\n"
 )
-
-
-def write(tmp_path: Path, text: str, name: str = "cfg.yaml") -> str:
-    path = tmp_path / name
-    path.write_text(text, encoding="utf-8")
-    return str(path)
-
-
-def one_line_error(capsys: pytest.CaptureFixture[str]) -> str:
-    captured = capsys.readouterr()
-    lines = [ln for ln in captured.err.splitlines() if ln.strip()]
-    assert len(lines) == 1, captured.err
-    assert "Traceback" not in captured.err + captured.out
-    return lines[0]
 
 
 # --- options the backend rejects: exit 2 before any tick -----------------------------------------

@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 import pytest
+from cli_helpers import write
 
 from voabench.cli import main
 from voabench.results import read_summary
@@ -17,12 +18,6 @@ from voabench.results import read_summary
 ROOT = Path(__file__).resolve().parents[1]
 DAQP = "daqp"
 CFG = f"name: od\ntask: {{duration: 0.1}}\nschemes: [woa, voa]\nsolvers: [{DAQP}]\n"
-
-
-def write(tmp_path: Path, text: str, name: str = "cfg.yaml") -> str:
-    path = tmp_path / name
-    path.write_text(text, encoding="utf-8")
-    return str(path)
 
 
 def _tree(root: Path) -> dict[str, bytes]:

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from cli_helpers import write
 
 from voabench.cli import main
 from voabench.config import ConfigError, load_experiment
@@ -37,12 +38,6 @@ sample:
     task.radius: {normal: {mean: 0.5, std: 0.01}}
     avoidance.d2: {choice: [0.08, 0.10, 0.12]}
 """
-
-
-def write(tmp_path: Path, text: str, name: str = "cfg.yaml") -> str:
-    path = tmp_path / name
-    path.write_text(text, encoding="utf-8")
-    return str(path)
 
 
 def test_scene_i_is_drawn_from_the_ith_spawned_generator(tmp_path: Path) -> None:
