@@ -376,9 +376,14 @@ def test_sigterm_stops_a_pool_sweep_and_keeps_finished_runs(tmp_path: Path) -> N
         stderr=subprocess.PIPE,
         text=True,
     )
-    _wait_for_parts(out / "runs", 1, proc, pattern="part-*.parquet")  # a run's summary is stored
-    proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=60)
+    try:
+        _wait_for_parts(out / "runs", 1, proc, pattern="part-*.parquet")  # a run is stored
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+    finally:  # never leave the sweep running past the test
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
     assert proc.returncode == 1, err
     assert "Traceback" not in err
     # the message counts the runs that are really stored, no more
