@@ -46,6 +46,7 @@ from pathlib import Path as FsPath
 import numpy as np
 import pandas as pd
 
+from voabench._args import whole_number_at_least
 from voabench.constants import ACCURACIES
 from voabench.obstacles.shapes import ObstacleSet
 from voabench.schemes import ProblemBuilder
@@ -570,14 +571,7 @@ def _obstacle_main(args: argparse.Namespace) -> int:
     return 0
 
 
-def _at_least_one(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {text!r}")
-    return value
+_at_least_one = whole_number_at_least(1)
 
 
 if __name__ == "__main__":
