@@ -25,6 +25,7 @@ LAYERS: dict[str, tuple[int, str]] = {
     "voabench._validate": (0, "_validate"),
     "voabench._numba_cache": (0, "root"),
     "voabench._args": (0, "root"),
+    "voabench._interrupt": (0, "root"),
     "voabench.constants": (0, "constants"),
     "voabench.kernel": (0, "kernel"),
     "voabench.geometry": (0, "geometry"),

@@ -73,7 +73,7 @@ def test_a_rerun_removes_only_what_the_earlier_run_wrote(tmp_path: Path) -> None
 
 SLOW = (
     "name: slow\ntask: {duration: 3.0}\nschemes: [woa, voa]\nsolvers: [daqp]\n"
-    "sweep: {avoidance.d2: [0.08, 0.09, 0.10, 0.11, 0.12, 0.13]}\n"
+    "sweep: {avoidance.d2: [0.08, 0.085, 0.09, 0.095, 0.10, 0.105, 0.11, 0.115, 0.12, 0.13]}\n"
 )
 
 
@@ -104,14 +104,14 @@ def test_an_interrupted_rerun_leaves_the_earlier_result_intact(tmp_path: Path) -
     proc = _start(cfg, out)
     _wait_for(out / ".voabench-staging" / "runs", "part-*.parquet", 1, proc)
     proc.send_signal(signal.SIGINT)
-    proc.wait(timeout=60)
-    assert proc.returncode != 0
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 1, err.decode()
     after = _tree(out)
     assert {k: v for k, v in after.items() if not k.startswith(".voabench-staging")} == before
     # --resume finishes the staged rerun and swaps it in
     assert main(["run", cfg, "--out", str(out), "--quiet", "--resume"]) == 0
     summary = read_summary(str(out / "summary.csv"))
-    assert len(summary) == 12 and not (out / ".voabench-staging").exists()
+    assert len(summary) == 20 and not (out / ".voabench-staging").exists()
 
 
 @pytest.mark.parametrize("name", ["..", ".", "a/b", "a\\\\b", "", ".hidden", "x\\u0000y", "a b"])

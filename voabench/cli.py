@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
-import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -30,6 +29,7 @@ from typing import Any, NoReturn
 
 from voabench import __version__
 from voabench._args import whole_number_at_least
+from voabench._interrupt import install as install_interrupt
 
 EXIT_OK, EXIT_ERROR, EXIT_USAGE = 0, 1, 2
 
@@ -569,10 +569,6 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _sigterm(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """The entry point; an interrupt at any moment (imports included) is one line, exit 1."""
     try:
@@ -593,11 +589,7 @@ def _main(argv: list[str]) -> int:
         return EXIT_USAGE
     except SystemExit as exc:  # --help, --version
         return int(exc.code or 0)
-    previous = signal.getsignal(signal.SIGTERM)
-    try:
-        signal.signal(signal.SIGTERM, _sigterm)
-    except ValueError:  # not the main thread
-        previous = None
+    restore = install_interrupt()
     try:
         return args.func(args, argv)
     except ConfigError as exc:
@@ -626,8 +618,7 @@ def _main(argv: list[str]) -> int:
         )
         return EXIT_ERROR
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+        restore()
 
 
 if __name__ == "__main__":

@@ -32,6 +32,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from voabench import _interrupt as interrupt
 from voabench.config import ConfigError, Experiment, Scenario
 from voabench.harness.executors import chunk_size, chunked, make_executor
 from voabench.harness.plan import Job, RunSpec, iter_jobs
@@ -319,6 +320,7 @@ def execute_runs(
     def on_result(chunk_jobs: list[Job], result: ChunkResult) -> None:
         write_chunk(work, result)
         bars.finished([r for j in chunk_jobs for r in j.runs])
+        interrupt.check()  # a Ctrl-C swallowed on its way (see voabench._interrupt) stops here
 
     def chunks() -> Iterator[list[Job]]:
         for c in chunked(todo(), size):
@@ -363,9 +365,11 @@ def run_experiment(
 def finish(out: Path, work: Path, written: Sequence[str], previous: Sequence[str] | None) -> None:
     """Record what the run wrote in its manifest, then swap a staged result into ``out`` (or,
     writing in place, remove the earlier result's files the new one did not rewrite)."""
+    interrupt.check()
     outputs = outputs_of(work, written)
-    record_outputs(work, outputs)
-    if work != out:
-        swap_in(out, work)
-    elif previous:
-        _remove_outputs(out, previous, keep=set(outputs))
+    with interrupt.deferred():  # the output directory is never left half old, half new
+        record_outputs(work, outputs)
+        if work != out:
+            swap_in(out, work)
+        elif previous:
+            _remove_outputs(out, previous, keep=set(outputs))
