@@ -17,7 +17,7 @@ from cli_helpers import write
 
 from voabench.cli import main
 from voabench.config import load_experiment
-from voabench.harness.executors import chunk_size, chunked
+from voabench.harness.executors import chunk_size, chunked, guided
 from voabench.harness.plan import iter_jobs
 from voabench.results import DETERMINISTIC_COLUMNS
 
@@ -55,6 +55,19 @@ def test_chunks_hold_consecutive_runs_only(tmp_path: Path) -> None:
     assert [[j.runs[0].index for j in c] for c in chunked(gappy, 3)][1:3] == [[3], [6, 7, 8]]
     assert chunk_size(20, 2, study=False) == 1
     assert chunk_size(8000, 2, study=True) == 50 and chunk_size(40, 2, study=True) == 2
+
+
+def test_guided_chunks_shrink_to_single_runs_at_the_end(tmp_path: Path) -> None:
+    jobs = list(iter_jobs(load_experiment(write(tmp_path, STUDY.replace("n: 10", "n: 200")))))
+    sizes = [len(c) for c in chunked(jobs, guided(len(jobs), 2, study=True))]
+    indices = [j.runs[0].index for c in chunked(jobs, guided(len(jobs), 2, study=True)) for j in c]
+    assert indices == list(range(400))  # every run once, in plan order
+    # 400 runs for 2 workers: 25 (= 400 // 16) first, never growing, single runs at the end
+    assert sizes[0] == 25 and all(a >= b for a, b in zip(sizes, sizes[1:], strict=False))
+    assert sizes[-10:] == [1] * 10 and sum(sizes) == 400
+    # a large study: capped chunks until the end nears
+    assert [guided(10_000, 2, study=True)(d) for d in (0, 9_000, 9_990)] == [50, 50, 1]
+    assert guided(10_000, 2, study=False)(0) == 1
 
 
 def _free_port() -> int:

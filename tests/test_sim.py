@@ -1,4 +1,7 @@
+import io
+
 import numpy as np
+import pandas as pd
 import pytest
 from qpsolvers import Solution, solve_problem
 
@@ -240,3 +243,51 @@ def test_replay_violations_belong_to_each_solver():
         assert ref.ticks.eq_residual[k] == pytest.approx(v["eq_residual"], abs=1e-15)
         assert ref.ticks.objective[k] == pytest.approx(v["objective"], rel=1e-12)
         assert ref.ticks.bound_violation[k] == pytest.approx(v["bound_violation"], abs=1e-15)
+
+
+@pytest.mark.parametrize("policy", ["relax", "hold"])
+def test_the_summary_of_the_columns_is_the_summary_of_the_frame(policy):
+    from voabench.results import RunCoordinates, summarize
+    from voabench.sim import TickColumns
+
+    calls = {"n": 0}
+
+    def flaky(problem):
+        calls["n"] += 1
+        if problem.A is not None and calls["n"] % 5 == 0:
+            return Solution(problem, found=False)
+        return daqp(problem)
+
+    _, builder, init = setup()
+    run = run_closed_loop(
+        builder, PATH, flaky, init, ControlSettings(duration=0.2, infeasible=policy)
+    )
+    assert isinstance(run.table, TickColumns) and len(run.table) == len(run.ticks) == 200
+    assert list(run.ticks.columns) == run.table.columns
+    coords = RunCoordinates(
+        "r",
+        "s",
+        "voa",
+        "daqp",
+        "daqp",
+        "default",
+        "closed_loop",
+        "",
+        0,
+        0,
+        200,
+        0.05,
+        0.1,
+        1e-3,
+        1e-4,
+        0.1,
+    )
+    a = summarize(coords, run.table, run.status, run.reason, 0.2).row()
+    # the frame after a round trip through Parquet: plain strings, a copy of every column
+    frame = pd.read_parquet(io.BytesIO(run.ticks.to_parquet()))
+    b = summarize(coords, frame, run.status, run.reason, 0.2).row()
+    assert a == b
+    name = "hold" if policy == "hold" else "relaxed"
+    counted = int((run.ticks.status.astype(str) == name).sum())
+    assert counted > 0 and a[f"{name}_ticks"] == counted and a["ticks"] == 200
+    assert a["infeasible_ticks"] == int((~run.ticks.found).sum()) == counted

@@ -21,9 +21,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, fields
+from typing import Any, Protocol
 
 import numpy as np
 import pandas as pd
+from numpy.typing import NDArray
 
 OUTCOMES = ("success", "collided", "lost_path", "unsolved", "disagrees", "failed")
 
@@ -150,16 +152,35 @@ class RunCoordinates:
     infeasible_tolerance: float = 0.0
 
 
-def _max(series: pd.Series) -> float:
-    vals = series.to_numpy(dtype=float)
+class TickTable(Protocol):
+    """What :func:`summarize` reads of a run's tick table: a DataFrame, or anything with its
+    length, ``columns`` and ``table[name]`` (one column, array-like), such as the simulator's
+    :class:`~voabench.sim.TickColumns`."""
+
+    @property
+    def columns(self) -> Any: ...
+
+    def __len__(self) -> int: ...
+
+    def __getitem__(self, name: str) -> Any: ...
+
+
+def _values(ticks: TickTable, name: str) -> NDArray[np.float64]:
+    return np.asarray(ticks[name], dtype=float)
+
+
+def _max(vals: NDArray[np.float64]) -> float:
     vals = vals[~np.isnan(vals)]
     return float(vals.max()) if vals.size else math.nan
 
 
-def _pct(series: pd.Series, q: float) -> float:
-    vals = series.to_numpy(dtype=float)
+def _spread(vals: NDArray[np.float64]) -> tuple[float, float, float]:
+    """Median, 95th percentile and maximum of the non-NaN values (NaN if none)."""
     vals = vals[~np.isnan(vals)]
-    return float(np.percentile(vals, q)) if vals.size else math.nan
+    if not vals.size:
+        return math.nan, math.nan, math.nan
+    median, p95, top = np.percentile(vals, [50, 95, 100])
+    return float(median), float(p95), float(top)
 
 
 def unsolved_reason(
@@ -205,37 +226,39 @@ def outcome_of(
 
 
 def summarize(
-    coords: RunCoordinates, ticks: pd.DataFrame, status: str, reason: str, wall_s: float
+    coords: RunCoordinates, ticks: TickTable, status: str, reason: str, wall_s: float
 ) -> RunSummary:
-    """The summary row of one run from its tick rows."""
+    """The summary row of one run from its tick rows (a DataFrame or another :class:`TickTable`)."""
     n = len(ticks)
-    empty = n == 0
+    names = set(ticks.columns) if n else set()
 
-    def col(name: str) -> pd.Series:
-        return ticks[name] if not empty else pd.Series([], dtype=float)
+    def col(name: str) -> NDArray[np.float64]:
+        return _values(ticks, name) if name in names else np.zeros(0)
 
-    err = col("pos_err_m").to_numpy(dtype=float)
-    max_err = _max(col("pos_err_m"))
+    def col_max(name: str) -> float:
+        return _max(col(name)) if name in names else math.nan
+
+    err = col("pos_err_m")
+    max_err = _max(err)
     rms = float(np.sqrt(np.mean(err**2))) if n else math.nan
     final = float(err[-1]) if n else math.nan
-    dmin_vals = col("min_distance_m").to_numpy(dtype=float)
-    min_d = float(np.min(dmin_vals)) if n else math.nan
+    min_d = float(np.min(col("min_distance_m"))) if n else math.nan
     guarded = (
-        float(np.min(ticks["guarded_min_distance_m"].to_numpy(dtype=float)))
-        if n and "guarded_min_distance_m" in ticks.columns
+        float(np.min(col("guarded_min_distance_m")))
+        if "guarded_min_distance_m" in names
         else math.nan
     )
-    found = ticks["found"].to_numpy(dtype=bool) if not empty else np.zeros(0, dtype=bool)
-    status_col = ticks["status"].astype(str).to_numpy() if not empty else np.zeros(0, dtype=str)
+    found = np.asarray(ticks["found"], dtype=bool) if n else np.zeros(0, dtype=bool)
 
-    def has(name: str) -> bool:
-        return (not empty) and name in ticks.columns
+    def status_count(name: str) -> int:
+        return int(np.asarray(ticks["status"] == name).sum()) if n else 0
 
-    max_dev = _max(ticks["dev_ref"]) if has("dev_ref") else math.nan
-    it = col("iterations").to_numpy(dtype=float) if not empty else np.zeros(0)
+    max_dev = col_max("dev_ref")
+    it = col("iterations")
     infeasible = int((~found).sum())
-    held = int((status_col == "hold").sum())
+    held = status_count("hold")
     unsolved = unsolved_reason(n, infeasible, held, coords.infeasible_tolerance) if n else ""
+    solve_us, tick_us = _spread(col("solve_us")), _spread(col("tick_us"))
     outcome = outcome_of(
         status,
         n,
@@ -261,28 +284,26 @@ def summarize(
         guarded_min_distance_m=guarded,
         collided=bool(n and min_d < coords.d1),
         infeasible_ticks=infeasible,
-        relaxed_ticks=int((status_col == "relaxed").sum()),
+        relaxed_ticks=status_count("relaxed"),
         hold_ticks=held,
-        pruned_pairs=int(col("pruned_pairs").sum()) if has("pruned_pairs") else 0,
-        pruned_inside_d1_ticks=(
-            int((col("pruned_inside_d1") > 0).sum()) if has("pruned_inside_d1") else 0
-        ),
-        max_eq_residual=_max(col("eq_residual")),
-        max_ineq_violation=_max(col("ineq_violation")),
-        max_bound_violation=_max(col("bound_violation")),
+        pruned_pairs=int(col("pruned_pairs").sum()),
+        pruned_inside_d1_ticks=int((col("pruned_inside_d1") > 0).sum()),
+        max_eq_residual=col_max("eq_residual"),
+        max_ineq_violation=col_max("ineq_violation"),
+        max_bound_violation=col_max("bound_violation"),
         iterations_median=float(np.median(it)) if it.size else math.nan,
-        solve_us_median=_pct(col("solve_us"), 50),
-        solve_us_p95=_pct(col("solve_us"), 95),
-        solve_us_max=_max(col("solve_us")),
-        build_us_median=_pct(col("build_us"), 50),
-        tick_us_median=_pct(col("tick_us"), 50),
-        tick_us_p95=_pct(col("tick_us"), 95),
-        tick_us_max=_max(col("tick_us")),
+        solve_us_median=solve_us[0],
+        solve_us_p95=solve_us[1],
+        solve_us_max=solve_us[2],
+        build_us_median=_spread(col("build_us"))[0],
+        tick_us_median=tick_us[0],
+        tick_us_p95=tick_us[1],
+        tick_us_max=tick_us[2],
         wall_s=float(wall_s),
         max_dev_ref=max_dev,
-        max_primal_residual=_max(ticks["primal_residual"]) if has("primal_residual") else math.nan,
-        max_dual_residual=_max(ticks["dual_residual"]) if has("dual_residual") else math.nan,
-        max_duality_gap=_max(ticks["duality_gap"]) if has("duality_gap") else math.nan,
+        max_primal_residual=col_max("primal_residual"),
+        max_dual_residual=col_max("dual_residual"),
+        max_duality_gap=col_max("duality_gap"),
     )
 
 

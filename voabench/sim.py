@@ -16,6 +16,8 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -92,21 +94,58 @@ class InitialState:
     wheels: NDArray[np.float64] = field(default_factory=lambda: np.zeros(2))
 
 
+class TickColumns:
+    """A run's tick table as named 1-D columns (numpy arrays, or a ``pd.Categorical``) without
+    the cost of a DataFrame: what :func:`~voabench.results.summarize` reads of a table (its
+    length, ``columns``, ``table[name]``). Columns given as functions are computed on first
+    use. :meth:`frame` is the DataFrame."""
+
+    def __init__(self, columns: dict[str, Any], n: int, lazy: dict[str, Any] | None = None):
+        self._columns = columns
+        self._lazy = dict(lazy or {})
+        self._n = n
+
+    def __len__(self) -> int:
+        return self._n
+
+    @property
+    def columns(self) -> list[str]:
+        return [*self._columns, *self._lazy]
+
+    def __getitem__(self, name: str) -> Any:
+        if name in self._lazy:
+            self._columns[name] = self._lazy.pop(name)()
+        return self._columns[name]
+
+    def frame(self) -> pd.DataFrame:
+        """The columns as a DataFrame (no copy of the arrays)."""
+        return pd.DataFrame({name: self[name] for name in self.columns}, copy=False)
+
+
 @dataclass
 class RunResult:
-    """One run's outcome: run status, per-tick table, per-pair distances, optional QPs."""
+    """One run's outcome: run status, per-tick table, per-pair distances, optional QPs.
+
+    ``table`` is the tick table as the simulator made it (a DataFrame, or the cheaper
+    :class:`TickColumns`, which :func:`~voabench.results.summarize` reads
+    directly); ``ticks`` is always the DataFrame, made on first use.
+    """
 
     status: str
     reason: str
-    ticks: pd.DataFrame
+    table: pd.DataFrame | TickColumns
     pair_distances: NDArray[np.float64]
     pair_labels: list[str]
     qps: list[Problem] | None = None
     wall_s: float = 0.0
 
+    @cached_property
+    def ticks(self) -> pd.DataFrame:
+        return self.table if isinstance(self.table, pd.DataFrame) else self.table.frame()
+
     @property
     def n_ticks(self) -> int:
-        return len(self.ticks)
+        return len(self.table)
 
 
 def as_adapter(solver: SolverAdapter | Callable[[Problem], Solution]) -> Guarded:
@@ -372,30 +411,40 @@ def run_closed_loop(
             progress(done)
     wall = time.perf_counter() - wall0
     rec[:, tick_col] = tick_ns
-    ticks = _tick_table(cols, rec[:done])
-    ticks["solver_status"] = pd.Series(
-        [solver_status.get(k, "") for k in range(done)], dtype="string"
-    )
+    ticks = _tick_columns(cols, rec[:done], solver_status)
     pair_distances = rec[:done, n_float + _N_INT_COLS :]
     return RunResult(status, reason, ticks, pair_distances, _pair_labels(builder), qps, wall)
 
 
-def _tick_table(cols: list[str], rec: NDArray[np.float64]) -> pd.DataFrame:
+def _tick_columns(
+    cols: list[str], rec: NDArray[np.float64], solver_status: dict[int, str]
+) -> TickColumns:
+    """The tick table of a closed-loop run from its record (views of it, not copies)."""
     n_float = len(cols)
-    df = pd.DataFrame(rec[:, :n_float], columns=cols)
-    ints = rec[:, n_float : n_float + _N_INT_COLS].astype(np.int64)
-    df.insert(0, "tick", np.arange(len(df), dtype=np.int64))
-    df["active_rows"] = ints[:, 0]
-    df["status"] = pd.Categorical.from_codes(ints[:, 1], categories=list(STATUS_NAMES))
-    df["iterations"] = ints[:, 2]
-    df["found"] = ints[:, 1] == SOLVED
-    df["build_us"] = ints[:, 3] / 1e3
-    df["solve_us"] = ints[:, 4] / 1e3
-    df["pairs_within_d2"] = ints[:, 5]
-    df["pruned_pairs"] = ints[:, 6]
-    df["pruned_inside_d1"] = ints[:, 7]
-    df["tick_us"] = ints[:, 8] / 1e3
-    return df
+    ints = rec[:, n_float : n_float + _N_INT_COLS].astype(np.int64).T
+    data: dict[str, Any] = {"tick": np.arange(len(rec), dtype=np.int64)}
+    data.update(zip(cols, rec[:, :n_float].T, strict=True))  # views of the record: no copy
+    data["active_rows"] = ints[0]
+    data["status"] = pd.Categorical.from_codes(ints[1], categories=list(STATUS_NAMES))
+    data["iterations"] = ints[2]
+    data["found"] = ints[1] == SOLVED
+    data["build_us"] = ints[3] / 1e3
+    data["solve_us"] = ints[4] / 1e3
+    data["pairs_within_d2"] = ints[5]
+    data["pruned_pairs"] = ints[6]
+    data["pruned_inside_d1"] = ints[7]
+    data["tick_us"] = ints[8] / 1e3
+    n = len(rec)
+    return TickColumns(data, n, lazy={"solver_status": lambda: _solver_status(solver_status, n)})
+
+
+def _solver_status(statuses: dict[int, str], n: int) -> pd.Series:
+    """The backends' status text per tick ("" where the QP was solved)."""
+    text = np.full(n, "", dtype=object)
+    for k, st in statuses.items():
+        if k < n:
+            text[k] = st
+    return pd.Series(text, dtype="string")
 
 
 def qp_violations(problem: Problem, x: NDArray[np.float64]) -> dict[str, float]:

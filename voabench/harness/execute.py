@@ -7,6 +7,7 @@ non-finite: each is recorded as a failed run with its reason, and the job return
 
 from __future__ import annotations
 
+import gc
 import time
 from collections.abc import Callable
 from dataclasses import replace
@@ -46,6 +47,15 @@ def _adapter(spec: RunSpec) -> SolverAdapter:
 _WARM: set[tuple[str, str, str]] = set()
 #: ticks of the untimed warm-up run before a process's first run of a (scheme, solver)
 WARMUP_TICKS = 20
+#: whether a warm-up ends with :func:`gc.freeze` (set in the pool's worker processes, which
+#: belong to voabench: what the warm-up loaded lives as long as they do)
+_freeze_after_warm_up = False
+
+
+def freeze_after_warm_up() -> None:
+    """Have each warm-up move what it loaded out of the garbage collector's full passes."""
+    global _freeze_after_warm_up
+    _freeze_after_warm_up = True
 
 
 def _warm_up(spec: RunSpec, scene: Scene) -> None:
@@ -59,6 +69,8 @@ def _warm_up(spec: RunSpec, scene: Scene) -> None:
         run_closed_loop(scene.builder, scene.path, _adapter(spec), scene.initial, control)
     except Exception:  # the timed run meets and records the same problem
         pass
+    if _freeze_after_warm_up:
+        gc.freeze()
 
 
 def closed_loop(spec: RunSpec, progress: Progress | None = None) -> tuple[RunSummary, pd.DataFrame]:
@@ -90,9 +102,9 @@ def closed_loop(spec: RunSpec, progress: Progress | None = None) -> tuple[RunSum
         )
     except Exception as exc:
         return failed_run(spec, f"solver crashed: {describe(exc)}", time.perf_counter() - t0)
-    if spec.scenario.ticks_every == 0:
-        summary = summarize(spec.coords, result.ticks, result.status, result.reason, result.wall_s)
-        return summary, result.ticks.iloc[:0]
+    if spec.scenario.ticks_every == 0:  # no tick rows kept: no DataFrame made
+        summary = summarize(spec.coords, result.table, result.status, result.reason, result.wall_s)
+        return summary, pd.DataFrame()
     ticks = tick_frame(spec.run_id, result.ticks, result.pair_distances, result.pair_labels)
     return summarize(spec.coords, ticks, result.status, result.reason, result.wall_s), ticks
 

@@ -18,6 +18,7 @@ handed to ``on_result`` stays written.
 
 from __future__ import annotations
 
+import gc
 import logging
 import multiprocessing as mp
 import os
@@ -32,7 +33,13 @@ from itertools import islice
 from multiprocessing.managers import SyncManager
 from typing import Any, Protocol
 
-from voabench.harness.execute import Progress, failed_run, result_rows, run_chunk
+from voabench.harness.execute import (
+    Progress,
+    failed_run,
+    freeze_after_warm_up,
+    result_rows,
+    run_chunk,
+)
 from voabench.harness.plan import Job
 from voabench.harness.store import ChunkResult
 
@@ -93,6 +100,11 @@ def worker_init(parent: int | None = None) -> None:
     """Initializer of a pool process: Ctrl-C is the parent's to handle, and the process exits
     when its parent dies (a ``kill -9`` of ``voabench run`` leaves no orphan computing)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # the modules imported so far (and the kernels each warm-up loads) live as long as the
+    # process: keep them out of the garbage collector's full passes, which took ~0.2 s every
+    # ~100 runs of the circle
+    gc.freeze()
+    freeze_after_warm_up()
     parent = os.getppid() if parent is None else parent
     threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
 
@@ -306,17 +318,23 @@ def make_executor(
     return LocalExecutor(jobs, ticks)
 
 
-def chunked(jobs: Iterable[Job], size: int) -> Iterator[list[Job]]:
+def chunked(jobs: Iterable[Job], size: int | Callable[[int], int]) -> Iterator[list[Job]]:
     """``jobs`` in chunks of at most ``size`` runs of consecutive plan indices (a chunk never
-    spans a run that is not in ``jobs``, so the stored parts stay in plan order)."""
+    spans a run that is not in ``jobs``, so the stored parts stay in plan order). ``size`` may be
+    a function of the number of runs already chunked (see :func:`guided`)."""
+    sizer = size if callable(size) else (lambda done: size)
     chunk: list[Job] = []
     runs = 0
+    done = 0
+    limit = sizer(0)
     last = -2
     for job in jobs:
         first = job.runs[0].index
-        if chunk and (runs + len(job.runs) > size or first != last + 1):
+        if chunk and (runs + len(job.runs) > limit or first != last + 1):
             yield chunk
+            done += runs
             chunk, runs = [], 0
+            limit = sizer(done)
         chunk.append(job)
         runs += len(job.runs)
         last = job.runs[-1].index
@@ -325,12 +343,19 @@ def chunked(jobs: Iterable[Job], size: int) -> Iterator[list[Job]]:
 
 
 def chunk_size(n_runs: int, workers: int, study: bool) -> int:
-    """Runs per chunk: 1 for an ordinary experiment (each finished run is stored at once);
-    for a study, enough to amortize the round trip (about eight chunks per worker), at most
-    :data:`MAX_CHUNK` so that an interrupt loses little."""
+    """Runs per chunk at the start of a plan of ``n_runs``: 1 for an ordinary experiment (each
+    finished run is stored at once); for a study, enough to amortize the round trip (about
+    eight chunks per worker), at most :data:`MAX_CHUNK` so that an interrupt loses little."""
     if not study:
         return 1
     return max(1, min(MAX_CHUNK, n_runs // (8 * max(1, workers))))
+
+
+def guided(n_runs: int, workers: int, study: bool) -> Callable[[int], int]:
+    """Chunk sizes that shrink as the plan runs out (guided self-scheduling): the size for the
+    runs left is :func:`chunk_size` of them, so the last chunks are small and no worker sits
+    idle while another finishes a large one."""
+    return lambda done: chunk_size(max(0, n_runs - done), workers, study)
 
 
 #: most runs in one chunk of a study (about 10 s of circle runs)

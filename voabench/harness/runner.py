@@ -34,7 +34,7 @@ from tqdm import tqdm
 
 from voabench import _interrupt as interrupt
 from voabench.config import ConfigError, Experiment, Scenario
-from voabench.harness.executors import chunk_size, chunked, make_executor
+from voabench.harness.executors import chunked, guided, make_executor
 from voabench.harness.plan import Job, RunSpec, iter_jobs
 from voabench.harness.store import (
     MANIFEST_FILE,
@@ -314,7 +314,7 @@ def execute_runs(
             pass
         prune(work, kept)
     n_todo = n_runs - len(kept)
-    size = chunk or chunk_size(n_todo, jobs, study)
+    size = chunk or guided(n_todo, jobs, study)
     bars = _Bars(n_runs, len(kept), progress)
 
     def on_result(chunk_jobs: list[Job], result: ChunkResult) -> None:
