@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import os
 import signal
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -15,6 +17,8 @@ from cli_helpers import write
 from voabench import _interrupt
 from voabench.cli import main
 from voabench.results import read_summary
+
+ROOT = Path(__file__).resolve().parents[1]
 
 SWEEP = (
     "name: stop\ntask: {duration: 0.1}\nschemes: [woa, voa]\nsolvers: [daqp]\n"
@@ -93,3 +97,79 @@ def test_a_process_started_with_ctrl_c_ignored_keeps_it_ignored() -> None:
         assert signal.getsignal(signal.SIGTERM) is not _interrupt._on_signal
     finally:
         signal.signal(signal.SIGINT, before)
+
+
+POOL_STUDY = """\
+name: coop
+task: {duration: 12.0}
+schemes: [woa, voa]
+solvers: [daqp]
+obstacles: [{position: [0.45, -0.05, 0.85]}]
+ticks_every: 0
+sample:
+  n: 40
+  seed: 3
+  vars:
+    obstacles.0.position: {uniform: {low: [0.40, -0.10, 0.80], high: [0.50, 0.0, 0.90]}}
+"""
+
+
+def _parts(runs: Path) -> list[tuple[int, int]]:
+    names = sorted(p.name for p in runs.glob("part-*.parquet"))
+    return [(int(n[5:14]), int(n[15:24])) for n in names]
+
+
+def test_an_interrupted_pool_keeps_the_runs_its_workers_finished_mid_chunk(tmp_path: Path) -> None:
+    cfg = write(tmp_path, POOL_STUDY)
+    out = tmp_path / "out"
+    args = ["run", cfg, "--out", str(out), "--quiet", "--jobs", "2", "--chunk", "8"]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "voabench.cli", *args],
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        cwd=ROOT,
+    )
+    try:
+        t0 = time.monotonic()
+        while len(_parts(out / "runs")) < 2:
+            assert proc.poll() is None, proc.stderr.read().decode() if proc.stderr else ""
+            assert time.monotonic() - t0 < 240, "no chunk finished in time"
+            time.sleep(0.02)
+        time.sleep(0.5)  # both workers a few runs into their next chunk
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 1, err.decode()
+    parts = _parts(out / "runs")
+    kept = sum(last - first + 1 for first, last in parts)
+    assert f"interrupted: {kept} of 80 run(s) are kept" in err.decode()
+    # the workers stopped on request and sent back what they had finished: a part shorter
+    # than a chunk that does not end the plan (a killed worker would have lost those runs)
+    assert any(last - first + 1 < 8 and last < 79 for first, last in parts), parts
+    assert not (out / "summary.csv").exists()
+    assert main([*args, "--resume"]) == 0
+    summary = read_summary(str(out / "summary.csv"))
+    assert len(summary) == 80 and summary["run_id"].is_unique
+
+
+def test_a_serial_interrupt_keeps_the_finished_runs_of_its_chunk(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import voabench.harness.execute as execute
+
+    real = execute.run_job
+
+    def job_or_ctrl_c(job: object, progress: object = None) -> object:
+        if job.runs[0].index == 3:  # the fourth run of the first chunk of five
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.2)
+        return real(job, progress)
+
+    monkeypatch.setattr(execute, "run_job", job_or_ctrl_c)
+    out = tmp_path / "out"
+    cfg = write(tmp_path, SWEEP)
+    assert main(["run", cfg, "--out", str(out), "--quiet", "--chunk", "5"]) == 1
+    assert _parts(out / "runs") == [(0, 2)]

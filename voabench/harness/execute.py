@@ -182,7 +182,25 @@ def result_rows(records: list[tuple[RunSpec, RunSummary, pd.DataFrame]]) -> Chun
     return ChunkResult(summary_frame(rows), ticks)
 
 
+class ChunkStopped(KeyboardInterrupt):
+    """A chunk interrupted before its end; ``args[0]``: the :class:`ChunkResult` of the runs
+    it finished (None if none), which the process that writes results keeps."""
+
+    @property
+    def finished(self) -> ChunkResult | None:
+        return self.args[0] if self.args else None
+
+
 def run_chunk(jobs: list[Job], progress: Progress | None = None) -> ChunkResult:
-    """Run a chunk of jobs one after the other; their results as one :class:`ChunkResult`."""
-    records = [r for job in jobs for r in run_job(job, progress)]
+    """Run a chunk of jobs one after the other; their results as one :class:`ChunkResult`.
+
+    Interrupted (KeyboardInterrupt, from a signal or raised by ``progress``), it raises
+    :class:`ChunkStopped` with the runs finished so far: the run in progress is dropped.
+    """
+    records: list[tuple[RunSpec, RunSummary, pd.DataFrame]] = []
+    try:
+        for job in jobs:
+            records.extend(run_job(job, progress))
+    except KeyboardInterrupt:
+        raise ChunkStopped(result_rows(records) if records else None) from None
     return result_rows(records)

@@ -13,7 +13,8 @@ no shared filesystem is assumed) to ``on_result`` in this process, which writes 
 whose worker died is retried (the pool: each job alone in a fresh process; Dask: its own
 retries), and a chunk that still cannot finish is returned as failed runs with the reason.
 Ctrl-C (KeyboardInterrupt) cancels the outstanding chunks and propagates; every chunk already
-handed to ``on_result`` stays written.
+handed to ``on_result`` stays written. The local pool first asks its workers to stop: each
+drops the run it is in and sends back the runs of its chunk it finished, which are written too.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from multiprocessing.managers import SyncManager
 from typing import Any, Protocol
 
 from voabench.harness.execute import (
+    ChunkStopped,
     Progress,
     failed_run,
     freeze_after_warm_up,
@@ -53,6 +55,11 @@ PARENT_POLL_S = 0.5
 
 #: chunks in flight per worker: enough to keep a worker busy while its result travels back
 IN_FLIGHT_PER_WORKER = 2
+
+#: seconds an interrupted pool waits for its workers to stop on their own (each drops the run
+#: it is in at its next check, every 500 ticks, and sends back the runs it finished) before it
+#: kills them: a worker is never killed while it may be sending a result
+STOP_GRACE_S = 10.0
 
 
 def failed_chunk(jobs: list[Job], reason: str) -> ChunkResult:
@@ -83,7 +90,13 @@ class SerialExecutor:
 
     def run(self, chunks: Iterable[list[Job]], on_result: OnResult) -> None:
         for chunk in chunks:
-            on_result(chunk, run_chunk(chunk, self.progress))
+            try:
+                result = run_chunk(chunk, self.progress)
+            except ChunkStopped as stopped:
+                if stopped.finished is not None:
+                    on_result(chunk, stopped.finished)
+                raise KeyboardInterrupt from None
+            on_result(chunk, result)
 
 
 # --- a local process pool --------------------------------------------------------------------
@@ -96,10 +109,19 @@ def _watch_parent(parent: int) -> None:
             os._exit(1)
 
 
-def worker_init(parent: int | None = None) -> None:
-    """Initializer of a pool process: Ctrl-C is the parent's to handle, and the process exits
-    when its parent dies (a ``kill -9`` of ``voabench run`` leaves no orphan computing)."""
+#: set in a pool worker: the parent's request that the chunks stop (see :data:`STOP_GRACE_S`)
+_stop_requested: Any = None
+
+
+def worker_init(parent: int | None = None, stop: Any = None) -> None:
+    """Initializer of a pool process: Ctrl-C and SIGTERM are the parent's to handle (it asks
+    through ``stop``, a multiprocessing Event, and the worker stops at its next check), and the
+    process exits when its parent dies (a ``kill -9`` of ``voabench run`` leaves no orphan
+    computing)."""
+    global _stop_requested
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    _stop_requested = stop
     # the modules imported so far (and the kernels each warm-up loads) live as long as the
     # process: keep them out of the garbage collector's full passes, which took ~0.2 s every
     # ~100 runs of the circle
@@ -110,10 +132,10 @@ def worker_init(parent: int | None = None) -> None:
 
 
 def _pool_chunk(chunk: list[Job], progress_queue: Any) -> ChunkResult:
-    report = None
-    if progress_queue is not None:
-
-        def report(index: int, done: int) -> None:
+    def report(index: int, done: int) -> None:
+        if _stop_requested is not None and _stop_requested.is_set():
+            raise KeyboardInterrupt
+        if progress_queue is not None:
             progress_queue.put((index, done))
 
     return run_chunk(chunk, report)
@@ -127,6 +149,47 @@ def _stop(executor: ProcessPoolExecutor) -> None:
             p.terminate()
     for p in processes:
         p.join(timeout=5)
+
+
+def _finished_part(fut: Future[ChunkResult]) -> ChunkResult | None:
+    """What a future that ended holds for the store: its result, the finished runs of a chunk
+    that stopped, or None (cancelled, or its worker died)."""
+    if fut.cancelled():
+        return None
+    exc = fut.exception()
+    if exc is None:
+        return fut.result()
+    return exc.finished if isinstance(exc, ChunkStopped) else None
+
+
+def _wind_down(
+    executor: ProcessPoolExecutor,
+    pending: dict[Future[ChunkResult], list[Job]],
+    on_result: OnResult,
+    stop: Any,
+) -> None:
+    """After an interrupt: ask the workers to stop, keep what they send back within
+    :data:`STOP_GRACE_S`, then kill whatever still runs (a second Ctrl-C kills at once)."""
+    stop.set()
+    executor.shutdown(wait=False, cancel_futures=True)  # chunks not yet started never start
+    waiting = set(pending)
+    deadline = time.monotonic() + STOP_GRACE_S
+    try:
+        while waiting and time.monotonic() < deadline:
+            done, waiting = wait(
+                waiting, timeout=deadline - time.monotonic(), return_when=FIRST_COMPLETED
+            )
+            for fut in done:
+                part = _finished_part(fut)
+                if part is not None:
+                    try:
+                        on_result(pending[fut], part)
+                    except KeyboardInterrupt:  # written; the stop is already under way
+                        pass
+    except KeyboardInterrupt:
+        pass
+    if waiting:
+        _stop(executor)
 
 
 class LocalExecutor:
@@ -151,7 +214,7 @@ class LocalExecutor:
             left.extend(broken)
         for chunk in left:
             for job in chunk:
-                on_result([job], self._isolated(job))
+                self._isolated(job, on_result)
 
     def _pool(self, source: Iterator[list[Job]], on_result: OnResult) -> list[list[Job]] | None:
         """Run chunks from ``source`` until it is empty (None) or the pool breaks (the
@@ -162,11 +225,12 @@ class LocalExecutor:
             manager = SyncManager(ctx=ctx)
             manager.start(worker_init, (os.getpid(),))
         progress_queue = manager.Queue() if manager is not None else None
+        stop = ctx.Event()
         executor = ProcessPoolExecutor(
             max_workers=self.workers,
             mp_context=ctx,
             initializer=worker_init,
-            initargs=(os.getpid(),),
+            initargs=(os.getpid(), stop),
         )
         pending: dict[Future[ChunkResult], list[Job]] = {}
         broken: list[list[Job]] = []
@@ -200,7 +264,7 @@ class LocalExecutor:
                     return broken
                 fill()
         except BaseException:
-            _stop(executor)
+            _wind_down(executor, pending, on_result, stop)
             raise
         finally:
             executor.shutdown(wait=True, cancel_futures=True)
@@ -209,17 +273,23 @@ class LocalExecutor:
         return None
 
     @staticmethod
-    def _isolated(job: Job) -> ChunkResult:
+    def _isolated(job: Job, on_result: OnResult) -> None:
         ctx = mp.get_context("spawn")
-        with ProcessPoolExecutor(
-            max_workers=1, mp_context=ctx, initializer=worker_init, initargs=(os.getpid(),)
-        ) as ex:
-            try:
-                return ex.submit(_pool_chunk, [job], None).result()
-            except BrokenProcessPool:
-                return failed_chunk(
-                    [job], "worker process died (the solver crashed the interpreter)"
-                )
+        stop = ctx.Event()
+        executor = ProcessPoolExecutor(
+            max_workers=1, mp_context=ctx, initializer=worker_init, initargs=(os.getpid(), stop)
+        )
+        fut = executor.submit(_pool_chunk, [job], None)
+        try:
+            result = fut.result()
+        except BrokenProcessPool:
+            result = failed_chunk([job], "worker process died (the solver crashed the interpreter)")
+        except BaseException:
+            _wind_down(executor, {fut: [job]}, on_result, stop)
+            raise
+        finally:
+            executor.shutdown(wait=True, cancel_futures=True)
+        on_result([job], result)
 
 
 # --- Dask ------------------------------------------------------------------------------------
