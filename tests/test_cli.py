@@ -236,9 +236,14 @@ def test_bench_tables_on_a_short_run(tmp_path: Path) -> None:
 def test_bench_study_table_counts_every_run_with_each_executor() -> None:
     from voabench.bench import study_table
 
+    import gc
+
     df = study_table(8, duration=0.05)
-    assert list(df["workers"]) == [1, 2, 2] and (df["runs"] == 8).all()
-    assert df.loc[0, "parallel_efficiency"] == pytest.approx(1.0)
+    assert list(df["workers"]) == [1, 1, 2, 2] and (df["runs"] == 8).all()
+    assert df.loc[0, "executor"] == "this process, warm"
+    assert np.isnan(df.loc[0, "parallel_efficiency"])
+    assert df.loc[1, "parallel_efficiency"] == pytest.approx(1.0)
     assert (df["runs_per_s"] > 0).all() and (df["overhead_ms_per_run"] > 0).all()
+    assert gc.get_freeze_count() == 0  # the warm row leaves this process's collector as it was
     rate = df["runs"] / df["wall_s"]
     assert list(rate) == pytest.approx(list(df["runs_per_s"]))

@@ -17,7 +17,9 @@ Four tables, each printed and written as CSV under ``--out``:
   ``study_circle_random``, DAQP, no ticks stored) with 1 and 2 local workers and with a
   2-worker Dask ``LocalCluster``, each from start to compacted tables (worker start-up
   included); parallel efficiency = (2-worker runs/s) / (2 x 1-worker runs/s); overhead per run
-  = (wall x workers - the runs' own loop time) / runs.
+  = (wall x workers - the runs' own loop time) / runs. A first row times the same runs in this
+  process once it is warm, as in a pool worker after its first chunk (no start-up, no
+  tables): the overhead there is what each run costs outside its simulation loop.
 
 ``--obstacles N [N ...]`` times instead how the tick grows with the number of obstacles
 (``obstacle_scaling``, written as ``obstacle_scaling.csv``): VOA with DAQP on the circle of each
@@ -42,6 +44,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path as FsPath
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -405,7 +408,7 @@ def study_table(n_runs: int = 400, duration: float | None = None) -> pd.DataFram
     raw["sample"]["n"] = max(1, n_runs // schemes)
     overrides = {} if duration is None else {"task.duration": duration, "control.duration": None}
     experiment = expand(raw, stem, source, overrides)
-    rows = []
+    rows = [_warm_process_row(experiment)]
     base = None
     for label, executor, workers in (
         ("local, 1 worker", "local", 1),
@@ -432,6 +435,39 @@ def study_table(n_runs: int = 400, duration: float | None = None) -> pd.DataFram
             }
         )
     return pd.DataFrame(rows)
+
+
+def _warm_process_row(experiment: Any) -> dict[str, Any]:
+    """The study's runs in this process after a warm-up run of each scheme, with the garbage
+    collector set as in a pool worker: the per-run cost outside the simulation loop."""
+    import gc
+
+    from voabench.harness.execute import freeze_after_warm_up, run_chunk
+    from voabench.harness.plan import iter_jobs
+
+    jobs = list(iter_jobs(experiment))
+    schemes = len({j.scheme for j in jobs})
+    gc.freeze()
+    freeze_after_warm_up()
+    try:
+        run_chunk(jobs[:schemes])
+        t0 = time.perf_counter()
+        result = run_chunk(jobs)
+        wall = time.perf_counter() - t0
+    finally:
+        freeze_after_warm_up(False)
+        gc.unfreeze()
+    loop = float(result.summary["wall_s"].sum())
+    n = len(result.summary)
+    return {
+        "executor": "this process, warm",
+        "workers": 1,
+        "runs": n,
+        "wall_s": wall,
+        "runs_per_s": n / wall,
+        "parallel_efficiency": np.nan,
+        "overhead_ms_per_run": 1e3 * (wall - loop) / n,
+    }
 
 
 def _print(title: str, df: pd.DataFrame) -> None:

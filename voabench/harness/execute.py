@@ -52,10 +52,11 @@ WARMUP_TICKS = 20
 _freeze_after_warm_up = False
 
 
-def freeze_after_warm_up() -> None:
-    """Have each warm-up move what it loaded out of the garbage collector's full passes."""
+def freeze_after_warm_up(on: bool = True) -> None:
+    """Have each warm-up move what it loaded out of the garbage collector's full passes (or,
+    ``on=False``, no longer)."""
     global _freeze_after_warm_up
-    _freeze_after_warm_up = True
+    _freeze_after_warm_up = on
 
 
 def _warm_up(spec: RunSpec, scene: Scene) -> None:
