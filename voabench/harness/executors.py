@@ -141,8 +141,12 @@ def _pool_chunk(chunk: list[Job], progress_queue: Any) -> ChunkResult:
     return run_chunk(chunk, report)
 
 
-def _stop(executor: ProcessPoolExecutor) -> None:
-    processes = list(getattr(executor, "_processes", {}).values())
+def _processes(executor: ProcessPoolExecutor) -> list[Any]:
+    """The pool's worker processes (its shutdown forgets them: take them before)."""
+    return list((getattr(executor, "_processes", None) or {}).values())
+
+
+def _stop(executor: ProcessPoolExecutor, processes: list[Any]) -> None:
     executor.shutdown(wait=False, cancel_futures=True)
     for p in processes:
         if p.is_alive():
@@ -171,25 +175,36 @@ def _wind_down(
     """After an interrupt: ask the workers to stop, keep what they send back within
     :data:`STOP_GRACE_S`, then kill whatever still runs (a second Ctrl-C kills at once)."""
     stop.set()
-    executor.shutdown(wait=False, cancel_futures=True)  # chunks not yet started never start
+    processes = _processes(executor)
+    for fut in pending:  # chunks not yet handed to a worker never start
+        fut.cancel()
+    executor.shutdown(wait=False, cancel_futures=True)
     waiting = set(pending)
     deadline = time.monotonic() + STOP_GRACE_S
     try:
-        while waiting and time.monotonic() < deadline:
-            done, waiting = wait(
-                waiting, timeout=deadline - time.monotonic(), return_when=FIRST_COMPLETED
-            )
-            for fut in done:
+        while True:
+            for fut in [f for f in waiting if f.done()]:  # a cancelled future counts as done
+                waiting.discard(fut)
                 part = _finished_part(fut)
                 if part is not None:
                     try:
                         on_result(pending[fut], part)
                     except KeyboardInterrupt:  # written; the stop is already under way
                         pass
+            if not waiting or time.monotonic() >= deadline:
+                break
+            # wait() does not return for a future cancelled after it started waiting: poll
+            wait(waiting, timeout=0.1, return_when=FIRST_COMPLETED)
     except KeyboardInterrupt:
-        pass
+        waiting = waiting or set(pending)
     if waiting:
-        _stop(executor)
+        _stop(executor, processes)
+        return
+    # the workers exit once the pool has sent them its stop; one still starting up reads
+    # ``stop`` first, which must outlive it
+    for p in processes:
+        p.join(timeout=STOP_GRACE_S)
+    _stop(executor, [p for p in processes if p.is_alive()])
 
 
 class LocalExecutor:

@@ -80,10 +80,10 @@ def tick_frame(
     ``d_<pair>`` column of obstacle-link distance per pair."""
     df = ticks.reset_index(drop=True).copy()
     df.insert(0, "run_id", pd.Series([run_id] * len(df), dtype="string"))
-    if pair_distances is not None and len(df):
-        dist = np.asarray(pair_distances)[: len(df)]
-        for j, label in enumerate(pair_labels):
-            df[f"d_{label}"] = dist[:, j]
+    if pair_distances is not None and len(df) and len(pair_labels):
+        dist = np.asarray(pair_distances)[: len(df), : len(pair_labels)]
+        pairs = pd.DataFrame(dist, columns=[f"d_{label}" for label in pair_labels])
+        df = pd.concat([df, pairs], axis=1)  # one block: hundreds of pairs, no fragmentation
     return df
 
 

@@ -31,6 +31,7 @@ from voabench.kernel import view1, view2, view3
 from voabench.kernel.tick import Param, TickF, TickI
 from voabench.obstacles.distance import link_obstacle_core, point_core
 from voabench.obstacles.grid import points_near_segment
+from voabench.obstacles.shapes import POINT, SPHERE
 from voabench.schemes.base import MIN_DIRECTION_NORM, smooth_factor
 from voabench.schemes.registry import scheme_rhs, scheme_rows
 
@@ -200,27 +201,43 @@ def build_pairs_and_rows(
     n_obst = kinds.shape[0]
     n_listed = n_obst * nl
     stats[0], stats[1], stats[2] = 0.0, 0.0, 0.0
+    n_within = 0
+    # link by link (each link's pairs met in obstacle order, as the k-nearest lists need), the
+    # link's ends and radius held in locals: the tick buffers share one array, so values read
+    # from it would be read again after every store
     for li in range(nl):
         cnt[li] = 0
-    for m in range(n_obst):
-        for li in range(nl):
+        link = links[li]
+        ax, ay, az = pts[link - 1, 0], pts[link - 1, 1], pts[link - 1, 2]
+        bx, by, bz = pts[link, 0], pts[link, 1], pts[link, 2]
+        r_link = link_radii[li]
+        for m in range(n_obst):
             p = m * nl + li
-            link = links[li]
-            dc, s, cx, cy, cz, ox, oy, oz = link_obstacle_core(
-                pts, link - 1, kinds[m], pos, extra, m, extended, br
-            )
-            d = dc - radii[m] - link_radii[li]
-            distance[p], s_param[p], smooth[p] = d, s, smooth_factor(d, d1, d2)
+            kind = kinds[m]
+            if kind == POINT or kind == SPHERE:
+                dc, s, cx, cy, cz = point_core(
+                    ax, ay, az, bx, by, bz, pos[m, 0], pos[m, 1], pos[m, 2], extended
+                )
+            else:
+                dc, s, cx, cy, cz, _, _, _ = link_obstacle_core(
+                    pts, link - 1, kind, pos, extra, m, extended, br
+                )
+            d = dc - radii[m] - r_link
+            distance[p], s_param[p] = d, s
             critical[p, 0], critical[p, 1], critical[p, 2] = cx, cy, cz
-            active = d < d2
-            active_of[p] = 1 if active else 0
             first_row[p] = 0
             n_rows_of[p] = 0
             kept[p] = 0
-            if active:
-                stats[STAT_WITHIN_D2] += 1
+            if d < d2:
+                smooth[p] = smooth_factor(d, d1, d2)
+                active_of[p] = 1
+                n_within += 1
                 if has_rows:
                     _keep(topd, topi, cnt, li, d, p, d1, stats)
+            else:
+                smooth[p] = 1.0  # smooth_factor beyond d2
+                active_of[p] = 0
+    stats[STAT_WITHIN_D2] += n_within
     n_cloud = cloud.shape[0]
     if n_cloud > 0:
         meta = view1(fbuf, flay, TickF.CLOUD_META)
