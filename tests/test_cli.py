@@ -234,9 +234,9 @@ def test_bench_tables_on_a_short_run(tmp_path: Path) -> None:
 
 
 def test_bench_study_table_counts_every_run_with_each_executor() -> None:
-    from voabench.bench import study_table
-
     import gc
+
+    from voabench.bench import study_table
 
     df = study_table(8, duration=0.05)
     assert list(df["workers"]) == [1, 1, 2, 2] and (df["runs"] == 8).all()

@@ -173,11 +173,36 @@ def test_a_run_of_a_study_writes_the_study_tables(tmp_path: Path) -> None:
     for f in ("study_success", "study_ecdf_min_distance", "study_ecdf_max_error"):
         assert (out / "figures" / f"{f}.png").is_file()
     assert not any(p.name.startswith("path3d") for p in (out / "figures").iterdir())
+    # per-run figures only for the worst run of each scheme: rerun alone, every tick, in worst/
+    worst = pd.read_csv(out / "worst_cases.csv")
+    first = sorted(worst[worst["rank"] == 1]["run_id"])
+    by_hand = sorted(
+        summary.sort_values(["min_distance_m", "run_id"]).groupby("scheme").head(1)["run_id"]
+    )
+    assert first == by_hand and len(first) == 2
+    again = pd.read_parquet(out / "worst" / "summary.parquet").set_index("run_id")
+    assert sorted(again.index) == first
+    cols = [c for c in DETERMINISTIC_COLUMNS if c != "run_id"]
+    pd.testing.assert_frame_equal(
+        again.loc[first, cols], summary.set_index("run_id").loc[first, cols]
+    )
+    worst_ticks = pd.read_parquet(out / "worst" / "ticks.parquet")
+    assert sorted(set(worst_ticks["run_id"])) == first
+    assert len(worst_ticks) == int(again["ticks"].sum())
+    worst_figures = sorted(p.name for p in (out / "worst" / "figures").glob("*.png"))
+    assert worst_figures and all(f"worst/figures/{n}" in report for n in worst_figures)
+    assert "## Worst runs, every tick" in report
     manifest = json.loads((out / "manifest.json").read_text())
+    assert {f"worst/figures/{n}" for n in worst_figures} <= set(manifest["outputs"])
+    assert "worst/ticks.parquet" in manifest["outputs"]
     assert manifest["n_runs"] == 8 and "sample" in manifest["config"]["resolved"]
     # report regenerates from the stored tables
     (out / "report.md").unlink()
     assert main(["report", str(out)]) == 0 and (out / "report.md").read_text() == report
+    # a rerun of another config into the same folder removes every file of worst/ with it
+    other = write(tmp_path, "name: plain\ntask: {duration: 0.1}\nschemes: [voa]\n", "p.yaml")
+    assert main(["run", other, "--out", str(out), "--quiet"]) == 0
+    assert not (out / "worst").exists() and not (out / "stats.csv").exists()
 
 
 def test_only_reruns_one_run_alone_with_its_ticks(tmp_path: Path) -> None:
@@ -221,7 +246,8 @@ def test_a_study_resumes_to_the_same_summary(
 
     monkeypatch.setattr(executors, "run_chunk", counting)
     assert main(["run", cfg, "--out", str(out), "--quiet", "--resume", "--chunk", "3"]) == 0
-    assert ran == [3, 4, 5]
+    # the missing chunk, then the worst run of each scheme rerun alone into worst/
+    assert ran[:3] == [3, 4, 5] and len(ran) == 3 + 2
     again = pd.read_parquet(out / "summary.parquet")
     cols = list(DETERMINISTIC_COLUMNS) + ["sample_index", "obstacles.0.position.0"]
     pd.testing.assert_frame_equal(first[cols], again[cols])

@@ -9,6 +9,7 @@ report``.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 
 import pandas as pd
@@ -26,9 +27,11 @@ from voabench.harness.store import (
 )
 from voabench.manifest import ManifestRun, read_manifest, write_manifest
 from voabench.report import write_report
+from voabench.stats import worst_cases
 from voabench.study_report import (
     PAIRED_FILE,
     STATS_FILE,
+    WORST_DIR,
     WORST_FILE,
     is_study,
     write_study_outputs,
@@ -37,6 +40,31 @@ from voabench.view import write_report_html
 
 #: how figures rebuild a scenario's robot and path: exactly as the runs built them
 SCENE_MODELS = SceneModels(robot=build_robot, path=build_path)
+
+#: runs of a study rerun with every tick stored, per (scheme, solver), for per-run figures:
+#: the worst one (smallest min distance), so the figures' cost does not grow with the study
+WORST_RERUNS = 1
+
+
+def rerun_worst(experiment: Experiment, work: Path, command: Sequence[str]) -> list[str]:
+    """Rerun a study's :data:`WORST_RERUNS` worst runs per (scheme, solver) alone, every tick
+    stored, into ``work/worst`` (a complete voabench output: report, per-run figures, ticks);
+    return its files, relative to ``work``."""
+    cols = ["run_id", "scenario", "scheme", "solver", "outcome", "min_distance_m", "max_pos_err_m"]
+    summary = pd.read_parquet(work / "summary.parquet", columns=cols)
+    ids = list(worst_cases(summary, WORST_RERUNS)["run_id"])
+    if not ids:
+        return []
+    stored = replace(
+        experiment,
+        scenarios=tuple(s.model_copy(update={"ticks_every": 1}) for s in experiment.scenarios),
+    )
+    out = work / WORST_DIR
+    run_and_report(
+        stored, out, progress=False, command=[*command, f"(worst cases: --only {' '.join(ids)})"],
+        force=True, only=ids,
+    )  # fmt: skip
+    return [f"{WORST_DIR}/{name}" for name in manifest_outputs(out) or []]
 
 
 def manifest_runs(experiment: Experiment) -> list[ManifestRun]:
@@ -111,6 +139,8 @@ def run_and_report(
         only=only,
     )
     write_manifest(work, experiment, command, manifest_runs(experiment))
+    if is_study(read_manifest(work)):
+        written = [*written, *rerun_worst(experiment, work, command)]
     report, figures = write_outputs(work)
     finish(out, work, [*written, *_written(work, report, figures)], previous)
     return read_summary_table(out)

@@ -11,8 +11,10 @@
   by outcome, when it is drawn).
 
 The cost does not grow with the run count beyond reading the summary's columns (about 100 bytes
-per run for the ones used here: 100 MB at a million runs) and sorting them for the ECDFs; no
-per-run figure is drawn (rerun a worst case alone with ``voabench run CONFIG --only RUN_ID``).
+per run for the ones used here: 100 MB at a million runs) and sorting them for the ECDFs.
+Per-run figures are drawn only for the worst runs, which ``voabench run`` reruns alone with every
+tick stored into ``worst/`` (its own report, figures and ticks; a fixed number of runs, see
+:data:`voabench.pipeline.WORST_RERUNS`); the report links them when ``worst/`` is there.
 """
 
 from __future__ import annotations
@@ -31,6 +33,8 @@ N_WORST = 5
 STATS_FILE = "stats.csv"
 PAIRED_FILE = "paired.csv"
 WORST_FILE = "worst_cases.csv"
+#: the folder of the worst runs rerun with every tick stored (a voabench output of its own)
+WORST_DIR = "worst"
 FIGURES = (
     "study_success.png",
     "study_ecdf_min_distance.png",
@@ -119,6 +123,25 @@ def study_section(
             for _, r in worst.iterrows()
         ],
     )
+    return out
+
+
+def worst_section(worst_dir: Path) -> str:
+    """Links to the worst runs rerun with every tick (``worst/``), if they were."""
+    if not (worst_dir / "report.md").is_file():
+        return ""
+    try:
+        runs = pd.read_csv(worst_dir / "summary.csv", usecols=["run_id"])["run_id"].tolist()
+    except (OSError, ValueError):
+        runs = []
+    listed = ", ".join(f"`{r}`" for r in runs)
+    out = (
+        f"## Worst runs, every tick\n\nThe worst run of each scheme and solver ({listed}) "
+        f"rerun alone with every tick stored: [{WORST_DIR}/report.md]({WORST_DIR}/report.md), "
+        "its tables and figures.\n\n"
+    )
+    figures = sorted((worst_dir / "figures").glob("*.png"))
+    out += "".join(f"![{p.stem}]({WORST_DIR}/figures/{p.name})\n\n" for p in figures)
     return out
 
 
@@ -257,6 +280,7 @@ def write_study_outputs(out: Path) -> list[str]:
     parts = [header_section(summary, manifest), settings_section(manifest)]
     if len(summary):
         parts.append(study_section(summary, stats, pairs, worst))
+        parts.append(worst_section(out / WORST_DIR))
     parts.append(versions_section(manifest))
     if figures:
         parts.append(

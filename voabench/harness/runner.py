@@ -162,12 +162,18 @@ def _inside(out: Path, rel: str) -> Path | None:
 
 
 def _remove_outputs(out: Path, names: Sequence[str], keep: set[str]) -> None:
+    """Remove the listed files (never anything else), then the folders they leave empty."""
+    folders: set[Path] = set()
     for rel in names:
         if rel in keep:
             continue
         path = _inside(out, rel)
         if path is not None and path.is_file() and not path.is_symlink():
             path.unlink()
+            folders.update(p for p in path.parents if p != out and out in p.parents)
+    for folder in sorted(folders, key=lambda p: len(p.parts), reverse=True):
+        if folder.is_dir() and not folder.is_symlink() and not any(folder.iterdir()):
+            folder.rmdir()
 
 
 def own_parts(out: Path) -> list[str]:
