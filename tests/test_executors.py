@@ -8,6 +8,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -211,9 +212,14 @@ def test_a_dask_chunk_that_fails_after_its_retries_is_recorded_failed(
     import voabench.harness.executors as executors
 
     calls: dict[int, int] = {}
+    here: list[str] = []
     real = executors.run_chunk
 
     def chunk_or_raise(chunk: list, progress: object = None) -> object:
+        if threading.current_thread() is threading.main_thread():
+            # in this process: the study's worst runs, rerun alone after its tables
+            here.extend(r.run_id for j in chunk for r in j.runs)
+            return real(chunk, progress)
         first = chunk[0].runs[0].index
         calls[first] = calls.get(first, 0) + 1
         if first == 2:
@@ -230,6 +236,9 @@ def test_a_dask_chunk_that_fails_after_its_retries_is_recorded_failed(
         args = ["run", cfg, "--out", str(out), "--quiet", "--executor", "dask"]
         assert main([*args, "--scheduler", cluster.scheduler_address, "--chunk", "2"]) == 0
     assert calls == {0: 1, 2: 1 + executors.DASK_RETRIES, 4: 1}
+    assert len(here) == 2 and sorted(here) == sorted(
+        pd.read_csv(out / "worst" / "summary.csv").run_id
+    )
     summary = pd.read_parquet(out / "summary.parquet")
     assert len(summary) == 6 and summary["run_id"].is_unique
     bad = summary.iloc[2:4]
