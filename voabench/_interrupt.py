@@ -20,11 +20,6 @@ _requested = False
 _deferring = 0
 
 
-def requested() -> bool:
-    """Whether a stop was asked for since :func:`install`."""
-    return _requested
-
-
 def _on_signal(signum: int, frame: object) -> None:
     global _requested
     _requested = True

@@ -27,7 +27,7 @@ from voabench.harness.store import (
 )
 from voabench.manifest import ManifestRun, read_manifest, write_manifest
 from voabench.report import write_report
-from voabench.stats import worst_cases
+from voabench.stats import WORST_COLUMNS, worst_cases
 from voabench.study_report import (
     PAIRED_FILE,
     STATS_FILE,
@@ -50,8 +50,7 @@ def rerun_worst(experiment: Experiment, work: Path, command: Sequence[str]) -> l
     """Rerun a study's :data:`WORST_RERUNS` worst runs per (scheme, solver) alone, every tick
     stored, into ``work/worst`` (a complete voabench output: report, per-run figures, ticks);
     return its files, relative to ``work``."""
-    cols = ["run_id", "scenario", "scheme", "solver", "outcome", "min_distance_m", "max_pos_err_m"]
-    summary = pd.read_parquet(work / "summary.parquet", columns=cols)
+    summary = pd.read_parquet(work / "summary.parquet", columns=list(WORST_COLUMNS))
     ids = list(worst_cases(summary, WORST_RERUNS)["run_id"])
     if not ids:
         return []

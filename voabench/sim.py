@@ -442,8 +442,7 @@ def _solver_status(statuses: dict[int, str], n: int) -> pd.Series:
     """The backends' status text per tick ("" where the QP was solved)."""
     text = np.full(n, "", dtype=object)
     for k, st in statuses.items():
-        if k < n:
-            text[k] = st
+        text[k] = st
     return pd.Series(text, dtype="string")
 
 

@@ -143,6 +143,18 @@ def drawn_columns(summary: pd.DataFrame) -> list[str]:
     return [c for c in summary.columns if "." in c and c not in _COORDS]
 
 
+#: the summary columns :func:`worst_cases` reads and lists first
+WORST_COLUMNS = (
+    "run_id",
+    "scenario",
+    "scheme",
+    "solver",
+    "outcome",
+    "min_distance_m",
+    "max_pos_err_m",
+)
+
+
 def worst_cases(summary: pd.DataFrame, n: int = 5, by: str = "min_distance_m") -> pd.DataFrame:
     """The ``n`` runs with the smallest ``by`` per (scheme, solver), with their drawn values.
 
@@ -150,7 +162,7 @@ def worst_cases(summary: pd.DataFrame, n: int = 5, by: str = "min_distance_m") -
     max position error, then the drawn values. ``voabench run CONFIG --only RUN_ID`` reruns
     one of them alone with every tick stored.
     """
-    lead = ["run_id", "scenario", "scheme", "solver", "outcome", "min_distance_m", "max_pos_err_m"]
+    lead = list(WORST_COLUMNS)
     extra = (["sample_index"] if "sample_index" in summary.columns else []) + drawn_columns(summary)
     parts = []
     for (scheme, solver), df in summary.groupby(["scheme", "solver"], sort=False):
