@@ -28,13 +28,14 @@ from pydantic import ValidationError
 
 from voabench.config.errors import ConfigError, KeyedError, format_validation_error, short
 from voabench.config.memory import TICK_BYTES, memory_limit_bytes
+from voabench.config.plugins import Plugin, load_config_plugins
 from voabench.config.sample import Sample
 from voabench.config.schema import UNION_TAGS, Scenario, SolverSpec, known_keys, solver_entries
 from voabench.config.schema.files import folder_context
 from voabench.errors import UnknownName
 from voabench.obstacles.shapes import cloud_file
 
-FILE_KEYS = ("name", "description", "scenarios", "sweep", "sample")
+FILE_KEYS = ("name", "description", "scenarios", "sweep", "sample", "plugins")
 
 #: a config name (the default output directory's name): letters, digits, ``_ . + -``, not
 #: starting with a dot, so that it can never name a parent, the current directory or a path
@@ -128,6 +129,8 @@ class Experiment:
     raw: dict[str, Any]
     scenarios: Sequence[Scenario]
     overrides: dict[str, Any] = field(default_factory=dict)
+    #: the plugins loaded for it (entry points and its ``plugins:``), for the workers
+    plugins: tuple[Plugin, ...] = ()
 
     @property
     def sample(self) -> Sample | None:
@@ -153,11 +156,18 @@ class Experiment:
         inputs = self.inputs()
         if inputs:
             out["inputs"] = inputs
+        if self.plugins:
+            out["plugins"] = [p.origin for p in self.plugins]
         return out
+
+    def plugin_inputs(self) -> dict[str, str]:
+        """SHA-256 of every plugin file, by its absolute path."""
+        return {p.target: p.sha256 for p in self.plugins if p.sha256}
 
     def inputs(self) -> dict[str, str]:
         """SHA-256 of every file the runs read, by path as the config gives it: the files of
-        the scenarios, and with ``sample:`` every point-cloud file a scene can draw."""
+        the scenarios, with ``sample:`` every point-cloud file a scene can draw, and every
+        plugin file."""
         out: dict[str, str] = {}
         for s in self.templates:
             out.update(s.input_files())
@@ -173,6 +183,7 @@ class Experiment:
                     out[f] = cloud_file(f).sha256
                 except (TypeError, ValueError):  # a scene drawing it fails, naming the file
                     pass
+        out.update(self.plugin_inputs())
         return dict(sorted(out.items()))
 
     @property
@@ -386,6 +397,9 @@ def expand(
     """
     raw = dict(raw)
     name = check_name(raw.get("name", default_name))
+    folder = config_folder(source)
+    # first: a plugin's solvers, schemes and paths are names the rest may use
+    plugins = load_config_plugins(raw.get("plugins"), folder)
     description = raw.get("description", "")
     if not isinstance(description, str):
         raise ConfigError("description: must be a string")
@@ -417,7 +431,6 @@ def expand(
     if sample is not None:
         sample.check_keys(sweep if isinstance(sweep, dict) else ())
 
-    folder = config_folder(source)
     scenarios: list[Scenario] = []
     template_data: list[dict[str, Any]] = []
     checked: set[tuple[Any, ...]] = set()
@@ -482,6 +495,7 @@ def expand(
         raw=dict(raw),
         scenarios=result,
         overrides=dict(overrides or {}),
+        plugins=plugins,
     )
 
 

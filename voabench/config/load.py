@@ -20,7 +20,8 @@ from typing import Any
 import yaml
 
 from voabench.config.errors import ConfigError, short
-from voabench.config.expand import Experiment, check_name, expand, first_duplicate
+from voabench.config.expand import Experiment, check_name, config_folder, expand, first_duplicate
+from voabench.config.plugins import load_config_plugins
 from voabench.errors import first_line
 
 EMBEDDED_PACKAGE = "voabench.configs"
@@ -262,7 +263,7 @@ def _identity(config: str) -> str:
 
 
 #: keys a config that includes others may have
-INCLUDE_KEYS = ("name", "description", "include")
+INCLUDE_KEYS = ("name", "description", "include", "plugins")
 
 
 def load_experiment(
@@ -288,6 +289,7 @@ def load_experiment(
     name = check_name(raw.get("name", stem))
     description = raw.get("description", "")
     here = Path(source).parent if not source.startswith("embedded:") else None
+    plugins = list(load_config_plugins(raw.get("plugins"), config_folder(source)))
     me = _identity(config)
     scenarios = []
     included = {}
@@ -304,6 +306,7 @@ def load_experiment(
         if sub.sample is not None:
             raise ConfigError(f"{source}: include {item}: a config with sample: runs on its own")
         included[sub.name] = sub.raw
+        plugins.extend(p for p in sub.plugins if p not in plugins)
         for scen in sub.scenarios:
             label = sub.name if len(sub.scenarios) == 1 else f"{sub.name}:{scen.name}"
             scenarios.append(scen.model_copy(update={"name": label}))
@@ -317,4 +320,5 @@ def load_experiment(
         {**raw, "included": included},
         tuple(scenarios),
         dict(overrides or {}),
+        tuple(plugins),
     )

@@ -23,6 +23,7 @@ import gc
 import logging
 import multiprocessing as mp
 import os
+import pickle
 import queue as queue_mod
 import signal
 import sys
@@ -35,6 +36,7 @@ from itertools import islice
 from multiprocessing.managers import SyncManager
 from typing import Any, Protocol
 
+from voabench.config.plugins import Plugin, PluginUnavailable, load_in_worker
 from voabench.errors import ClusterLost
 from voabench.harness.execute import (
     ChunkStopped,
@@ -113,17 +115,26 @@ def _watch_parent(parent: int) -> None:
 
 #: set in a pool worker: the parent's request that the chunks stop (see :data:`STOP_GRACE_S`)
 _stop_requested: Any = None
+#: set in a pool worker whose plugins failed to load: every chunk fails with it
+_plugin_error: PluginUnavailable | None = None
 
 
-def worker_init(parent: int | None = None, stop: Any = None) -> None:
-    """Initializer of a pool process: Ctrl-C and SIGTERM are the parent's to handle (it asks
-    through ``stop``, a multiprocessing Event, and the worker stops at its next check), and the
-    process exits when its parent dies (a ``kill -9`` of ``voabench run`` leaves no orphan
-    computing)."""
-    global _stop_requested
+def worker_init(
+    parent: int | None = None, stop: Any = None, plugins: tuple[Plugin, ...] = ()
+) -> None:
+    """Initializer of a pool process: the client's ``plugins`` are loaded (a spawned process
+    has none of the client's registrations), Ctrl-C and SIGTERM are the parent's to handle (it
+    asks through ``stop``, a multiprocessing Event, and the worker stops at its next check),
+    and the process exits when its parent dies (a ``kill -9`` of ``voabench run`` leaves no
+    orphan computing)."""
+    global _stop_requested, _plugin_error
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     _stop_requested = stop
+    try:
+        load_in_worker(plugins)
+    except PluginUnavailable as exc:  # told to the client with each chunk
+        _plugin_error = exc
     # the modules imported so far (and the kernels each warm-up loads) live as long as the
     # process: keep them out of the garbage collector's full passes, which took ~0.2 s every
     # ~100 runs of the circle
@@ -133,7 +144,21 @@ def worker_init(parent: int | None = None, stop: Any = None) -> None:
     threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
 
 
-def _pool_chunk(chunk: list[Job], progress_queue: Any) -> ChunkResult:
+def _plugin_chunk(payload: bytes, plugins: tuple[Plugin, ...]) -> list[Job]:
+    """A chunk shipped as bytes beside its plugins: unpickled once they are loaded (its
+    scenarios may hold a plugin's path)."""
+    if _plugin_error is not None:
+        raise _plugin_error
+    load_in_worker(plugins)
+    return pickle.loads(payload)
+
+
+def _pool_chunk(
+    chunk: list[Job] | bytes, progress_queue: Any, plugins: tuple[Plugin, ...] = ()
+) -> ChunkResult:
+    if isinstance(chunk, bytes):
+        chunk = _plugin_chunk(chunk, plugins)
+
     def report(index: int, done: int) -> None:
         if _stop_requested is not None and _stop_requested.is_set():
             raise KeyboardInterrupt
@@ -217,9 +242,23 @@ class LocalExecutor:
     its worker again is recorded as failed.
     """
 
-    def __init__(self, workers: int, ticks: Callable[[int, int], None] | None = None) -> None:
+    def __init__(
+        self,
+        workers: int,
+        ticks: Callable[[int, int], None] | None = None,
+        plugins: tuple[Plugin, ...] = (),
+    ) -> None:
         self.workers = workers
         self.ticks = ticks
+        self.plugins = plugins
+
+    def _submit(
+        self, executor: ProcessPoolExecutor, chunk: list[Job], progress_queue: Any
+    ) -> Future[ChunkResult]:
+        if not self.plugins:
+            return executor.submit(_pool_chunk, chunk, progress_queue)
+        payload = pickle.dumps(chunk, protocol=pickle.HIGHEST_PROTOCOL)
+        return executor.submit(_pool_chunk, payload, progress_queue, self.plugins)
 
     def run(self, chunks: Iterable[list[Job]], on_result: OnResult) -> None:
         source = iter(chunks)
@@ -247,7 +286,7 @@ class LocalExecutor:
             max_workers=self.workers,
             mp_context=ctx,
             initializer=worker_init,
-            initargs=(os.getpid(), stop),
+            initargs=(os.getpid(), stop, self.plugins),
         )
         pending: dict[Future[ChunkResult], list[Job]] = {}
         broken: list[list[Job]] = []
@@ -255,7 +294,7 @@ class LocalExecutor:
 
         def fill() -> None:
             for chunk in islice(source, max(0, limit - len(pending))):
-                pending[executor.submit(_pool_chunk, chunk, progress_queue)] = chunk
+                pending[self._submit(executor, chunk, progress_queue)] = chunk
 
         try:
             fill()
@@ -274,6 +313,8 @@ class LocalExecutor:
                     except BrokenProcessPool:
                         broken.append(chunk)
                         continue
+                    except PluginUnavailable as exc:
+                        result = failed_chunk(chunk, str(exc))
                     on_result(chunk, result)
                 if broken:
                     broken.extend(pending.values())
@@ -289,18 +330,22 @@ class LocalExecutor:
                 manager.shutdown()
         return None
 
-    @staticmethod
-    def _isolated(job: Job, on_result: OnResult) -> None:
+    def _isolated(self, job: Job, on_result: OnResult) -> None:
         ctx = mp.get_context("spawn")
         stop = ctx.Event()
         executor = ProcessPoolExecutor(
-            max_workers=1, mp_context=ctx, initializer=worker_init, initargs=(os.getpid(), stop)
+            max_workers=1,
+            mp_context=ctx,
+            initializer=worker_init,
+            initargs=(os.getpid(), stop, self.plugins),
         )
-        fut = executor.submit(_pool_chunk, [job], None)
+        fut = self._submit(executor, [job], None)
         try:
             result = fut.result()
         except BrokenProcessPool:
             result = failed_chunk([job], "worker process died (the solver crashed the interpreter)")
+        except PluginUnavailable as exc:
+            result = failed_chunk([job], str(exc))
         except BaseException:
             _wind_down(executor, {fut: [job]}, on_result, stop)
             raise
@@ -324,7 +369,9 @@ WORKER_TIMEOUT_S = 60.0
 DASK_POLL_S = 1.0
 
 
-def _dask_chunk(chunk: list[Job]) -> ChunkResult:
+def _dask_chunk(chunk: list[Job] | bytes, plugins: tuple[Plugin, ...] = ()) -> ChunkResult:
+    if isinstance(chunk, bytes):
+        chunk = _plugin_chunk(chunk, plugins)
     return run_chunk(chunk)
 
 
@@ -352,17 +399,24 @@ class DaskExecutor:
 
     ``scheduler``: the address of an existing cluster (``tcp://HOST:PORT``); without it a
     ``LocalCluster`` of ``workers`` single-threaded worker processes is started and stopped.
-    The workers need voabench installed (the same version as the client). A cluster without
+    The workers need voabench installed (the same version as the client); the client's plugin
+    files travel with each chunk, its modules and entry points must be installed on the workers
+    (a worker that lacks one fails the chunk, naming it). A cluster without
     workers for ``worker_timeout`` seconds stops the study (:class:`ClusterLost`), and so does
     a lost scheduler; chunks lost to the cluster are not stored (see :class:`ClusterLost`).
     """
 
     def __init__(
-        self, workers: int, scheduler: str | None = None, worker_timeout: float = WORKER_TIMEOUT_S
+        self,
+        workers: int,
+        scheduler: str | None = None,
+        worker_timeout: float = WORKER_TIMEOUT_S,
+        plugins: tuple[Plugin, ...] = (),
     ) -> None:
         self.workers = workers
         self.scheduler = scheduler
         self.worker_timeout = worker_timeout
+        self.plugins = plugins
 
     def run(self, chunks: Iterable[list[Job]], on_result: OnResult) -> None:
         try:
@@ -449,7 +503,12 @@ class DaskExecutor:
 
         def fill() -> None:
             for chunk in islice(source, max(0, IN_FLIGHT_PER_WORKER * n - len(pending))):
-                fut = client.submit(_dask_chunk, chunk, pure=False, retries=DASK_RETRIES)
+                args = (
+                    (pickle.dumps(chunk, protocol=pickle.HIGHEST_PROTOCOL), self.plugins)
+                    if self.plugins
+                    else (chunk,)
+                )
+                fut = client.submit(_dask_chunk, *args, pure=False, retries=DASK_RETRIES)
                 pending[fut] = chunk
 
         try:
@@ -511,15 +570,17 @@ def make_executor(
     scheduler: str | None = None,
     ticks: Callable[[int, int], None] | None = None,
     worker_timeout: float = WORKER_TIMEOUT_S,
+    plugins: tuple[Plugin, ...] = (),
 ) -> Executor:
-    """The executor ``name`` (``local`` or ``dask``) with ``jobs`` workers."""
+    """The executor ``name`` (``local`` or ``dask``) with ``jobs`` workers, which load
+    ``plugins`` (this process has loaded them already)."""
     if name == "dask":
-        return DaskExecutor(jobs, scheduler, worker_timeout)
+        return DaskExecutor(jobs, scheduler, worker_timeout, plugins)
     if name != "local":
         raise ValueError(f"--executor: unknown executor {name!r} ({', '.join(EXECUTORS)})")
     if jobs <= 1:
         return SerialExecutor(ticks)
-    return LocalExecutor(jobs, ticks)
+    return LocalExecutor(jobs, ticks, plugins)
 
 
 def chunked(jobs: Iterable[Job], size: int | Callable[[int], int]) -> Iterator[list[Job]]:

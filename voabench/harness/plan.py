@@ -34,6 +34,8 @@ class RunSpec:
     columns: tuple[tuple[str, Any], ...] = ()
     #: why the run cannot start (a drawn scene the schema rejects): recorded as a failed run
     setup_error: str = ""
+    #: SHA-256 of each plugin file of the experiment, by path: their code decides the run too
+    plugin_inputs: tuple[tuple[str, str], ...] = ()
 
     @property
     def run_id(self) -> str:
@@ -43,12 +45,14 @@ class RunSpec:
     def fingerprint(self) -> str:
         """Hash of everything that determines the run: resume skips a stored run only if equal.
 
-        The files the scenario reads count by their content (a run without any hashes as it
-        always did)."""
+        The files the scenario reads and the plugin files count by their content (a run
+        without any hashes as it always did)."""
         try:
             inputs = self.scenario.input_files()
         except ValueError as exc:  # the file went since validation: the run fails on it
             inputs = {"error": str(exc)}
+        if self.plugin_inputs:
+            inputs = {**inputs, **dict(self.plugin_inputs)}
         return canonical_hash(
             {
                 "scenario": self.scenario.model_dump(mode="json"),
@@ -116,6 +120,7 @@ def _scenarios(experiment: Experiment) -> Iterator[tuple[Scenario, dict[str, Any
 def iter_jobs(experiment: Experiment) -> Iterator[Job]:
     """The jobs of the experiment in a fixed order (the order of the summary rows), generated."""
     index = 0
+    plugin_inputs = tuple(experiment.plugin_inputs().items())
     for s, columns, error in _scenarios(experiment):
         extra = tuple(columns.items())
         for seed in s.seeds:
@@ -141,7 +146,9 @@ def iter_jobs(experiment: Experiment) -> Iterator[Job]:
                             agreement_tolerance=s.agreement_tolerance,
                             infeasible_tolerance=s.infeasible_tolerance,
                         )
-                        group.append(RunSpec(index, coords, s, spec, extra, error))
+                        group.append(
+                            RunSpec(index, coords, s, spec, extra, error, plugin_inputs)
+                        )
                         index += 1
                     if s.mode == "replay":
                         yield Job(tuple(group))

@@ -269,7 +269,7 @@ def execute_runs(
             yield c
 
     ticks = bars.ticks if progress else None
-    runner = make_executor(executor, jobs, scheduler, ticks, worker_timeout)
+    runner = make_executor(executor, jobs, scheduler, ticks, worker_timeout, experiment.plugins)
     try:
         runner.run(chunks(), on_result)
     except KeyboardInterrupt:

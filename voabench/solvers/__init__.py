@@ -7,6 +7,7 @@ that is not installed is absent from :data:`ADAPTERS` rather than an ``ImportErr
 - the paper's solver: ``lvi_pdnn`` (discrete by default, ``mode="continuous"`` for the network)
 - ``reference``: CVXPY + Clarabel at high accuracy, the ground truth for agreement
 - ``qpsolvers:<name>`` for every entry of ``qpsolvers.available_solvers`` (cold call per tick)
+- the solvers plugins register (:mod:`voabench.solvers.plugins`)
 
 Use :func:`make_adapter` to build one and :func:`backend_table` to list them.
 """
@@ -77,8 +78,10 @@ NATIVE: tuple[str, ...] = tuple(k.name for k in KNOWN if k.native and k.name in 
 
 
 def available_adapters() -> list[str]:
-    """Names of the adapters whose backend is installed, native first."""
-    return list(ADAPTERS)
+    """Names of the adapters whose backend is installed, native first, plugins last."""
+    from voabench.solvers.plugins import PLUGIN_ADAPTERS
+
+    return [*ADAPTERS, *PLUGIN_ADAPTERS]
 
 
 def make_adapter(name: str, accuracy: str = "default", **options: Any) -> SolverAdapter:
@@ -91,7 +94,9 @@ def make_adapter(name: str, accuracy: str = "default", **options: Any) -> Solver
     """
     if accuracy not in ACCURACY_PROFILES:
         raise ValueError(f"accuracy must be one of {sorted(ACCURACY_PROFILES)}, got {accuracy!r}")
-    cls = ADAPTERS.get(name)
+    from voabench.solvers.plugins import PLUGIN_ADAPTERS
+
+    cls = ADAPTERS.get(name) or PLUGIN_ADAPTERS.get(name)
     if cls is None and name in _MISSING_EXTRAS:
         raise MissingExtraError(str(_MISSING_EXTRAS[name]))
     if cls is None:
@@ -115,8 +120,11 @@ def backend_table() -> list[dict[str, Any]]:
     """One row per known adapter, installed or not.
 
     Keys: ``name``, ``backend`` (the package), ``version`` (``None`` if not installed),
-    ``supports_warm_start``, ``persistent``, ``installed``, ``note``.
+    ``supports_warm_start``, ``persistent``, ``installed``, ``note``, ``origin`` (``built-in``,
+    or the plugin file, module or ``entry point DIST`` that registered it).
     """
+    from voabench.solvers.plugins import plugin_rows
+
     rows: list[dict[str, Any]] = []
     for k in KNOWN:
         cls = ADAPTERS.get(k.name)
@@ -129,6 +137,7 @@ def backend_table() -> list[dict[str, Any]]:
                 "persistent": cls.persistent if cls else k.persistent,
                 "installed": cls is not None,
                 "note": getattr(cls, "note", k.note) if cls else _IMPORT_ERRORS.get(k.name, ""),
+                "origin": "built-in",
             }
         )
     for name, cls in ADAPTERS.items():
@@ -142,9 +151,10 @@ def backend_table() -> list[dict[str, Any]]:
                     "persistent": cls.persistent,
                     "installed": True,
                     "note": getattr(cls, "note", ""),
+                    "origin": "built-in",
                 }
             )
-    return rows
+    return rows + plugin_rows()
 
 
 __all__ = [

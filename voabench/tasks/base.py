@@ -29,6 +29,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from pydantic import BaseModel, ConfigDict
 
+from voabench._support.origin import BUILT_IN, module_origin
+
 #: a path's name: what ``task: {path: NAME}`` is written with
 NAME_PATTERN = re.compile(r"[a-z][a-z0-9_]*")
 #: keys of every task, which a path's parameters cannot reuse
@@ -82,7 +84,10 @@ PATHS: dict[str, type[Path]] = {}
 
 
 def _origin(cls: type) -> str:
-    return f"{cls.__module__}.{cls.__qualname__}"
+    where = module_origin(cls.__module__)
+    if where == BUILT_IN or where == cls.__module__:
+        return f"{cls.__module__}.{cls.__qualname__}"
+    return f"{where}:{cls.__qualname__}"  # a plugin: its file, module or entry point
 
 
 def register_path(cls: type[Path]) -> type[Path]:
@@ -110,7 +115,8 @@ def register_path(cls: type[Path]) -> type[Path]:
     for key in cls.file_keys:
         if key not in params.model_fields:
             raise ValueError(f"path {name!r} ({where}): file key {key!r} is not in its Params")
-    if name in PATHS and PATHS[name] is not cls:
+    # the same class of the same origin again (an edited plugin file loaded anew) replaces it
+    if name in PATHS and PATHS[name] is not cls and _origin(PATHS[name]) != where:
         raise ValueError(
             f"path {name!r} of {where} clashes with the registered {_origin(PATHS[name])}"
         )
