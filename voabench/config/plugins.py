@@ -192,7 +192,9 @@ def load(plugins: tuple[Plugin, ...]) -> None:
         try:
             _import(plugin)
         except Exception as exc:
-            what = plugin.entry if plugin.kind != ENTRY_POINT else f"{plugin.entry} ({plugin.origin})"
+            what = (
+                plugin.entry if plugin.kind != ENTRY_POINT else f"{plugin.entry} ({plugin.origin})"
+            )
             raise ConfigError(f"plugins: {what}: {describe(exc)}") from None
 
 
@@ -212,7 +214,9 @@ def entry_point_plugins() -> tuple[Plugin, ...]:
     found = []
     for ep in sorted(importlib.metadata.entry_points(group=ENTRY_POINT_GROUP), key=_ep_key):
         dist = ep.dist.name if ep.dist is not None else "?"
-        found.append(Plugin(f"entry point {ep.name}", ENTRY_POINT, ep.module, f"entry point {dist}"))
+        found.append(
+            Plugin(f"entry point {ep.name}", ENTRY_POINT, ep.module, f"entry point {dist}")
+        )
     plugins = tuple(dict.fromkeys(found))
     load(plugins)
     _ENTRY_POINTS = plugins

@@ -146,9 +146,7 @@ def iter_jobs(experiment: Experiment) -> Iterator[Job]:
                             agreement_tolerance=s.agreement_tolerance,
                             infeasible_tolerance=s.infeasible_tolerance,
                         )
-                        group.append(
-                            RunSpec(index, coords, s, spec, extra, error, plugin_inputs)
-                        )
+                        group.append(RunSpec(index, coords, s, spec, extra, error, plugin_inputs))
                         index += 1
                     if s.mode == "replay":
                         yield Job(tuple(group))
