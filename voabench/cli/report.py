@@ -56,6 +56,10 @@ def _report(args: argparse.Namespace, out: Path) -> tuple[Path, list[Path]]:
         manifest = read_manifest(out)
     except (OSError, UnicodeDecodeError, ValueError) as exc:
         raise UsageError(f"report: {out / 'manifest.json'}: not valid JSON ({exc})") from None
+    if isinstance(manifest, dict) and manifest.get("plugins"):
+        from voabench.config.plugins import load_recorded
+
+        load_recorded(manifest["plugins"])  # a plugin path's stored task is read with it
     if isinstance(manifest, dict) and is_study(manifest):
         if not (out / "summary.parquet").is_file():
             raise UsageError(f"report: {args.dir}: no summary.parquet")

@@ -1,4 +1,5 @@
-"""``voabench solvers``: list the solver adapters, their variants and accuracy profiles."""
+"""``voabench solvers``: list the solver adapters (plugins' too, with where each comes from),
+their variants and accuracy profiles."""
 
 from __future__ import annotations
 
@@ -15,7 +16,15 @@ def register(sub: Any) -> None:
         "solvers",
         help="list solver adapters: backend, version, warm start, installed",
         description="List every solver adapter with its backend, version, warm-start "
-        "support and whether it is installed.",
+        "support, whether it is installed and its origin (built-in, or the plugin that "
+        "registered it: installed entry points always, plugin files or modules with --plugins).",
+    )
+    p.add_argument(
+        "--plugins",
+        nargs="+",
+        metavar="PLUGIN",
+        help="plugins to load first, as a config's plugins: lists them (a .py file, relative "
+        "to the working directory, or a module name)",
     )
     p.set_defaults(func=run)
 
@@ -23,10 +32,12 @@ def register(sub: Any) -> None:
 def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """Print the adapters' table, those not installed and why, the variants and profiles."""
     from voabench.config import SOLVER_VARIANTS
+    from voabench.config.plugins import load_config_plugins
     from voabench.solvers import backend_table
     from voabench.solvers.base import ACCURACY_PROFILES
 
-    rows = [("name", "backend", "version", "warm start", "persistent", "installed")]
+    load_config_plugins(args.plugins, ".")
+    rows = [("name", "backend", "version", "warm start", "persistent", "installed", "origin")]
     for r in backend_table():
         rows.append(
             (
@@ -36,6 +47,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
                 "yes" if r["supports_warm_start"] else "no",
                 "yes" if r["persistent"] else "no",
                 "yes" if r["installed"] else "no",
+                r["origin"],
             )
         )
     widths = [max(len(str(row[i])) for row in rows) for i in range(len(rows[0]))]

@@ -254,3 +254,15 @@ def load_in_worker(plugins: tuple[Plugin, ...]) -> None:
                 f"plugin {plugin.entry} ({plugin.origin}) cannot be loaded on the worker at "
                 f"{where}: {describe(exc)}"
             ) from None
+
+
+def load_recorded(records: list[dict[str, Any]]) -> None:
+    """Import the plugins a manifest lists (to rebuild a report from stored results: a
+    plugin's path is needed to read the stored task); ConfigError naming a failing one."""
+    entry_point_plugins()
+    for record in records:
+        kind, origin = record.get("kind"), record.get("origin", "")
+        if kind == FILE:
+            load(config_plugins([origin], None))
+        elif kind == MODULE:
+            load(config_plugins([origin], None))

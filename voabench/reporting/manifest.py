@@ -1,7 +1,8 @@
 """``manifest.json``: what ran, with what, where — everything a report needs besides the tables.
 
 The manifest holds the config as read and as resolved (every scenario with every default
-filled in), its hash, the SHA-256 of every file the config reads (``inputs``), the command
+filled in), its hash, the SHA-256 of every file the config reads (``inputs``), the plugins
+loaded for it (``plugins``, when there were any), the command
 line, the run list, the versions of Python, of voabench's dependencies and of each solver
 backend used, and a description of the machine. The run list is handed in (:class:`ManifestRun`
 rows): this module plans nothing.
@@ -115,6 +116,7 @@ def build_manifest(
             "resolved": experiment.resolved(),
         },
         "inputs": experiment.inputs(),
+        **({"plugins": [p.describe() for p in experiment.plugins]} if experiment.plugins else {}),
         "n_runs": experiment.n_runs,
         "runs": [asdict(r) for r in runs],
         "packages": {name: package_version(name) for name in CORE_PACKAGES},
