@@ -37,6 +37,7 @@ LAYERS: dict[str, int] = {
     "schemes": 3,
     "sim": 4,
     "config": 4,
+    "plugins": 4,
     "harness": 5,
     "reporting": 5,
     "workflows": 6,
