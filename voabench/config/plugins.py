@@ -119,6 +119,13 @@ def _check_solver_names(plugin: Plugin) -> None:
             )
 
 
+def _named(plugin: Plugin) -> str:
+    """The plugin in a message: its entry, an entry point with its distribution."""
+    if plugin.kind != ENTRY_POINT:
+        return plugin.entry
+    return f"{plugin.entry} of {plugin.origin.removeprefix(ENTRY_POINT + ' ')}"
+
+
 def _import(plugin: Plugin) -> ModuleType:
     """Import ``plugin`` (once per process); what it raises propagates."""
     name = plugin.module_name
@@ -192,10 +199,7 @@ def load(plugins: tuple[Plugin, ...]) -> None:
         try:
             _import(plugin)
         except Exception as exc:
-            what = (
-                plugin.entry if plugin.kind != ENTRY_POINT else f"{plugin.entry} ({plugin.origin})"
-            )
-            raise ConfigError(f"plugins: {what}: {describe(exc)}") from None
+            raise ConfigError(f"plugins: {_named(plugin)}: {describe(exc)}") from None
 
 
 def load_config_plugins(value: Any, folder: str | None) -> tuple[Plugin, ...]:
@@ -244,15 +248,15 @@ def load_in_worker(plugins: tuple[Plugin, ...]) -> None:
             names = {ep.name for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP)}
             if plugin.entry.removeprefix("entry point ") not in names:
                 raise PluginUnavailable(
-                    f"plugin {plugin.entry} ({plugin.origin}) is not installed on the worker at "
-                    f"{where}: install it where the workers run"
+                    f"plugin {_named(plugin)} is not installed on the worker at {where}: "
+                    "install it where the workers run"
                 )
         try:
             _import(plugin)
         except Exception as exc:
             raise PluginUnavailable(
-                f"plugin {plugin.entry} ({plugin.origin}) cannot be loaded on the worker at "
-                f"{where}: {describe(exc)}"
+                f"plugin {_named(plugin)} cannot be loaded on the worker at {where}: "
+                f"{describe(exc)}"
             ) from None
 
 
