@@ -173,19 +173,26 @@ def _kkt_failures(problem: Problem, sol: Any, x: NDArray[np.float64]) -> list[st
     n = x.size
     m = 0 if problem.A is None else problem.A.shape[0]
     k = 0 if problem.G is None else problem.G.shape[0]
-    y, z, z_box = _vector(sol.y, m), _vector(sol.z, k), _vector(sol.z_box, n)
     given = [v for v in (sol.y, sol.z, sol.z_box) if v is not None and np.size(v)]
     if not given:
         return []
-    out = []
-    if (m and y is None) or (k and z is None) or z_box is None:
-        if (m and sol.y is not None and np.size(sol.y) != m) or (
-            k and sol.z is not None and np.size(sol.z) != k
-        ):
-            out.append("multipliers of the wrong size")
-        return out
-    if not all(np.all(np.isfinite(v)) for v in (y, z, z_box) if v is not None):
+    # rows the QP does not have need no multipliers (qpsolvers leaves them empty)
+    y = np.zeros(0) if m == 0 else _vector(sol.y, m)
+    z = np.zeros(0) if k == 0 else _vector(sol.z, k)
+    bounded = problem.lb is not None or problem.ub is not None
+    z_box = _vector(sol.z_box, n) if bounded or np.size(sol.z_box) else np.zeros(n)
+    wrong = [
+        what
+        for what, v, size in (("y", y, m), ("z", z, k), ("z_box", z_box, n))
+        if v is None and np.size(getattr(sol, what)) not in (0, size)
+    ]
+    if wrong:
+        return [f"multipliers {', '.join(wrong)} of the wrong size"]
+    if y is None or z is None or z_box is None:  # some not given: nothing to check them by
+        return []
+    if not all(np.all(np.isfinite(v)) for v in (y, z, z_box)):
         return ["multipliers are not finite"]
+    out: list[str] = []
     P = np.asarray(problem.P, dtype=float)
     grad = P @ x + np.asarray(problem.q, dtype=float) + z_box
     if m:
@@ -196,7 +203,6 @@ def _kkt_failures(problem: Problem, sol: Any, x: NDArray[np.float64]) -> list[st
     if np.max(np.abs(grad)) > KKT_TOLERANCE * scale:
         out.append(f"stationarity residual {np.max(np.abs(grad)):.3g}")
     if k:
-        assert z is not None
         slack = np.asarray(problem.h, dtype=float) - np.asarray(problem.G, dtype=float) @ x
         if np.min(z) < -KKT_TOLERANCE:
             out.append(f"a multiplier of G x <= h is negative ({np.min(z):.3g})")

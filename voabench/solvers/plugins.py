@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import importlib.metadata
 import re
+import sys
 import time
 import warnings
 from collections.abc import Callable
@@ -87,19 +88,19 @@ class FunctionAdapter(GenericAdapter):
 
 def builtin_names() -> set[str]:
     """Every name the package's own adapters hold, installed or not."""
-    from voabench import solvers as registry
-
+    # the package this module belongs to is loaded before it, and imports it: read, not import
+    registry = sys.modules["voabench.solvers"]
     return {k.name for k in registry.KNOWN} | set(registry.ADAPTERS)
 
 
 def _check_name(name: object, what: str) -> str:
+    if isinstance(name, str) and name.startswith(RESERVED_PREFIX):
+        raise ValueError(f"{what}: the prefix {RESERVED_PREFIX!r} is qpsolvers' backends'")
     if not isinstance(name, str) or not NAME_PATTERN.fullmatch(name):
         raise ValueError(
             f"{what}: a solver name is letters, digits and '_ . + -', starting with a letter, "
             f"got {name!r}"
         )
-    if name.startswith(RESERVED_PREFIX):
-        raise ValueError(f"{what}: the prefix {RESERVED_PREFIX!r} is qpsolvers' backends'")
     return name
 
 
