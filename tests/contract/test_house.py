@@ -17,7 +17,7 @@ import voabench
 from voabench import errors
 
 PACKAGE = REPO_ROOT / "voabench"
-ROOT_MODULES = {"__init__.py", "__main__.py", "errors.py", "testing.py"}
+ROOT_MODULES = {"__init__.py", "__main__.py", "errors.py", "plugins.py", "testing.py"}
 MAX_LINES = 600
 
 

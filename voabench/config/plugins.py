@@ -25,6 +25,7 @@ import hashlib
 import importlib
 import importlib.metadata
 import importlib.util
+import pickle
 import re
 import socket
 import sys
@@ -89,6 +90,9 @@ class Plugin:
         out = {"entry": self.entry, "kind": self.kind, "origin": self.origin}
         return {**out, "sha256": self.sha256} if self.kind == FILE else out
 
+
+#: the plugins of an experiment, as the client found them
+Plugins = tuple[Plugin, ...]
 
 #: the plugin modules imported in this process, by module name
 _LOADED: dict[str, ModuleType] = {}
@@ -270,3 +274,20 @@ def load_recorded(records: list[dict[str, Any]]) -> None:
             load(config_plugins([origin], None))
         elif kind == MODULE:
             load(config_plugins([origin], None))
+
+
+def shipped(work: Any, plugins: tuple[Plugin, ...]) -> tuple[Any, ...]:
+    """The arguments that send ``work`` to a worker: itself, or with plugins its pickle and
+    the plugins (a worker must load them before it can unpickle what refers to them, such as
+    a plugin path's task)."""
+    if not plugins:
+        return (work,)
+    return (pickle.dumps(work, protocol=pickle.HIGHEST_PROTOCOL), plugins)
+
+
+def received(work: Any, plugins: tuple[Plugin, ...] = ()) -> Any:
+    """What :func:`shipped` sent, in the worker: the plugins loaded, then the work unpickled."""
+    if not isinstance(work, bytes):
+        return work
+    load_in_worker(plugins)
+    return pickle.loads(work)

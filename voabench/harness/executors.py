@@ -23,7 +23,6 @@ import gc
 import logging
 import multiprocessing as mp
 import os
-import pickle
 import queue as queue_mod
 import signal
 import sys
@@ -36,7 +35,7 @@ from itertools import islice
 from multiprocessing.managers import SyncManager
 from typing import Any, Protocol
 
-from voabench.config.plugins import Plugin, PluginUnavailable, load_in_worker
+from voabench.config.plugins import Plugins, PluginUnavailable, load_in_worker, received, shipped
 from voabench.errors import ClusterLost
 from voabench.harness.execute import (
     ChunkStopped,
@@ -119,14 +118,11 @@ _stop_requested: Any = None
 _plugin_error: PluginUnavailable | None = None
 
 
-def worker_init(
-    parent: int | None = None, stop: Any = None, plugins: tuple[Plugin, ...] = ()
-) -> None:
+def worker_init(parent: int | None = None, stop: Any = None, plugins: Plugins = ()) -> None:
     """Initializer of a pool process: the client's ``plugins`` are loaded (a spawned process
-    has none of the client's registrations), Ctrl-C and SIGTERM are the parent's to handle (it
-    asks through ``stop``, a multiprocessing Event, and the worker stops at its next check),
-    and the process exits when its parent dies (a ``kill -9`` of ``voabench run`` leaves no
-    orphan computing)."""
+    has none of its registrations), Ctrl-C and SIGTERM are the parent's to handle (it asks
+    through ``stop``, a multiprocessing Event, and the worker stops at its next check), and the
+    process exits when its parent dies (``kill -9`` of ``voabench run`` leaves no orphan)."""
     global _stop_requested, _plugin_error
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
@@ -144,20 +140,10 @@ def worker_init(
     threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
 
 
-def _plugin_chunk(payload: bytes, plugins: tuple[Plugin, ...]) -> list[Job]:
-    """A chunk shipped as bytes beside its plugins: unpickled once they are loaded (its
-    scenarios may hold a plugin's path)."""
+def _pool_chunk(work: list[Job] | bytes, progress_queue: Any, plugins: Plugins = ()) -> ChunkResult:
     if _plugin_error is not None:
         raise _plugin_error
-    load_in_worker(plugins)
-    return pickle.loads(payload)
-
-
-def _pool_chunk(
-    chunk: list[Job] | bytes, progress_queue: Any, plugins: tuple[Plugin, ...] = ()
-) -> ChunkResult:
-    if isinstance(chunk, bytes):
-        chunk = _plugin_chunk(chunk, plugins)
+    chunk: list[Job] = received(work, plugins)
 
     def report(index: int, done: int) -> None:
         if _stop_requested is not None and _stop_requested.is_set():
@@ -242,23 +228,16 @@ class LocalExecutor:
     its worker again is recorded as failed.
     """
 
-    def __init__(
-        self,
-        workers: int,
-        ticks: Callable[[int, int], None] | None = None,
-        plugins: tuple[Plugin, ...] = (),
-    ) -> None:
+    #: what each worker loads first (set by :func:`make_executor`)
+    plugins: Plugins = ()
+
+    def __init__(self, workers: int, ticks: Callable[[int, int], None] | None = None) -> None:
         self.workers = workers
         self.ticks = ticks
-        self.plugins = plugins
 
-    def _submit(
-        self, executor: ProcessPoolExecutor, chunk: list[Job], progress_queue: Any
-    ) -> Future[ChunkResult]:
-        if not self.plugins:
-            return executor.submit(_pool_chunk, chunk, progress_queue)
-        payload = pickle.dumps(chunk, protocol=pickle.HIGHEST_PROTOCOL)
-        return executor.submit(_pool_chunk, payload, progress_queue, self.plugins)
+    def _submit(self, pool: ProcessPoolExecutor, chunk: list[Job], queue: Any) -> Future[Any]:
+        payload, *plugins = shipped(chunk, self.plugins)
+        return pool.submit(_pool_chunk, payload, queue, *plugins)
 
     def run(self, chunks: Iterable[list[Job]], on_result: OnResult) -> None:
         source = iter(chunks)
@@ -333,11 +312,9 @@ class LocalExecutor:
     def _isolated(self, job: Job, on_result: OnResult) -> None:
         ctx = mp.get_context("spawn")
         stop = ctx.Event()
+        init = (os.getpid(), stop, self.plugins)
         executor = ProcessPoolExecutor(
-            max_workers=1,
-            mp_context=ctx,
-            initializer=worker_init,
-            initargs=(os.getpid(), stop, self.plugins),
+            max_workers=1, mp_context=ctx, initializer=worker_init, initargs=init
         )
         fut = self._submit(executor, [job], None)
         try:
@@ -369,10 +346,8 @@ WORKER_TIMEOUT_S = 60.0
 DASK_POLL_S = 1.0
 
 
-def _dask_chunk(chunk: list[Job] | bytes, plugins: tuple[Plugin, ...] = ()) -> ChunkResult:
-    if isinstance(chunk, bytes):
-        chunk = _plugin_chunk(chunk, plugins)
-    return run_chunk(chunk)
+def _dask_chunk(chunk: list[Job] | bytes, plugins: Plugins = ()) -> ChunkResult:
+    return run_chunk(received(chunk, plugins))
 
 
 def _lost(fut: Any, exc: BaseException) -> str | None:
@@ -406,17 +381,15 @@ class DaskExecutor:
     a lost scheduler; chunks lost to the cluster are not stored (see :class:`ClusterLost`).
     """
 
+    #: what each task loads first (set by :func:`make_executor`)
+    plugins: Plugins = ()
+
     def __init__(
-        self,
-        workers: int,
-        scheduler: str | None = None,
-        worker_timeout: float = WORKER_TIMEOUT_S,
-        plugins: tuple[Plugin, ...] = (),
+        self, workers: int, scheduler: str | None = None, worker_timeout: float = WORKER_TIMEOUT_S
     ) -> None:
         self.workers = workers
         self.scheduler = scheduler
         self.worker_timeout = worker_timeout
-        self.plugins = plugins
 
     def run(self, chunks: Iterable[list[Job]], on_result: OnResult) -> None:
         try:
@@ -503,11 +476,7 @@ class DaskExecutor:
 
         def fill() -> None:
             for chunk in islice(source, max(0, IN_FLIGHT_PER_WORKER * n - len(pending))):
-                args = (
-                    (pickle.dumps(chunk, protocol=pickle.HIGHEST_PROTOCOL), self.plugins)
-                    if self.plugins
-                    else (chunk,)
-                )
+                args = shipped(chunk, self.plugins)
                 fut = client.submit(_dask_chunk, *args, pure=False, retries=DASK_RETRIES)
                 pending[fut] = chunk
 
@@ -570,17 +539,20 @@ def make_executor(
     scheduler: str | None = None,
     ticks: Callable[[int, int], None] | None = None,
     worker_timeout: float = WORKER_TIMEOUT_S,
-    plugins: tuple[Plugin, ...] = (),
+    plugins: Plugins = (),
 ) -> Executor:
     """The executor ``name`` (``local`` or ``dask``) with ``jobs`` workers, which load
     ``plugins`` (this process has loaded them already)."""
-    if name == "dask":
-        return DaskExecutor(jobs, scheduler, worker_timeout, plugins)
-    if name != "local":
+    if name not in EXECUTORS:
         raise ValueError(f"--executor: unknown executor {name!r} ({', '.join(EXECUTORS)})")
-    if jobs <= 1:
+    if name == "local" and jobs <= 1:
         return SerialExecutor(ticks)
-    return LocalExecutor(jobs, ticks, plugins)
+    if name == "dask":
+        pool: DaskExecutor | LocalExecutor = DaskExecutor(jobs, scheduler, worker_timeout)
+    else:
+        pool = LocalExecutor(jobs, ticks)
+    pool.plugins = plugins
+    return pool
 
 
 def chunked(jobs: Iterable[Job], size: int | Callable[[int], int]) -> Iterator[list[Job]]:
