@@ -1,37 +1,58 @@
 """Figures of an output directory, drawn from the stored tables and the manifest alone.
 
-Per scenario, the paper's figure kinds:
+Per scenario, the paper's figure kinds and the ones users of mink, NEO and qpbenchmark expect:
 
-- ``path3d_<scenario>.png``: the robot's links at evenly spaced instants, the end-effector and
+- ``path3d_<scenario>``: the robot's links at evenly spaced instants, the end-effector and
   desired paths, the platform's track and the obstacles with their d1 spheres; one panel per
   scheme (Figs. 7-8). Link positions are recomputed from the stored joint angles and pose with
   the robot rebuilt from the manifest's resolved config by the caller's :class:`SceneModels`.
-- ``min_distance_<scenario>.png``: smallest obstacle-link distance against time with the d1 and
+- ``min_distance_<scenario>``: smallest obstacle-link distance against time with the d1 and
   d2 lines (Fig. 9); one panel per solver, one line per scheme.
-- ``pos_error_<scenario>.png``: position error against time, log scale (Fig. 10).
+- ``pos_error_<scenario>``: position error against time, log scale (Fig. 10).
+- ``rates_<scenario>``: joint and wheel rates against the robot's rate limits; one row per
+  scheme (its first solver's run).
+- ``activity_<scenario>``: active inequality rows and obstacle-link pairs within d2 against
+  time, one line per scheme (its first solver's run).
 
-And ``solve_time.png``: the distribution of per-tick solve times of each solver; and, when the
-scenarios place the first obstacle at several positions (a sweep), ``obstacle_map.png``: each
-position coloured by the run's outcome, one panel per (solver, scheme), over the desired path.
-Each scenario's figures show its first seed and repetition; a sweep draws the per-scenario
-figures of its first :data:`MAX_SCENARIO_FIGURES` scenarios only (the map covers them all).
-Matplotlib draws through its Agg canvas, without pyplot, so no display or global backend is
-touched.
+And ``solve_time``: the distribution of per-tick solve times of each solver;
+``performance_profile``: the Dolan-Moré profile of the solve times
+(:mod:`voabench.results.profiles`), a problem being the k-th tick of a scenario and scheme; and,
+when the scenarios place the first obstacle at several positions (a sweep), ``obstacle_map``:
+each position coloured by the run's outcome, one panel per (solver, scheme), over the desired
+path. Each scenario's figures show its first seed and repetition; a sweep draws the
+per-scenario figures of its first :data:`MAX_SCENARIO_FIGURES` scenarios only (the map covers
+them all).
+
+Every figure is drawn once and saved twice: ``figures/<name>.png`` for report.md and
+``figures/<name>.svg`` for report.html, which embeds it. Every curve has a legend entry, and in
+the SVG its group's id is ``curve:<label>`` and its legend text's ``legend:<label>``, so that a
+page can match the two. Curves that may overlap differ in line style and marker as well as in
+colour. The layout is fixed (margins in inches, the legend in a column of its own): the
+constrained layout solver cost more than the drawing. Matplotlib draws through its Agg canvas,
+without pyplot, so no display or global backend is touched; it is imported by the functions
+that draw. The figures of one output are drawn in parallel in forked processes
+(:func:`start_drawing`) while the caller writes its tables and report.md.
 """
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 import re
+import sys
+import threading
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from concurrent.futures import Future, ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 import pandas as pd
-from matplotlib.figure import Figure
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 
 class LinkModel(Protocol):
@@ -61,6 +82,16 @@ class SceneModels:
 SNAPSHOTS = 12
 #: per-scenario figures are drawn for this many scenarios at most (a sweep has hundreds)
 MAX_SCENARIO_FIGURES = 4
+#: points per curve of a time plot: per bucket of ticks its first, smallest and largest value
+#: are kept (a 10 s run at 1 kHz has 10,000 ticks; 2,000 points are more than a panel's pixels)
+MAX_POINTS = 2000
+#: raster resolution of the PNG figures [dots per inch]
+DPI = 110
+#: processes that draw the figures of one output at most (beside the caller); 1 draws in the
+#: calling process. Forking is cheap (the drawing modules are already imported), a spawned
+#: interpreter is not, so the figures are drawn serially where fork is unsafe (see
+#: :func:`_can_fork`).
+MAX_FIGURE_WORKERS = 4
 OUTCOME_COLOURS = {
     "success": "tab:green",
     "collided": "tab:red",
@@ -69,6 +100,18 @@ OUTCOME_COLOURS = {
     "disagrees": "tab:purple",
     "failed": "tab:gray",
 }
+#: colour per scheme (the report.html replay's), then a cycle for other schemes and solvers
+SCHEME_COLOURS = {
+    "woa": "#d62728",
+    "toa": "#ff7f0e",
+    "toa1": "#8c564b",
+    "voa": "#1f77b4",
+    "damper": "#2ca02c",
+}
+CYCLE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf")
+#: line styles and markers of the k-th curve of a panel: curves that coincide stay apart
+LINESTYLES = ("-", "--", "-.", ":", (0, (5, 1, 1, 1, 1, 1)), (0, (8, 2)))
+MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
 
 
 def ordered(values: Any) -> list[str]:
@@ -78,6 +121,23 @@ def ordered(values: Any) -> list[str]:
         if v not in out:
             out.append(v)
     return out
+
+
+def colour(name: str, k: int) -> str:
+    """The colour of scheme ``name`` (or of the k-th other curve)."""
+    return SCHEME_COLOURS.get(name, CYCLE[k % len(CYCLE)])
+
+
+def style(k: int, n: int) -> dict[str, Any]:
+    """Line style and markers of the k-th of n curves; markers at staggered places, so that
+    curves lying on each other still show each one's markers."""
+    return {
+        "ls": LINESTYLES[k % len(LINESTYLES)],
+        "marker": MARKERS[k % len(MARKERS)],
+        "markevery": (0.02 + 0.1 * k / max(n, 1), 0.1),
+        "ms": 4,
+        "mfc": "none",
+    }
 
 
 def scenario_slugs(summary: pd.DataFrame) -> dict[str, str]:
@@ -91,12 +151,17 @@ def scenario_slugs(summary: pd.DataFrame) -> dict[str, str]:
     return slugs
 
 
-def _shown(summary: pd.DataFrame, scenario: str) -> pd.DataFrame:
+def shown_runs(summary: pd.DataFrame, scenario: str) -> pd.DataFrame:
     """The runs a scenario's figures show: first seed, first repetition, with ticks."""
     df = summary[(summary["scenario"] == scenario) & (summary["ticks"] > 0)]
     if not len(df):
         return df
     return df[(df["seed"] == df["seed"].iloc[0]) & (df["repeat"] == df["repeat"].min())]
+
+
+def _first_per_scheme(runs: pd.DataFrame) -> pd.DataFrame:
+    """One run per scheme: its first solver's."""
+    return runs.drop_duplicates("scheme", keep="first")
 
 
 def figure_scenarios(summary: pd.DataFrame) -> dict[str, str]:
@@ -130,89 +195,170 @@ def stores_ticks(manifest: dict[str, Any]) -> bool:
     return any(int(s.get("ticks_every", 1)) > 0 for s in scenarios)
 
 
+#: per-scenario figure kinds, in the order the report shows them
+SCENARIO_KINDS = ("path3d", "min_distance", "pos_error", "rates", "activity")
+
+
 def figure_files(summary: pd.DataFrame, manifest: dict[str, Any] | None = None) -> list[str]:
-    """The figure file names :func:`write_figures` writes for this summary, in order."""
+    """The figure file names (PNG) :func:`write_figures` writes for this summary, in order."""
     names: list[str] = []
     if manifest is not None and not stores_ticks(manifest):
         return ["obstacle_map.png"] if has_obstacle_map(summary, manifest) else []
     for scenario, slug in figure_scenarios(summary).items():
-        if len(_shown(summary, scenario)):
-            names += [f"path3d_{slug}.png", f"min_distance_{slug}.png", f"pos_error_{slug}.png"]
+        if len(shown_runs(summary, scenario)):
+            names += [f"{kind}_{slug}.png" for kind in SCENARIO_KINDS]
     if (summary["ticks"] > 0).any() if len(summary) else False:
-        names.append("solve_time.png")
+        names += ["solve_time.png", "performance_profile.png"]
     if manifest is not None and has_obstacle_map(summary, manifest):
         names.append("obstacle_map.png")
     return names
 
 
-def _obstacle_map(
-    path: Path, summary: pd.DataFrame, manifest: dict[str, Any], models: SceneModels
-) -> None:
-    """Outcome of every run at its obstacle's (x, y), one panel per (solver, scheme)."""
-    pos = obstacle_positions(manifest)
-    df = summary[summary["scenario"].isin(list(pos))].copy()
-    df = df[(df["seed"] == df["seed"].iloc[0]) & (df["repeat"] == df["repeat"].min())]
-    schemes, solvers = ordered(df["scheme"]), ordered(df["solver"])
-    fig = Figure(figsize=(4.2 * len(schemes), 4.0 * len(solvers) + 0.6), layout="constrained")
-    axes = fig.subplots(len(solvers), len(schemes), squeeze=False, sharex=True, sharey=True)
-    from voabench.reporting.manifest import scenario_config
+# --- drawing helpers --------------------------------------------------------------------------
 
-    first = scenario_config(manifest, df["scenario"].iloc[0])
-    desired = models.path(first).position(np.linspace(0.0, first.duration, 400))
-    xy = np.array([pos[s][:2] for s in df["scenario"]])
-    for i, solver in enumerate(solvers):
-        for j, scheme in enumerate(schemes):
-            ax = axes[i, j]
-            sel = ((df["solver"] == solver) & (df["scheme"] == scheme)).to_numpy()
-            ax.plot(desired[:, 0], desired[:, 1], color="0.6", lw=1.0, label="desired path")
-            sub = df[sel]
-            for outcome, colour in OUTCOME_COLOURS.items():
-                m = (sub["outcome"] == outcome).to_numpy()
-                if m.any():
-                    pts = xy[sel][m]
-                    ax.scatter(pts[:, 0], pts[:, 1], s=28, color=colour, label=outcome)
-            rate = float((sub["outcome"] == "success").mean()) if len(sub) else float("nan")
-            ax.set_title(
-                f"{scheme} / {solver}: {100 * rate:.0f}% success ({len(sub)})", fontsize=10
-            )
-            ax.set_aspect("equal")
-            ax.grid(alpha=0.3)
-            if i == len(solvers) - 1:
-                ax.set_xlabel("obstacle x [m]")
-            if j == 0:
-                ax.set_ylabel("obstacle y [m]")
-    handles, labels = axes[0, 0].get_legend_handles_labels()
-    for ax in axes.flat:
+
+def new_figure(
+    rows: int,
+    cols: int,
+    panel: tuple[float, float],
+    *,
+    legend_in: float = 1.9,
+    title: bool = True,
+    xlabel: bool = True,
+    projection: str | None = None,
+    share: bool = False,
+) -> tuple[Figure, np.ndarray]:
+    """A figure of ``rows`` x ``cols`` panels of ``panel`` inches each, with fixed margins (in
+    inches: room for tick labels and axis labels, a title, and a legend column of
+    ``legend_in`` on the right); returns the figure and its 2-D array of axes."""
+    from matplotlib.figure import Figure
+
+    left, right, bottom = 0.75, legend_in + 0.15, 0.55 if xlabel else 0.35
+    top = 0.55 if title else 0.2
+    gap_w, gap_h = (0.25 if share else 0.7), 0.6
+    if projection == "3d":
+        left, gap_w, gap_h = 0.2, 0.3, 0.4
+    w = left + right + cols * panel[0] + (cols - 1) * gap_w
+    h = bottom + top + rows * panel[1] + (rows - 1) * gap_h
+    fig = Figure(figsize=(w, h), dpi=DPI)
+    grid = fig.add_gridspec(
+        rows,
+        cols,
+        left=left / w,
+        right=1 - right / w,
+        bottom=bottom / h,
+        top=1 - top / h,
+        wspace=gap_w / panel[0],
+        hspace=gap_h / panel[1],
+    )
+    axes = np.empty((rows, cols), dtype=object)
+    for i in range(rows):
+        for j in range(cols):
+            kw: dict[str, Any] = {"projection": projection} if projection else {}
+            if share and (i or j):
+                kw.update(sharex=axes[0, 0], sharey=axes[0, 0])
+            axes[i, j] = fig.add_subplot(grid[i, j], **kw)
+    return fig, axes
+
+
+def tag(artist: Any, label: str) -> Any:
+    """Label ``artist`` for the legend and give it the SVG id ``curve:<label>``."""
+    artist.set_label(label)
+    artist.set_gid(f"curve:{label}")
+    return artist
+
+
+def legend(fig: Figure, axes: Sequence[Any], title: str | None = None, **kw: Any) -> Any:
+    """One legend for the figure, in its right-hand column: every labelled artist of ``axes``,
+    each label once, each text with the SVG id ``legend:<label>``."""
+    handles: list[Any] = []
+    labels: list[str] = []
+    for ax in axes:
         for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
             if lab not in labels:
                 handles.append(h)
                 labels.append(lab)
-    fig.legend(handles, labels, loc="outside lower center", ncols=len(labels), fontsize=9)
-    fig.suptitle("Outcome by obstacle position")
-    save_figure(fig, path, dpi=110)
+    top = max(ax.get_position().y1 for ax in axes) if axes else 0.95
+    right = max(ax.get_position().x1 for ax in axes) if axes else 0.8
+    lg = fig.legend(
+        handles,
+        labels,
+        loc="upper left",
+        bbox_to_anchor=(right + 0.012, top),
+        fontsize=kw.pop("fontsize", 7.5),
+        title=title,
+        title_fontsize=7.5,
+        frameon=False,
+        **kw,
+    )
+    for text, lab in zip(lg.get_texts(), labels, strict=True):
+        text.set_gid(f"legend:{lab}")
+    return lg
 
 
-def _grid(n: int, max_cols: int = 3) -> tuple[int, int]:
-    """Rows and columns of a panel grid for ``n`` panels."""
-    cols = min(n, max_cols)
-    return -(-n // cols), cols
+def thin(t: np.ndarray, y: np.ndarray, max_points: int = MAX_POINTS) -> tuple[np.ndarray, ...]:
+    """At most ``max_points`` points of the curve ``(t, y)`` keeping its extremes: the ticks
+    are cut into ``max_points // 3`` runs of equal length and each keeps its first, smallest
+    and largest point, in time order (plus the last tick)."""
+    n = len(t)
+    if n <= max_points:
+        return t, y
+    buckets = max(1, (max_points - 1) // 3)
+    size = -(-n // buckets)
+    pad = buckets * size - n
+    v = np.concatenate([np.asarray(y, dtype=float), np.full(pad, np.nan)]).reshape(buckets, size)
+    lo = np.argmin(np.where(np.isnan(v), np.inf, v), axis=1)
+    hi = np.argmax(np.where(np.isnan(v), -np.inf, v), axis=1)
+    base = np.arange(buckets) * size
+    keep = np.unique(np.concatenate([base, base + lo, base + hi, [n - 1]]))
+    keep = keep[keep < n]
+    return t[keep], y[keep]
+
+
+def save_figure(fig: Figure, path: Path, **options: Any) -> None:
+    """Save ``fig`` as ``path`` (PNG) and beside it as SVG, each under a temporary name, then
+    renamed: a symbolic link at either name is replaced, never written through, and no
+    half-written figure stays. The SVG's ids are salted with the file name (unique on a page
+    that embeds several figures) and it carries no date, so it is the same on every redraw."""
+    import matplotlib
+
+    options.setdefault("dpi", DPI)
+    svg = path.with_suffix(".svg")
+    for target, fmt in ((path, "png"), (svg, "svg")):
+        tmp = target.with_name(f".{target.name}.tmp-{os.getpid()}")
+        try:
+            if fmt == "svg":
+                with matplotlib.rc_context({"svg.hashsalt": path.stem}):
+                    fig.savefig(tmp, format="svg", metadata={"Date": None}, **options)
+            else:
+                fig.savefig(tmp, format="png", **options)
+            os.replace(tmp, target)
+        finally:
+            tmp.unlink(missing_ok=True)
+
+
+# --- per-scenario figures ----------------------------------------------------------------------
 
 
 def _path3d(
     path: Path, scenario: Any, runs: pd.DataFrame, ticks: pd.DataFrame, models: SceneModels
 ) -> None:
     robot = models.robot(scenario)
+    runs = _first_per_scheme(runs)
     schemes = ordered(runs["scheme"])
-    rows, cols = _grid(len(schemes))
-    fig = Figure(figsize=(4.0 * cols, 4.4 * rows), layout="constrained")
+    cols = min(len(schemes), 3)
+    rows = -(-len(schemes) // cols)
+    fig, axes = new_figure(rows, cols, (3.6, 3.6), projection="3d", legend_in=1.7)
+    for ax in axes.ravel()[len(schemes) :]:
+        ax.set_visible(False)
     obstacles = np.array([o.position for o in scenario.obstacles]).reshape(-1, 3)
     theta_cols = [f"theta_{i}" for i in range(1, robot.n_arm + 1)]
     for k, scheme in enumerate(schemes):
         run = runs[runs["scheme"] == scheme].iloc[0]
         t = ticks[ticks["run_id"] == run["run_id"]]
-        ax = fig.add_subplot(rows, cols, k + 1, projection="3d")
+        ax = axes.ravel()[k]
         idx = np.unique(np.linspace(0, len(t) - 1, SNAPSHOTS).round().astype(int))
-        colors = np.linspace(0.75, 0.15, idx.size)
+        greys = np.linspace(0.75, 0.15, idx.size)
         th = t[theta_cols].to_numpy()
         pose = t[["x_o", "y_o", "heading"]].to_numpy()
         drawn = [
@@ -221,34 +367,36 @@ def _path3d(
             t[["r_x", "r_y", "r_z"]].to_numpy(),
             t[["rd_x", "rd_y", "rd_z"]].to_numpy(),
         ]
-        for c, i in zip(colors, idx, strict=True):
+        links = f"links at {idx.size} instants"
+        for g, i in zip(greys, idx, strict=True):
             pts = robot.link_points(th[i], pose[i])
             drawn.append(pts)
-            ax.plot(pts[:, 0], pts[:, 1], pts[:, 2], color=str(c), lw=1.2)
-        ax.plot(t["rd_x"], t["rd_y"], t["rd_z"], "k--", lw=0.8, label="desired")
-        ax.plot(t["r_x"], t["r_y"], t["r_z"], color="tab:blue", lw=1.2, label="end effector")
-        ax.plot(t["x_o"], t["y_o"], np.zeros(len(t)), color="tab:green", lw=1.0, label="platform")
+            (line,) = ax.plot(pts[:, 0], pts[:, 1], pts[:, 2], color=str(g), lw=1.2)
+            tag(line, links)
+        rd = thin(t["t"].to_numpy(), t[["rd_x", "rd_y", "rd_z"]].to_numpy())
+        r = thin(t["t"].to_numpy(), t[["r_x", "r_y", "r_z"]].to_numpy())
+        tag(ax.plot(*rd[1].T, "k--", lw=0.9)[0], "desired path")
+        tag(ax.plot(*r[1].T, color="tab:blue", lw=1.2)[0], "end effector")
+        base = thin(t["t"].to_numpy(), t[["x_o", "y_o"]].to_numpy())[1]
+        tag(ax.plot(base[:, 0], base[:, 1], np.zeros(len(base)), color="tab:green", lw=1.0)[0],
+            "platform track")  # fmt: skip
         if obstacles.size:
-            ax.scatter(
-                obstacles[:, 0],
-                obstacles[:, 1],
-                obstacles[:, 2],
-                color="tab:red",
-                s=25,
-                label="obstacle",
-                depthshade=False,
+            tag(
+                ax.scatter(*obstacles.T, color="tab:red", s=25, depthshade=False),
+                "obstacle",
             )
             u, v = np.mgrid[0 : 2 * np.pi : 16j, 0 : np.pi : 9j]
-            r = scenario.avoidance.d1
+            rad = scenario.avoidance.d1
             for o in obstacles:
-                ax.plot_wireframe(
-                    o[0] + r * np.cos(u) * np.sin(v),
-                    o[1] + r * np.sin(u) * np.sin(v),
-                    o[2] + r * np.cos(v),
+                wire = ax.plot_wireframe(
+                    o[0] + rad * np.cos(u) * np.sin(v),
+                    o[1] + rad * np.sin(u) * np.sin(v),
+                    o[2] + rad * np.cos(v),
                     color="tab:red",
                     lw=0.3,
                     alpha=0.5,
                 )
+                tag(wire, f"d1 = {rad:g} m sphere")
         allpts = np.vstack(drawn)
         lo, hi = allpts.min(axis=0), allpts.max(axis=0)
         pad = 0.05 * float((hi - lo).max()) + 1e-3
@@ -261,11 +409,10 @@ def _path3d(
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
         ax.set_zlabel("z [m]")
-        ax.set_title(f"{scheme} ({run['solver']}): {run['outcome']}")
-        if k == 0:
-            ax.legend(loc="upper left", fontsize=7)
+        ax.set_title(f"{scheme} ({run['solver']}): {run['outcome']}", fontsize=9)
+    legend(fig, list(axes.ravel()[: len(schemes)]))
     fig.suptitle(f"{scenario.name}: robot links over time")
-    save_figure(fig, path, dpi=110)
+    save_figure(fig, path)
 
 
 def _log_floor(values: pd.Series) -> float | None:
@@ -288,39 +435,137 @@ def _per_solver(
     lines: list[tuple[float, str, str]],
 ) -> None:
     solvers = ordered(runs["solver"])
-    rows, cols = _grid(len(solvers))
-    fig = Figure(figsize=(5.2 * cols, 3.6 * rows), layout="constrained")
-    grid = fig.subplots(rows, cols, squeeze=False, sharey=True)
+    cols = min(len(solvers), 3)
+    rows = -(-len(solvers) // cols)
+    fig, grid = new_figure(rows, cols, (4.2, 2.8), share=True)
     axes = list(grid.ravel())
     for ax in axes[len(solvers) :]:
         ax.set_visible(False)
     for ax, solver in zip(axes, solvers, strict=False):
-        for r in runs[runs["solver"] == solver].itertuples():
+        sub = runs[runs["solver"] == solver]
+        for k, r in enumerate(sub.itertuples()):
             t = ticks[ticks["run_id"] == r.run_id]
             y = t[column].to_numpy(dtype=float)
             if log:
                 y = np.where(y > 0, y, np.nan)
-            ax.plot(t["t"], y, lw=1.0, label=r.scheme)
-        for value, style, label in lines:
-            ax.axhline(value, ls=style, color="0.3", lw=0.8, label=label)
+            x, y = thin(t["t"].to_numpy(dtype=float), y)
+            (line,) = ax.plot(x, y, lw=1.1, color=colour(r.scheme, k), **style(k, len(sub)))
+            tag(line, r.scheme)
+        for value, ls, label in lines:
+            tag(ax.axhline(value, ls=ls, color="0.3", lw=0.8), label)
         if log:
             ax.set_yscale("log")
             floor = _log_floor(ticks[ticks["run_id"].isin(set(runs["run_id"]))][column])
             if floor is not None:
                 ax.set_ylim(bottom=floor)
-        ax.set_xlabel("t [s]")
-        ax.set_title(solver)
+        ax.set_title(solver, fontsize=9)
         ax.grid(alpha=0.3)
+    for ax in grid[-1]:
+        ax.set_xlabel("t [s]")
     for row in grid:
         row[0].set_ylabel(ylabel)
-    axes[0].legend(fontsize=7)
+    legend(fig, axes[: len(solvers)], title="scheme")
     fig.suptitle(title)
-    save_figure(fig, path, dpi=110)
+    save_figure(fig, path)
+
+
+def rate_columns(ticks: pd.DataFrame) -> list[str]:
+    """The stored rate columns ``theta_dot_1..`` in order."""
+    cols = [c for c in ticks.columns if re.fullmatch(r"theta_dot_\d+", c)]
+    return sorted(cols, key=lambda c: int(c.rsplit("_", 1)[1]))
+
+
+def _limit_lines(ax: Any, limits: np.ndarray, what: str) -> None:
+    for v in ordered(float(x) for x in limits if np.isfinite(x)):
+        label = f"limit ±{v:g} rad/s ({what})"
+        tag(ax.axhline(v, ls="--", color="0.25", lw=0.9), label)
+        tag(ax.axhline(-v, ls="--", color="0.25", lw=0.9), label)
+
+
+def _rates(
+    path: Path, scenario: Any, runs: pd.DataFrame, ticks: pd.DataFrame, models: SceneModels
+) -> None:
+    """Joint and wheel rates of each scheme's first run against the robot's rate limits."""
+    robot = models.robot(scenario)
+    n_arm = int(robot.n_arm)
+    runs = _first_per_scheme(runs)
+    cols = rate_columns(ticks)
+    if len(cols) <= n_arm:
+        raise ValueError("the ticks hold no wheel rates (theta_dot_*)")
+    limits = np.asarray(getattr(robot, "rate_limits", np.full(len(cols), np.inf)), dtype=float)
+    fig, axes = new_figure(len(runs), 2, (4.0, 2.2), title=True)
+    for i, r in enumerate(runs.itertuples()):
+        t = ticks[ticks["run_id"] == r.run_id]
+        x = t["t"].to_numpy(dtype=float)
+        for panel, (sel, what) in enumerate(
+            ((range(n_arm), "joint"), (range(n_arm, len(cols)), "wheel"))
+        ):
+            ax = axes[i, panel]
+            for k, j in enumerate(sel):
+                xs, y = thin(x, t[cols[j]].to_numpy(dtype=float))
+                (line,) = ax.plot(xs, y, lw=1.0, color=CYCLE[k % len(CYCLE)], **style(k, len(sel)))
+                tag(line, f"{what} {k + 1}")
+            _limit_lines(ax, limits[list(sel)], f"{what}s")
+            ax.set_title(f"{r.scheme} ({r.solver}): {what} rates", fontsize=9)
+            ax.set_ylabel(f"{what} rate [rad/s]")
+            ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    legend(fig, list(axes.ravel()))
+    fig.suptitle(f"{scenario.name}: joint and wheel rates against their limits")
+    save_figure(fig, path)
+
+
+#: vertical offset between the k-th and the (k+1)-th scheme's curve in the activity figure:
+#: counts are integers, so equal counts of two schemes would hide each other
+ACTIVITY_OFFSET = 0.08
+
+
+def _activity(path: Path, scenario: Any, runs: pd.DataFrame, ticks: pd.DataFrame) -> None:
+    """Active inequality rows and pairs within d2 against time, one curve per scheme."""
+    runs = _first_per_scheme(runs)
+    panels = [
+        (c, label)
+        for c, label in (
+            ("active_rows", "active inequality rows"),
+            ("pairs_within_d2", f"pairs within d2 = {scenario.avoidance.d2:g} m"),
+        )
+        if c in ticks.columns
+    ]
+    if not panels:
+        raise ValueError("the ticks hold no active_rows column")
+    fig, axes = new_figure(len(panels), 1, (6.0, 2.2))
+    for ax, (column, label) in zip(axes[:, 0], panels, strict=True):
+        for k, r in enumerate(runs.itertuples()):
+            t = ticks[ticks["run_id"] == r.run_id]
+            x, y = thin(t["t"].to_numpy(dtype=float), t[column].to_numpy(dtype=float))
+            (line,) = ax.plot(
+                x,
+                y + k * ACTIVITY_OFFSET,
+                lw=1.0,
+                drawstyle="steps-post",
+                color=colour(r.scheme, k),
+                **style(k, len(runs)),
+            )
+            tag(line, f"{r.scheme} ({r.solver})")
+        ax.set_ylabel(f"{label} [count]", fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[-1, 0].set_xlabel("t [s]")
+    legend(fig, list(axes[:, 0]), title="scheme")
+    fig.suptitle(
+        f"{scenario.name}: active rows and close pairs (curve k drawn {ACTIVITY_OFFSET:g} k "
+        "higher, so that equal counts stay visible)",
+        fontsize=9,
+    )
+    save_figure(fig, path)
+
+
+# --- figures over every run ---------------------------------------------------------------------
 
 
 def _solve_times(path: Path, summary: pd.DataFrame, ticks: pd.DataFrame) -> None:
-    fig = Figure(figsize=(6.4, 4.0), layout="constrained")
-    ax = fig.subplots()
+    fig, axes = new_figure(1, 1, (5.0, 3.0), legend_in=2.3)
+    ax = axes[0, 0]
     data = {}
     for solver in ordered(summary["solver"]):
         ids = set(summary[summary["solver"] == solver]["run_id"])
@@ -332,104 +577,272 @@ def _solve_times(path: Path, summary: pd.DataFrame, ticks: pd.DataFrame) -> None
         lo = min(v.min() for v in data.values())
         hi = max(v.max() for v in data.values())
         bins = np.geomspace(lo, hi * 1.0001, 60) if hi > lo else 10
-        for solver, v in data.items():
-            ax.hist(
+        for k, (solver, v) in enumerate(data.items()):
+            *_, patches = ax.hist(
                 v,
                 bins=bins,
                 histtype="step",
                 lw=1.3,
-                label=f"{solver} (median {np.median(v):.1f} µs)",
+                color=CYCLE[k % len(CYCLE)],
+                ls=LINESTYLES[k % len(LINESTYLES)],
             )
+            tag(patches[0], f"{solver} (median {np.median(v):.1f} µs)")
         ax.set_xscale("log")
-        ax.legend(fontsize=8)
     ax.set_xlabel("solve time per tick [µs]")
-    ax.set_ylabel("ticks")
-    ax.set_title("Solve-time distribution per solver")
+    ax.set_ylabel("ticks [count]")
     ax.grid(alpha=0.3)
-    save_figure(fig, path, dpi=110)
+    legend(fig, [ax], title="solver")
+    fig.suptitle("Solve-time distribution per solver")
+    save_figure(fig, path)
 
 
-def save_figure(fig: Figure, path: Path, **options: Any) -> None:
-    """Save ``fig`` as a PNG under a temporary name, then rename it to ``path``: a symbolic
-    link at ``path`` is replaced, never written through, and no half-written figure stays."""
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+def tick_times(summary: pd.DataFrame, ticks: pd.DataFrame) -> pd.DataFrame:
+    """Solve times [µs] of every tick problem (rows: scenario, scheme, seed, repeat, tick) per
+    solver (columns); NaN where the solver found no solution or its run stopped earlier."""
+    keys = ["scenario", "scheme", "seed", "repeat"]
+    found = ticks["found"] if "found" in ticks.columns else ticks["status"] == "solved"
+    rows = ticks.loc[found.to_numpy(dtype=bool), ["run_id", "tick", "solve_us"]]
+    runs = summary[["run_id", "solver", *keys]]
+    df = rows.merge(runs, on="run_id")
+    times = df.pivot_table(
+        index=[*keys, "tick"], columns="solver", values="solve_us", aggfunc="first"
+    )
+    # every tick a run of any solver was meant to reach is a problem
+    expected = summary[summary["ticks"] > 0].groupby(keys, sort=False)["ticks"].max()
+    index = pd.MultiIndex.from_tuples(
+        [(*k, i) for k, n in expected.items() for i in range(int(n))], names=[*keys, "tick"]
+    )
+    solvers = ordered(summary["solver"])
+    return times.reindex(index=index, columns=solvers)
+
+
+def profile_figure(
+    path: Path, times: pd.DataFrame, what: str, title: str = "Performance profile"
+) -> None:
+    """The Dolan-Moré performance profile of ``times`` (rows problems, columns solvers)."""
+    from voabench.results.profiles import performance_profile
+
+    fig, axes = new_figure(1, 1, (5.0, 3.0), legend_in=2.0)
+    ax = axes[0, 0]
+    rho = performance_profile(times)
+    top = float(rho.index.max()) if len(rho) else 1.0
+    tau_max = max(2.0, top * 1.5)
+    for k, solver in enumerate(rho.columns):
+        x = np.r_[rho.index.to_numpy(), tau_max]
+        y = np.r_[rho[solver].to_numpy(), rho[solver].to_numpy()[-1:]]
+        (line,) = ax.step(
+            x, y, where="post", lw=1.3, color=CYCLE[k % len(CYCLE)], **style(k, len(rho.columns))
+        )
+        tag(line, f"{solver} ({100 * y[-1]:.0f} % solved)")
+    ax.set_xscale("log", base=2)
+    ax.set_xlim(1.0, tau_max)
+    ax.set_ylim(0.0, 1.02)
+    ax.set_xlabel("τ: within this factor of the best solver's time [ratio]")
+    ax.set_ylabel("fraction of problems [-]")
+    ax.grid(alpha=0.3)
+    legend(fig, [ax], title="solver")
+    fig.suptitle(f"{title}: {len(times)} {what}", fontsize=10)
+    save_figure(fig, path)
+
+
+def _tick_profile(path: Path, summary: pd.DataFrame, ticks: pd.DataFrame) -> None:
+    profile_figure(path, tick_times(summary, ticks), "tick problems (k-th tick of a scene)")
+
+
+def _obstacle_map(
+    path: Path, summary: pd.DataFrame, manifest: dict[str, Any], models: SceneModels
+) -> None:
+    """Outcome of every run at its obstacle's (x, y), one panel per (solver, scheme)."""
+    from voabench.reporting.manifest import scenario_config
+
+    pos = obstacle_positions(manifest)
+    df = summary[summary["scenario"].isin(list(pos))].copy()
+    df = df[(df["seed"] == df["seed"].iloc[0]) & (df["repeat"] == df["repeat"].min())]
+    schemes, solvers = ordered(df["scheme"]), ordered(df["solver"])
+    fig, axes = new_figure(len(solvers), len(schemes), (3.2, 3.0), share=True, legend_in=1.4)
+    first = scenario_config(manifest, df["scenario"].iloc[0])
+    desired = models.path(first).position(np.linspace(0.0, first.duration, 400))
+    xy = np.array([pos[s][:2] for s in df["scenario"]])
+    for i, solver in enumerate(solvers):
+        for j, scheme in enumerate(schemes):
+            ax = axes[i, j]
+            sel = ((df["solver"] == solver) & (df["scheme"] == scheme)).to_numpy()
+            tag(ax.plot(desired[:, 0], desired[:, 1], color="0.6", lw=1.0)[0], "desired path")
+            sub = df[sel]
+            for outcome, c in OUTCOME_COLOURS.items():
+                m = (sub["outcome"] == outcome).to_numpy()
+                if m.any():
+                    pts = xy[sel][m]
+                    tag(ax.scatter(pts[:, 0], pts[:, 1], s=28, color=c), outcome)
+            rate = float((sub["outcome"] == "success").mean()) if len(sub) else float("nan")
+            ax.set_title(f"{scheme} / {solver}: {100 * rate:.0f}% success ({len(sub)})", fontsize=9)
+            ax.set_aspect("equal")
+            ax.grid(alpha=0.3)
+            if i == len(solvers) - 1:
+                ax.set_xlabel("obstacle x [m]")
+            if j == 0:
+                ax.set_ylabel("obstacle y [m]")
+    legend(fig, list(axes.ravel()), title="outcome")
+    fig.suptitle("Outcome by obstacle position")
+    save_figure(fig, path)
+
+
+# --- drawing in parallel ------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class FigureJob:
+    """One figure to draw: ``draw(path, *args)``."""
+
+    draw: Callable[..., None]
+    path: Path
+    args: tuple[Any, ...]
+
+
+#: the jobs forked drawing processes run, by index (inherited, so never pickled)
+_JOBS: list[FigureJob] = []
+
+
+def _run_job(index: int) -> tuple[bool, str]:
+    """Draw job ``index`` of :data:`_JOBS`; ``(written, warning)``."""
+    return _draw(_JOBS[index])
+
+
+def _draw(job: FigureJob) -> tuple[bool, str]:
+    """Draw one figure; data it cannot show (coordinates near the float range overflow a 3-D
+    projection, say) leaves that figure out with a warning instead of failing the report."""
     try:
-        fig.savefig(tmp, format="png", **options)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+        job.draw(job.path, *job.args)
+        return True, ""
+    except (ValueError, ArithmeticError, RuntimeError, KeyError) as exc:
+        job.path.unlink(missing_ok=True)
+        job.path.with_suffix(".svg").unlink(missing_ok=True)
+        text = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+        return False, f"figure {job.path.name} left out: {type(exc).__name__}: {text}"
 
 
-def write_figures(out: Path, models: SceneModels) -> list[Path]:
-    """(Re)draw every figure of ``out`` from its stored tables and manifest.
+def _ignore_signals() -> None:
+    """Drawing processes leave Ctrl-C and SIGTERM to the process that started them."""
+    import signal
 
-    ``models`` rebuilds each scenario's robot and path from its resolved config.
-    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+
+
+def _can_fork() -> bool:
+    """Whether drawing may fork: on Linux, from a process with no other Python thread (a
+    fork copies only the calling thread, and a lock another one held would stay locked)."""
+    return sys.platform.startswith("linux") and threading.active_count() == 1
+
+
+class Drawing:
+    """Figures being drawn; :meth:`wait` returns the files written."""
+
+    def __init__(self, jobs: Sequence[FigureJob], workers: int | None = None) -> None:
+        self.jobs = list(jobs)
+        n = workers if workers is not None else min(MAX_FIGURE_WORKERS, os.cpu_count() or 1)
+        n = min(n, len(self.jobs))
+        self._pool: ProcessPoolExecutor | None = None
+        self._futures: list[Future[tuple[bool, str]]] = []
+        self._done: list[tuple[bool, str]] | None = None
+        if n > 1 and _can_fork():
+            _JOBS[:] = self.jobs
+            self._pool = ProcessPoolExecutor(
+                n, mp_context=multiprocessing.get_context("fork"), initializer=_ignore_signals
+            )
+            self._futures = [self._pool.submit(_run_job, i) for i in range(len(self.jobs))]
+        else:
+            self._done = [_draw(job) for job in self.jobs]
+
+    def wait(self) -> list[Path]:
+        """Wait for every figure; warn of each one left out; return the PNG files written."""
+        if self._done is None:
+            assert self._pool is not None
+            try:
+                self._done = [f.result() for f in self._futures]
+            finally:
+                self._pool.shutdown(wait=True, cancel_futures=True)
+                _JOBS.clear()
+        for _, text in self._done:
+            if text:
+                warnings.warn(text, RuntimeWarning, stacklevel=2)
+        return [j.path for j, (ok, _) in zip(self.jobs, self._done, strict=True) if ok]
+
+
+def start_drawing(jobs: Sequence[FigureJob], workers: int | None = None) -> Drawing:
+    """Start drawing ``jobs`` (in parallel where the process may fork; see
+    :data:`MAX_FIGURE_WORKERS`); the caller goes on and calls :meth:`Drawing.wait`."""
+    return Drawing(jobs, workers)
+
+
+def figure_jobs(out: Path, models: SceneModels) -> list[FigureJob]:
+    """The figures of ``out``, from its stored tables and manifest, to draw into ``figures/``
+    (created; files there are replaced by name and nothing else is touched)."""
     from voabench.reporting.manifest import read_manifest, scenario_config
     from voabench.results.summary import read_summary
 
     summary = read_summary(str(out / "summary.csv"))
-    ticks = pd.read_parquet(out / "ticks.parquet")
     manifest = read_manifest(out)
     fig_dir = out / "figures"
-    fig_dir.mkdir(exist_ok=True)  # figures are replaced by name; nothing else there is touched
-    written: list[Path] = []
+    fig_dir.mkdir(exist_ok=True)
+    jobs: list[FigureJob] = []
     if not stores_ticks(manifest):
-        summary = summary.iloc[:0] if not has_obstacle_map(summary, manifest) else summary
-    for scenario, slug in figure_scenarios(summary).items() if stores_ticks(manifest) else []:
-        runs = _shown(summary, scenario)
+        if has_obstacle_map(summary, manifest):
+            jobs.append(
+                FigureJob(_obstacle_map, fig_dir / "obstacle_map.png", (summary, manifest, models))
+            )
+        return jobs
+    ticks = pd.read_parquet(out / "ticks.parquet", columns=_tick_columns(out))
+    ticks["run_id"] = ticks["run_id"].astype(str)
+    for scenario, slug in figure_scenarios(summary).items():
+        runs = shown_runs(summary, scenario)
         if not len(runs):
             continue
         cfg = scenario_config(manifest, scenario)
-        p = fig_dir / f"path3d_{slug}.png"
-        _guarded(_path3d, p, cfg, runs, ticks, models)
+        mine = ticks[ticks["run_id"].isin(set(runs["run_id"]))]
         d1, d2 = cfg.avoidance.d1, cfg.avoidance.d2
-        q = fig_dir / f"min_distance_{slug}.png"
-        _guarded(
-            _per_solver,
-            q,
-            runs,
-            ticks,
-            "min_distance_m",
-            "min distance [m]",
-            f"{scenario}: smallest obstacle-link distance",
-            False,
-            [(d1, "--", f"d1 = {d1:g} m"), (d2, ":", f"d2 = {d2:g} m")],
-        )
-        e = fig_dir / f"pos_error_{slug}.png"
-        _guarded(
-            _per_solver,
-            e,
-            runs,
-            ticks,
-            "pos_err_m",
-            "position error [m]",
-            f"{scenario}: end-effector position error",
-            True,
-            [(cfg.success_tolerance, "--", f"tolerance {cfg.success_tolerance:g} m")],
-        )
-        written += [p, q, e]
-    if len(summary) and (summary["ticks"] > 0).any() and stores_ticks(manifest):
-        s = fig_dir / "solve_time.png"
-        _guarded(_solve_times, s, summary, ticks)
-        written.append(s)
+        tol = cfg.success_tolerance
+        jobs += [
+            FigureJob(_path3d, fig_dir / f"path3d_{slug}.png", (cfg, runs, mine, models)),
+            FigureJob(
+                _per_solver,
+                fig_dir / f"min_distance_{slug}.png",
+                (runs, mine, "min_distance_m", "min distance [m]",
+                 f"{scenario}: smallest obstacle-link distance", False,
+                 [(d1, "--", f"d1 = {d1:g} m"), (d2, ":", f"d2 = {d2:g} m")]),
+            ),
+            FigureJob(
+                _per_solver,
+                fig_dir / f"pos_error_{slug}.png",
+                (runs, mine, "pos_err_m", "position error [m]",
+                 f"{scenario}: end-effector position error", True,
+                 [(tol, "--", f"tolerance {tol:g} m")]),
+            ),
+            FigureJob(_rates, fig_dir / f"rates_{slug}.png", (cfg, runs, mine, models)),
+            FigureJob(_activity, fig_dir / f"activity_{slug}.png", (cfg, runs, mine)),
+        ]  # fmt: skip
+    if len(summary) and (summary["ticks"] > 0).any():
+        jobs.append(FigureJob(_solve_times, fig_dir / "solve_time.png", (summary, ticks)))
+        jobs.append(FigureJob(_tick_profile, fig_dir / "performance_profile.png", (summary, ticks)))
     if has_obstacle_map(summary, manifest):
-        m = fig_dir / "obstacle_map.png"
-        _guarded(_obstacle_map, m, summary, manifest, models)
-        written.append(m)
-    return [p for p in written if p.exists()]
-
-
-def _guarded(draw: Callable[..., None], path: Path, *args: Any) -> None:
-    """Draw one figure; data it cannot show (coordinates near the float range overflow a 3-D
-    projection, say) leaves that figure out with a warning instead of failing the report."""
-    try:
-        draw(path, *args)
-    except (ValueError, ArithmeticError, RuntimeError) as exc:
-        path.unlink(missing_ok=True)
-        text = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
-        warnings.warn(
-            f"figure {path.name} left out: {type(exc).__name__}: {text}",
-            RuntimeWarning,
-            stacklevel=2,
+        jobs.append(
+            FigureJob(_obstacle_map, fig_dir / "obstacle_map.png", (summary, manifest, models))
         )
+    return jobs
+
+
+def _tick_columns(out: Path) -> list[str]:
+    """The tick columns the figures read (not the ``d_<pair>`` ones: a scene of many listed
+    obstacles stores thousands)."""
+    import pyarrow.parquet as pq
+
+    return [c for c in pq.read_schema(out / "ticks.parquet").names if not c.startswith("d_")]
+
+
+def write_figures(out: Path, models: SceneModels) -> list[Path]:
+    """(Re)draw every figure of ``out`` from its stored tables and manifest; return the PNG
+    files written (each has its SVG beside it).
+
+    ``models`` rebuilds each scenario's robot and path from its resolved config.
+    """
+    return start_drawing(figure_jobs(out, models)).wait()
