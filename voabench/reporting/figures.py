@@ -264,13 +264,23 @@ def new_figure(
 def tag(artist: Any, label: str) -> Any:
     """Label ``artist`` for the legend and give it the SVG id ``curve:<label>``."""
     artist.set_label(label)
-    artist.set_gid(f"curve:{label}")
+    # a container (bars, error bars) is no artist itself: its parts carry the id
+    parts = artist.get_children() if not hasattr(artist, "set_gid") else [artist]
+    for part in parts:
+        part.set_gid(f"curve:{label}")
     return artist
 
 
-def legend(fig: Figure, axes: Sequence[Any], title: str | None = None, **kw: Any) -> Any:
+def legend(
+    fig: Figure,
+    axes: Sequence[Any],
+    title: str | None = None,
+    extra: Sequence[tuple[Any, str]] = (),
+    **kw: Any,
+) -> Any:
     """One legend for the figure, in its right-hand column: every labelled artist of ``axes``,
-    each label once, each text with the SVG id ``legend:<label>``."""
+    each label once, then the ``extra`` (proxy handle, label) entries; each text with the SVG
+    id ``legend:<label>``."""
     handles: list[Any] = []
     labels: list[str] = []
     for ax in axes:
@@ -278,6 +288,8 @@ def legend(fig: Figure, axes: Sequence[Any], title: str | None = None, **kw: Any
             if lab not in labels:
                 handles.append(h)
                 labels.append(lab)
+    handles += [h for h, _ in extra]
+    labels += [lab for _, lab in extra]
     top = max(ax.get_position().y1 for ax in axes) if axes else 0.95
     right = max(ax.get_position().x1 for ax in axes) if axes else 0.8
     lg = fig.legend(
@@ -604,9 +616,7 @@ def tick_times(summary: pd.DataFrame, ticks: pd.DataFrame) -> pd.DataFrame:
     rows = ticks.loc[found.to_numpy(dtype=bool), ["run_id", "tick", "solve_us"]]
     runs = summary[["run_id", "solver", *keys]]
     df = rows.merge(runs, on="run_id")
-    times = df.pivot_table(
-        index=[*keys, "tick"], columns="solver", values="solve_us", aggfunc="first"
-    )
+    times = df.set_index([*keys, "tick", "solver"])["solve_us"].unstack("solver")
     # every tick a run of any solver was meant to reach is a problem
     expected = summary[summary["ticks"] > 0].groupby(keys, sort=False)["ticks"].max()
     index = pd.MultiIndex.from_tuples(

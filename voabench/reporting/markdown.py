@@ -16,13 +16,22 @@ import re
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
-from urllib.parse import quote
 
 import numpy as np
 import pandas as pd
 
 from voabench.config.sample import distribution_text
 from voabench.config.schema import task_model
+from voabench.reporting.document import (
+    Block,
+    Bullets,
+    Em,
+    Figures,
+    Heading,
+    Para,
+    Table,
+    to_markdown,
+)
 from voabench.reporting.figures import figure_files, ordered
 from voabench.reporting.manifest import read_manifest
 from voabench.results.summary import OUTCOMES, SHGEOM_SHIFT_US, read_summary, shifted_geometric_mean
@@ -71,14 +80,22 @@ def text(value: Any) -> Markdown:
     return Markdown(_LINK.sub(r"\\]", out))
 
 
-def code(value: Any) -> Markdown:
+class Code(Markdown):
+    """A code span: its Markdown text, and in ``raw`` the text it shows (for the HTML page)."""
+
+    raw: str
+
+
+def code(value: Any) -> Code:
     """``value`` as a Markdown code span (shown literally whatever it holds): fenced by more
     backticks than the longest run inside it."""
     body = " ".join(str(value).splitlines())
     runs = [len(r) for r in re.findall(r"`+", body)]
     fence = "`" * (max(runs, default=0) + 1)
     pad = " " if body.startswith(("`", " ")) or body.endswith(("`", " ")) else ""
-    return Markdown(f"{fence}{pad}{body}{pad}{fence}")
+    out = Code(f"{fence}{pad}{body}{pad}{fence}")
+    out.raw = body
+    return out
 
 
 def _cell(value: Any) -> str:
@@ -102,7 +119,7 @@ def table(
     return "\n".join(lines) + "\n"
 
 
-def _header(summary: pd.DataFrame, manifest: dict[str, Any]) -> str:
+def _header(summary: pd.DataFrame, manifest: dict[str, Any]) -> list[Block]:
     cfg = manifest["config"]
     mach = manifest["machine"]
     counts = summary["outcome"].value_counts()
@@ -120,11 +137,61 @@ def _header(summary: pd.DataFrame, manifest: dict[str, Any]) -> str:
         ("CPU", f"{mach['cpu']} ({mach['cpu_count']} logical cores, {mach['architecture']})"),
         ("Platform", mach["platform"]),
     ]
-    out = f"# voabench report: {text(cfg['name'])}\n\n"
+    out: list[Block] = [Heading(1, f"voabench report: {cfg['name']}")]
     if cfg.get("description"):
-        out += f"{text(cfg['description'])}\n\n"
-    out += table(["", ""], rows, ["l", "l"])
-    return out
+        out.append(Para((str(cfg["description"]),)))
+    return [*out, Table(["", ""], rows, ["l", "l"])]
+
+
+#: cell colours of the outcome table (HTML): light red at no success to light green at all
+_NONE_RGB, _ALL_RGB = np.array([244, 199, 195]), np.array([200, 230, 201])
+
+
+def outcome_cell(df: pd.DataFrame) -> tuple[str, str]:
+    """The outcome table's cell of the runs ``df``: its text and its background colour."""
+    counts = df["outcome"].value_counts()
+    n = len(df)
+    if n == 0:
+        return "-", ""
+    share = float(counts.get("success", 0)) / n
+    rgb = np.round(_NONE_RGB + share * (_ALL_RGB - _NONE_RGB)).astype(int)
+    css = f"background: rgb({rgb[0]}, {rgb[1]}, {rgb[2]})"
+    if n == 1:
+        return str(df["outcome"].iloc[0]), css
+    others = ", ".join(f"{int(counts[o])} {o}" for o in OUTCOMES if o != "success" and o in counts)
+    cell = f"{int(counts.get('success', 0))}/{n} success" + (f" ({others})" if others else "")
+    return cell, css
+
+
+def outcomes_section(summary: pd.DataFrame) -> list[Block]:
+    """The outcome of every run at a glance: schemes (rows) by solvers (columns)."""
+    if not len(summary):
+        return []
+    schemes, solvers = ordered(summary["scheme"]), ordered(summary["solver"])
+    rows, styles = [], []
+    for scheme in schemes:
+        row: list[Any] = [scheme]
+        css: list[str] = [""]
+        for solver in solvers:
+            cell, colour = outcome_cell(
+                summary[(summary["scheme"] == scheme) & (summary["solver"] == solver)]
+            )
+            row.append(cell)
+            css.append(colour)
+        rows.append(row)
+        styles.append(css)
+    return [
+        Heading(2, "Outcomes"),
+        Para(
+            (
+                "Outcome of the runs of each scheme (rows) and solver (columns), over every "
+                "scenario, seed and repetition: success, collided (min distance < d1), "
+                "lost_path (max position error above the success tolerance), unsolved, disagrees, "
+                "failed.",
+            )
+        ),
+        Table(["Scheme", *solvers], rows, ["l"] * (len(solvers) + 1), styles, "vb-outcomes"),
+    ]
 
 
 class _Drawn(str):
@@ -196,7 +263,7 @@ def _at(section: Any, key: str) -> Any:
     return section if isinstance(section, _Drawn) else section[key]
 
 
-def _settings(manifest: dict[str, Any]) -> str:
+def _settings(manifest: dict[str, Any]) -> list[Block]:
     resolved = manifest["config"]["resolved"]
     variables = (resolved.get("sample") or {}).get("vars", {})
     rows = []
@@ -222,9 +289,9 @@ def _settings(manifest: dict[str, Any]) -> str:
                 warm if isinstance(warm, _Drawn) else "yes" if warm else "no",
             )
         )
-    return (
-        "## Settings\n\n"
-        + table(
+    return [
+        Heading(2, "Settings"),
+        Table(
             [
                 "Scenario",
                 "Task",
@@ -241,11 +308,10 @@ def _settings(manifest: dict[str, Any]) -> str:
             ],
             rows,
             list("llrrrrrrlll") + ["l"],
-        )
-        + _sampled(resolved.get("sample"))
-        + "\n"
-        + _solver_settings(manifest)
-    )
+        ),
+        *_sampled(resolved.get("sample")),
+        _solver_settings(manifest),
+    ]
 
 
 #: how each ``sample.method`` draws scene i, for the report
@@ -256,23 +322,26 @@ _METHOD_TEXT = {
 }
 
 
-def _sampled(sample: dict[str, Any] | None) -> str:
+def _sampled(sample: dict[str, Any] | None) -> list[Block]:
     """The drawn variables of a study and their distributions (its ``sample:``)."""
     if not sample:
-        return ""
+        return []
     method = sample.get("method", "random")
-    out = (
-        f"\n{sample['n']} scenes drawn with seed {sample['seed']}, method {method} "
-        f"({_METHOD_TEXT.get(method, method)}); a drawn value shows as its distribution above.\n\n"
+    intro = (
+        f"{sample['n']} scenes drawn with seed {sample['seed']}, method {method} "
+        f"({_METHOD_TEXT.get(method, method)}); a drawn value shows as its distribution above."
     )
-    return out + table(
-        ["Drawn variable", "Distribution"],
-        [(code(k), distribution_text(v)) for k, v in sample["vars"].items()],
-        ["l", "l"],
-    )
+    return [
+        Para((intro,)),
+        Table(
+            ["Drawn variable", "Distribution"],
+            [(code(k), distribution_text(v)) for k, v in sample["vars"].items()],
+            ["l", "l"],
+        ),
+    ]
 
 
-def _solver_settings(manifest: dict[str, Any]) -> str:
+def _solver_settings(manifest: dict[str, Any]) -> Table:
     """One row per solver label: its adapter, accuracy profile and options."""
     rows: dict[str, tuple[str, ...]] = {}
     for s in manifest["config"]["resolved"]["scenarios"]:
@@ -284,14 +353,16 @@ def _solver_settings(manifest: dict[str, Any]) -> str:
                 spec["name"],
                 (spec["name"], role, spec["solver"], spec["accuracy"] or s["accuracy"], options),
             )
-    return table(["Solver", "Role", "Adapter", "Accuracy", "Options"], rows.values(), ["l"] * 5)
+    return Table(
+        ["Solver", "Role", "Adapter", "Accuracy", "Options"], list(rows.values()), ["l"] * 5
+    )
 
 
 def _count(df: pd.DataFrame, outcome: str) -> int:
     return int((df["outcome"] == outcome).sum())
 
 
-def _by_scheme(summary: pd.DataFrame) -> str:
+def _by_scheme(summary: pd.DataFrame) -> list[Block]:
     rows = []
     for scheme in ordered(summary["scheme"]):
         df = summary[summary["scheme"] == scheme]
@@ -311,11 +382,15 @@ def _by_scheme(summary: pd.DataFrame) -> str:
                 int(df["infeasible_ticks"].sum()),
             )
         )
-    return (
-        "## Results by scheme\n\n"
-        "Worst run of each scheme over every scenario and solver: largest maximum and RMS "
-        "position error, smallest obstacle distance; infeasible ticks summed.\n\n"
-        + table(
+    return [
+        Heading(2, "Results by scheme"),
+        Para(
+            (
+                "Worst run of each scheme over every scenario and solver: largest maximum and "
+                "RMS position error, smallest obstacle distance; infeasible ticks summed.",
+            )
+        ),
+        Table(
             [
                 "Scheme",
                 "Runs",
@@ -331,14 +406,14 @@ def _by_scheme(summary: pd.DataFrame) -> str:
                 "Infeasible ticks",
             ],
             rows,
-        )
-    )
+        ),
+    ]
 
 
-def _repetitions(summary: pd.DataFrame) -> str:
+def _repetitions(summary: pd.DataFrame) -> list[Block]:
     """Wall time of each experiment over its repetitions (the paper's Table I), if repeated."""
     if "repeat" not in summary.columns or summary["repeat"].max() < 1:
-        return ""
+        return []
     rows = []
     keys = ["scenario", "scheme", "solver"]
     for key, df in summary[summary["ticks"] > 0].groupby(keys, sort=False):
@@ -353,15 +428,19 @@ def _repetitions(summary: pd.DataFrame) -> str:
                 f"{w.max():.4f}",
             )
         )
-    return (
-        "## Wall time over repetitions\n\n"
-        "Wall time of the whole experiment (the control loop, excluding table writing) over "
-        "its repetitions: mean, sample standard deviation, fastest and slowest [s].\n\n"
-        + table(
+    return [
+        Heading(2, "Wall time over repetitions"),
+        Para(
+            (
+                "Wall time of the whole experiment (the control loop, excluding table writing) "
+                "over its repetitions: mean, sample standard deviation, fastest and slowest [s].",
+            )
+        ),
+        Table(
             ["Scenario", "Scheme", "Solver", "Runs", "Mean [s]", "Std [s]", "Min [s]", "Max [s]"],
             rows,
-        )
-    )
+        ),
+    ]
 
 
 def _times(ticks: pd.DataFrame, run_ids: Iterable[str], column: str) -> np.ndarray:
@@ -396,7 +475,7 @@ def _stored_ticks_note(manifest: dict[str, Any]) -> str:
     )
 
 
-def _by_solver(summary: pd.DataFrame, ticks: pd.DataFrame, manifest: dict[str, Any]) -> str:
+def _by_solver(summary: pd.DataFrame, ticks: pd.DataFrame, manifest: dict[str, Any]) -> list[Block]:
     solvers = ordered(summary["solver"])
     stats = {}
     for solver in solvers:
@@ -435,12 +514,16 @@ def _by_solver(summary: pd.DataFrame, ticks: pd.DataFrame, manifest: dict[str, A
                 *_pcts(tick)[:2],
             )
         )
-    return (
-        "## Results by solver\n\n"
+    intro = (
         f"{_stored_ticks_note(manifest)} Shifted geometric mean with a shift of "
-        f"{SHGEOM_SHIFT_US:g} µs (qpbenchmark's convention); *rel.* is the ratio of shifted means "
-        "to the fastest solver's (1.00 = fastest).\n\n"
-        + table(
+        f"{SHGEOM_SHIFT_US:g} µs (qpbenchmark's convention); ",
+        Em("rel."),
+        " is the ratio of shifted means to the fastest solver's (1.00 = fastest).",
+    )
+    return [
+        Heading(2, "Results by solver"),
+        Para(intro),
+        Table(
             [
                 "Solver",
                 "Adapter",
@@ -461,11 +544,11 @@ def _by_solver(summary: pd.DataFrame, ticks: pd.DataFrame, manifest: dict[str, A
             ],
             rows,
             list("lll") + ["r"] * 13,
-        )
-    )
+        ),
+    ]
 
 
-def _runs(summary: pd.DataFrame) -> str:
+def _runs(summary: pd.DataFrame) -> list[Block]:
     replay = bool((summary["mode"] == "replay").any())
     header = [
         "Run",
@@ -504,23 +587,31 @@ def _runs(summary: pd.DataFrame) -> str:
         if replay:
             row.append(err(r.max_dev_ref))
         rows.append(row)
-    out = "## Runs\n\n" + table(header, rows, ["l", "l"] + ["r"] * (len(header) - 2))
+    out: list[Block] = [
+        Heading(2, "Runs"),
+        Table(header, rows, ["l", "l"] + ["r"] * (len(header) - 2)),
+    ]
     failed = summary[summary["reason"].astype(str) != ""]
     if len(failed):
-        out += "\n### Failures\n\n" + "".join(
-            f"- {code(r.run_id)}: {' '.join(text(r.reason).splitlines())}\n"
-            for r in failed.itertuples()
-        )
+        out += [
+            Heading(3, "Failures"),
+            Bullets(
+                [
+                    (code(r.run_id), ": " + " ".join(str(r.reason).splitlines()))
+                    for r in failed.itertuples()
+                ]
+            ),
+        ]
     return out
 
 
-def _versions(manifest: dict[str, Any]) -> str:
-    pkgs = table(
+def _versions(manifest: dict[str, Any]) -> list[Block]:
+    pkgs = Table(
         ["Package", "Version"],
         [(k, v or "not installed") for k, v in manifest["packages"].items()],
         ["l", "l"],
     )
-    solvers = table(
+    solvers = Table(
         ["Adapter", "Backend", "Version", "Warm start", "Persistent"],
         [
             (
@@ -534,25 +625,31 @@ def _versions(manifest: dict[str, Any]) -> str:
         ],
         ["l", "l", "l", "l", "l"],
     )
-    return "## Versions\n\n" + pkgs + "\n" + solvers
+    return [Heading(2, "Versions"), pkgs, solvers]
 
 
-def _figures(names: Sequence[str]) -> str:
+def figures_section(names: Sequence[str]) -> list[Block]:
+    """The figures (PNG paths relative to the report)."""
     if not names:
-        return ""
-    return "## Figures\n\n" + "".join(
-        f"![{text(Path(n).stem)}](figures/{quote(n)})\n\n" for n in names
-    )
+        return []
+    return [Heading(2, "Figures"), Figures(list(names))]
+
+
+def report_blocks(
+    summary: pd.DataFrame, ticks: pd.DataFrame, manifest: dict[str, Any]
+) -> list[Block]:
+    """The report's content; ``Html`` blocks stand for the page's replay."""
+    out = [*_header(summary, manifest), *outcomes_section(summary), *_settings(manifest)]
+    if len(summary):
+        out += [*_by_scheme(summary), *_by_solver(summary, ticks, manifest)]
+        out += [*_repetitions(summary), *_runs(summary)]
+    figures = [f"figures/{n}" for n in figure_files(summary, manifest)]
+    return [*out, *_versions(manifest), *figures_section(figures)]
 
 
 def render(summary: pd.DataFrame, ticks: pd.DataFrame, manifest: dict[str, Any]) -> str:
     """The report's text."""
-    parts = [_header(summary, manifest), _settings(manifest)]
-    if len(summary):
-        parts += [_by_scheme(summary), _by_solver(summary, ticks, manifest), _repetitions(summary)]
-        parts += [_runs(summary)]
-    parts += [_versions(manifest), _figures(figure_files(summary, manifest))]
-    return "\n".join(p for p in parts if p).rstrip("\n") + "\n"
+    return to_markdown(report_blocks(summary, ticks, manifest))
 
 
 def read_ticks(out: Path) -> pd.DataFrame:
@@ -582,16 +679,16 @@ def write_report(out: Path) -> Path:
     return path
 
 
-def header_section(summary: pd.DataFrame, manifest: dict[str, Any]) -> str:
+def header_section(summary: pd.DataFrame, manifest: dict[str, Any]) -> list[Block]:
     """The report's title, config and machine table."""
     return _header(summary, manifest)
 
 
-def settings_section(manifest: dict[str, Any]) -> str:
+def settings_section(manifest: dict[str, Any]) -> list[Block]:
     """The report's table of scenario and solver settings."""
     return _settings(manifest)
 
 
-def versions_section(manifest: dict[str, Any]) -> str:
+def versions_section(manifest: dict[str, Any]) -> list[Block]:
     """The report's package and solver versions."""
     return _versions(manifest)

@@ -28,15 +28,14 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from matplotlib.figure import Figure
 
-from voabench.reporting.figures import OUTCOME_COLOURS, save_figure
+from voabench.reporting.document import Block, Figures, Heading, Link, Para, Table
+from voabench.reporting.figures import OUTCOME_COLOURS, FigureJob, save_figure, start_drawing
 from voabench.reporting.manifest import is_study as is_study
 from voabench.results.stats import (
     N_BOOTSTRAP,
     PAIRED_METRICS,
     drawn_columns,
-    ecdf,
     outcome_rates,
     paired,
     paired_metrics,
@@ -55,6 +54,7 @@ FIGURES = (
     "study_ecdf_min_distance.png",
     "study_ecdf_max_error.png",
     "study_obstacles.png",
+    "study_performance_profile.png",
 )
 
 
@@ -107,18 +107,16 @@ def _paired_rows(pairs: pd.DataFrame) -> list[tuple[Any, ...]]:
     return rows
 
 
-def metrics_section(metrics: pd.DataFrame) -> str:
-    """The paired comparisons of continuous metrics (paired_metrics.csv) as Markdown."""
-    from voabench.reporting.markdown import table
-
+def metrics_section(metrics: pd.DataFrame) -> list[Block]:
+    """The paired comparisons of continuous metrics (paired_metrics.csv)."""
     if metrics.empty:
-        return ""
-    out = (
-        "\nPaired comparisons of continuous metrics on the same scenes (paired_metrics.csv): "
+        return []
+    intro = (
+        "Paired comparisons of continuous metrics on the same scenes (paired_metrics.csv): "
         "the median over scenes of A - B, its 95 % percentile bootstrap interval "
         f"({N_BOOTSTRAP} resamples of the scenes, seeded), the two-sided Wilcoxon signed-rank p "
         "(zero differences dropped; - where every difference is equal or fewer than 2 scenes "
-        "have both values) and Holm's adjustment over every row of the table.\n\n"
+        "have both values) and Holm's adjustment over every row of the table."
     )
     rows = []
     for r in metrics.itertuples():
@@ -138,7 +136,7 @@ def metrics_section(metrics: pd.DataFrame) -> str:
                 _p(r.p_holm),
             )
         )
-    out += table(
+    table = Table(
         [
             "Metric",
             "Differs",
@@ -154,7 +152,7 @@ def metrics_section(metrics: pd.DataFrame) -> str:
         ],
         rows,
     )
-    return out
+    return [Para((intro,)), table]
 
 
 def study_section(
@@ -163,15 +161,19 @@ def study_section(
     pairs: pd.DataFrame,
     worst: pd.DataFrame,
     metrics: pd.DataFrame | None = None,
-) -> str:
-    from voabench.reporting.markdown import code, dist, err, table
+) -> list[Block]:
+    from voabench.reporting.markdown import code, dist, err
 
     n_scenes = summary[["scenario", "seed", "repeat"]].drop_duplicates().shape[0]
-    out = (
-        "## Study\n\n"
-        f"{len(summary)} runs on {n_scenes} random scenes; every scheme and solver ran on the "
-        "same scenes. Rates with their Wilson 95 % interval (stats.csv).\n\n"
-    )
+    out: list[Block] = [
+        Heading(2, "Study"),
+        Para(
+            (
+                f"{len(summary)} runs on {n_scenes} random scenes; every scheme and solver ran "
+                "on the same scenes. Rates with their Wilson 95 % interval (stats.csv).",
+            )
+        ),
+    ]
     rows = []
     for (scheme, solver), df in stats.groupby(["scheme", "solver"], sort=False):
         by = df.set_index("outcome")
@@ -188,93 +190,112 @@ def study_section(
                 ),
             )
         )
-    out += table(
-        ["Scheme", "Solver", "Runs", "Success [95 % CI]", "Collided", "Lost path", "Failed"], rows
+    out.append(
+        Table(
+            ["Scheme", "Solver", "Runs", "Success [95 % CI]", "Collided", "Lost path", "Failed"],
+            rows,
+        )
     )
-    out += (
-        "\nPaired comparisons of success on the same scenes (paired.csv): counts of scenes where "
+    paired_intro = (
+        "Paired comparisons of success on the same scenes (paired.csv): counts of scenes where "
         "both succeed, only A, only B, neither; the difference in success rate A - B in "
         "percentage points with Newcombe's 95 % interval for paired proportions (1998, method "
         "10); p from the exact McNemar test (two-sided binomial test of only A out of only A + "
-        "only B) and Holm's adjustment over every row of the table.\n\n"
+        "only B) and Holm's adjustment over every row of the table."
     )
-    out += table(
-        [
-            "Differs",
-            "Held",
-            "A",
-            "B",
-            "Both",
-            "Only A",
-            "Only B",
-            "Neither",
-            "A - B [pp, 95 % CI]",
-            "p",
-            "p (Holm)",
-        ],
-        _paired_rows(pairs),
+    out.append(Para((paired_intro,)))
+    out.append(
+        Table(
+            [
+                "Differs",
+                "Held",
+                "A",
+                "B",
+                "Both",
+                "Only A",
+                "Only B",
+                "Neither",
+                "A - B [pp, 95 % CI]",
+                "p",
+                "p (Holm)",
+            ],
+            _paired_rows(pairs),
+        )
     )
     if metrics is not None:
         out += metrics_section(metrics)
     drawn = drawn_columns(worst)
-    out += (
-        f"\nThe {N_WORST} runs with the smallest obstacle distance per scheme and solver "
-        "(worst_cases.csv, with every drawn value); rerun one alone, every tick stored, with "
-        "`voabench run CONFIG --only RUN_ID`.\n\n"
+    worst_intro = (
+        f"The {N_WORST} runs with the smallest obstacle distance per scheme and solver "
+        "(worst_cases.csv, with every drawn value); rerun one alone, every tick stored, with ",
+        code("voabench run CONFIG --only RUN_ID"),
+        ".",
     )
-    out += table(
-        ["Run", "Outcome", "Min distance [m]", "Max error [m]", *drawn],
-        [
-            (
-                code(r["run_id"]),
-                r["outcome"],
-                dist(r["min_distance_m"]),
-                err(r["max_pos_err_m"]),
-                *(f"{float(r[c]):.4g}" if _is_number(r[c]) else str(r[c]) for c in drawn),
-            )
-            for _, r in worst.iterrows()
-        ],
+    out.append(Para(worst_intro))
+    out.append(
+        Table(
+            ["Run", "Outcome", "Min distance [m]", "Max error [m]", *drawn],
+            [
+                (
+                    code(r["run_id"]),
+                    r["outcome"],
+                    dist(r["min_distance_m"]),
+                    err(r["max_pos_err_m"]),
+                    *(f"{float(r[c]):.4g}" if _is_number(r[c]) else str(r[c]) for c in drawn),
+                )
+                for _, r in worst.iterrows()
+            ],
+        )
     )
     return out
 
 
-def worst_section(worst_dir: Path) -> str:
-    """Links to the worst runs rerun with every tick (``worst/``), if they were."""
+def worst_section(worst_dir: Path) -> list[Block]:
+    """Links to the worst runs rerun with every tick (``worst/``), if they were; the page links
+    their own report.html and replay where they are there."""
     if not (worst_dir / "report.md").is_file():
-        return ""
+        return []
     try:
         runs = pd.read_csv(worst_dir / "summary.csv", usecols=["run_id"])["run_id"].tolist()
     except (OSError, ValueError):
         runs = []
     from voabench.reporting.markdown import code
 
-    listed = ", ".join(code(r) for r in runs)
-    out = (
-        f"## Worst runs, every tick\n\nThe worst run of each scheme and solver ({listed}) "
-        f"rerun alone with every tick stored: [{WORST_DIR}/report.md]({WORST_DIR}/report.md), "
-        "its tables and figures.\n\n"
-    )
+    listed: list[Any] = []
+    for k, r in enumerate(runs):
+        listed += [", "] * (k > 0) + [code(r)]
+    page = f"{WORST_DIR}/report.html" if (worst_dir / "report.html").is_file() else None
+    parts: list[Any] = [
+        "The worst run of each scheme and solver (",
+        *listed,
+        ") rerun alone with every tick stored: ",
+        Link(f"{WORST_DIR}/report.md", f"{WORST_DIR}/report.md", page),
+        ", its tables and figures",
+    ]
+    if (worst_dir / "ticks.parquet").is_file():
+        parts += ["; ", code("voabench view STUDY"), " replays them"]
     figures = sorted((worst_dir / "figures").glob("*.png"))
-    out += "".join(f"![{p.stem}]({WORST_DIR}/figures/{p.name})\n\n" for p in figures)
-    return out
+    return [
+        Heading(2, "Worst runs, every tick"),
+        Para((*parts, ".")),
+        Figures([f"{WORST_DIR}/figures/{p.name}" for p in figures], embed=False),
+    ]
 
 
 def _is_number(x: Any) -> bool:
     return isinstance(x, int | float | np.number) and not isinstance(x, bool)
 
 
-def _figure(w: float = 7.0, h: float = 4.2) -> tuple[Figure, Any]:
-    fig = Figure(figsize=(w, h), dpi=110, layout="constrained")
-    return fig, fig.subplots()
-
-
 def _success_figure(path: Path, stats: pd.DataFrame) -> None:
+    from voabench.reporting.figures import legend, new_figure, tag
+
     s = stats[stats["outcome"] == "success"].reset_index(drop=True)
-    fig, ax = _figure()
+    fig, axes = new_figure(1, 1, (max(3.0, 0.9 * len(s)), 3.0), legend_in=1.8, xlabel=False)
+    ax = axes[0, 0]
     labels = [f"{r.scheme}\n{r.solver}" for r in s.itertuples()]
     x = np.arange(len(s))
-    ax.bar(x, 100 * s["rate"], color="tab:green", alpha=0.7)
-    ax.errorbar(
+    tag(ax.bar(x, 100 * s["rate"], color="tab:green", alpha=0.7), "success rate")
+    bars = ax.errorbar(
         x,
         100 * s["rate"],
         yerr=[
@@ -285,56 +306,100 @@ def _success_figure(path: Path, stats: pd.DataFrame) -> None:
         ecolor="black",
         capsize=4,
     )
-    ax.set_xticks(x, labels)
+    tag(bars, "Wilson 95 % interval")
+    ax.set_xticks(x, labels, fontsize=8)
     ax.set_ylim(0, 100)
-    ax.set_ylabel("success [%] (Wilson 95 % interval)")
-    ax.set_title("Success rate per scheme and solver")
+    ax.set_ylabel("success [%]")
+    legend(fig, [ax])
+    fig.suptitle("Success rate per scheme and solver")
     save_figure(fig, path)
 
 
 def _ecdf_figure(
-    path: Path, summary: pd.DataFrame, column: str, label: str, log: bool, lines: list[float]
+    path: Path,
+    summary: pd.DataFrame,
+    column: str,
+    label: str,
+    log: bool,
+    lines: list[tuple[float, str]],
 ) -> None:
-    fig, ax = _figure()
-    for (scheme, solver), df in summary.groupby(["scheme", "solver"], sort=False):
-        x, y = ecdf(df[column].to_numpy(float))
+    """One ECDF per (scheme, solver), with its pointwise 95 % band shaded; each curve starts at
+    0 at its smallest value and runs on at 1 to the largest value of any curve."""
+    from matplotlib.patches import Patch
+
+    from voabench.reporting.figures import CYCLE, colour, legend, new_figure, style, tag
+    from voabench.results.profiles import ECDF_CONFIDENCE, ecdf_band
+
+    fig, axes = new_figure(1, 1, (5.2, 3.2), legend_in=2.0)
+    ax = axes[0, 0]
+    groups = list(summary.groupby(["scheme", "solver"], sort=False))
+    one_solver = summary["solver"].nunique() == 1
+    every = summary[column].to_numpy(float)
+    every = every[np.isfinite(every) & ((every > 0) if log else True)]
+    right = float(every.max()) if every.size else 1.0
+    for k, ((scheme, solver), df) in enumerate(groups):
+        x, f, low, high = ecdf_band(df[column].to_numpy(float))
         if log:
             keep = x > 0
-            x, y = x[keep], y[keep]
-        name = scheme if summary["solver"].nunique() == 1 else f"{scheme} / {solver}"
-        ax.step(x, y, where="post", label=name)
-    for v in lines:
-        ax.axvline(v, color="gray", ls="--", lw=0.8)
+            x, f, low, high = x[keep], f[keep], low[keep], high[keep]
+        if x.size:
+            x, f = np.r_[x[0], x, right], np.r_[0.0, f, f[-1]]
+            low, high = np.r_[0.0, low, low[-1]], np.r_[0.0, high, high[-1]]
+        name = scheme if one_solver else f"{scheme} / {solver}"
+        c = colour(scheme, k) if one_solver else CYCLE[k % len(CYCLE)]
+        band = ax.fill_between(x, low, high, step="post", color=c, alpha=0.18, lw=0)
+        band.set_gid(f"band:{name}")
+        (line,) = ax.step(x, f, where="post", lw=1.2, color=c, **style(k, len(groups)))
+        tag(line, name)
+    for v, name in lines:
+        tag(ax.axvline(v, color="gray", ls="--", lw=0.8), name)
     if log:
         ax.set_xscale("log")
     ax.set_xlabel(label)
-    ax.set_ylabel("fraction of scenes")
+    ax.set_ylabel("fraction of scenes [-]")
     ax.set_ylim(0, 1)
-    ax.legend()
-    ax.set_title(f"ECDF of {label}")
+    ax.grid(alpha=0.3)
+    shade = Patch(color="0.6", alpha=0.35)
+    legend(fig, [ax], extra=[(shade, f"{100 * ECDF_CONFIDENCE:g} % pointwise band (shaded)")])
+    fig.suptitle(f"ECDF of {label}")
     save_figure(fig, path)
 
 
 def _obstacle_figure(path: Path, summary: pd.DataFrame) -> bool:
+    from voabench.reporting.figures import legend, new_figure, tag
+
     cx, cy = "obstacles.0.position.0", "obstacles.0.position.1"
     if cx not in summary.columns or cy not in summary.columns:
         return False
     schemes = list(dict.fromkeys(summary["scheme"]))
-    fig = Figure(figsize=(3.2 * len(schemes), 3.4), dpi=110, layout="constrained")
-    axes = np.atleast_1d(fig.subplots(1, len(schemes), sharex=True, sharey=True))
-    for ax, scheme in zip(axes, schemes, strict=True):
+    fig, axes = new_figure(1, len(schemes), (2.6, 2.6), share=True, legend_in=1.2)
+    for ax, scheme in zip(axes[0], schemes, strict=True):
         df = summary[summary["scheme"] == scheme]
-        for outcome, colour in OUTCOME_COLOURS.items():
+        for outcome, c in OUTCOME_COLOURS.items():
             sel = df[df["outcome"] == outcome]
             if len(sel):
-                ax.scatter(sel[cx], sel[cy], s=4, color=colour, label=outcome)
-        ax.set_title(scheme)
+                tag(ax.scatter(sel[cx], sel[cy], s=4, color=c, rasterized=False), outcome)
+        ax.set_title(scheme, fontsize=9)
         ax.set_xlabel("obstacle x [m]")
         ax.set_aspect("equal")
-    axes[0].set_ylabel("obstacle y [m]")
-    axes[-1].legend(fontsize=7, markerscale=2)
+    axes[0, 0].set_ylabel("obstacle y [m]")
+    legend(fig, list(axes[0]), title="outcome", markerscale=2)
+    fig.suptitle("Outcome by the obstacle's drawn position", fontsize=10)
     save_figure(fig, path)
     return True
+
+
+def _profile_figure(path: Path, summary: pd.DataFrame) -> None:
+    """The performance profile over the study's runs: a problem is a scene and scheme, a
+    solver's time on it its run's median solve time; a failed or unsolved run never solves."""
+    from voabench.reporting.figures import profile_figure
+
+    keys = ["scenario", "seed", "repeat", "scheme"]
+    ok = ~summary["outcome"].isin(["failed", "unsolved"])
+    t = summary["solve_us_median"].where(ok)
+    times = summary.assign(t=t).set_index([*keys, "solver"])["t"].unstack("solver")
+    times = times.reindex(columns=list(dict.fromkeys(summary["solver"])))
+    profile_figure(path, times, "problems (a scene and scheme; time: the run's median)")
 
 
 def _write_csv(df: pd.DataFrame, path: Path) -> None:
@@ -347,8 +412,15 @@ def write_study_outputs(out: Path) -> list[str]:
     """Write the study's tables, report and figures into ``out``; return the names written."""
     import pyarrow.parquet as pq
 
+    from voabench.reporting.document import to_markdown
     from voabench.reporting.manifest import read_manifest
-    from voabench.reporting.markdown import header_section, settings_section, versions_section
+    from voabench.reporting.markdown import (
+        figures_section,
+        header_section,
+        outcomes_section,
+        settings_section,
+        versions_section,
+    )
 
     names = pq.read_schema(out / "summary.parquet").names
     wanted = [
@@ -371,6 +443,10 @@ def write_study_outputs(out: Path) -> list[str]:
     summary = pd.read_parquet(out / "summary.parquet", columns=columns)
     manifest = read_manifest(out)
     stats = outcome_rates(summary)
+    fig_dir = out / "figures"
+    fig_dir.mkdir(exist_ok=True)
+    jobs = figure_jobs(fig_dir, summary, stats) if len(summary) else []
+    drawing = start_drawing(jobs)  # drawn while the other tables and report.md are written
     pairs = paired(summary)
     metrics = paired_metrics(summary)
     worst = worst_cases(summary, N_WORST)
@@ -378,34 +454,63 @@ def write_study_outputs(out: Path) -> list[str]:
     _write_csv(pairs, out / PAIRED_FILE)
     _write_csv(metrics, out / PAIRED_METRICS_FILE)
     _write_csv(worst, out / WORST_FILE)
-    fig_dir = out / "figures"
-    fig_dir.mkdir(exist_ok=True)
-    figures = []
+    figures = [j.path.name for j in jobs]
+    blocks = [*header_section(summary, manifest), *outcomes_section(summary)]
+    blocks += settings_section(manifest)
     if len(summary):
-        _success_figure(fig_dir / FIGURES[0], stats)
-        d1 = float(summary["d1"].iloc[0])
-        _ecdf_figure(
-            fig_dir / FIGURES[1], summary, "min_distance_m", "min distance [m]", False, [d1]
-        )
-        tol = float(summary["success_tolerance"].iloc[0])
-        _ecdf_figure(
-            fig_dir / FIGURES[2], summary, "max_pos_err_m", "max position error [m]", True, [tol]
-        )
-        figures = list(FIGURES[:3])
-        if _obstacle_figure(fig_dir / FIGURES[3], summary):
-            figures.append(FIGURES[3])
-    parts = [header_section(summary, manifest), settings_section(manifest)]
-    if len(summary):
-        parts.append(study_section(summary, stats, pairs, worst, metrics))
-        parts.append(worst_section(out / WORST_DIR))
-    parts.append(versions_section(manifest))
-    if figures:
-        parts.append(
-            "## Figures\n\n" + "".join(f"![{Path(n).stem}](figures/{n})\n\n" for n in figures)
-        )
-    text = "\n".join(p for p in parts if p).rstrip("\n") + "\n"
-    tmp = out / f".report.md.tmp-{os.getpid()}"
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, out / "report.md")
+        blocks += study_section(summary, stats, pairs, worst, metrics)
+        blocks += worst_section(out / WORST_DIR)
+    blocks += versions_section(manifest)
+    blocks += figures_section([f"figures/{n}" for n in figures])
+    _write_text(out / "report.md", to_markdown(blocks))
+    drawn = {p.name for p in drawing.wait()}
+    figures = [n for n in figures if n in drawn]
+    _write_text(out / "report.html", study_page(out, manifest, blocks))
     tables = [STATS_FILE, PAIRED_FILE, PAIRED_METRICS_FILE, WORST_FILE]
-    return [*tables, "report.md", *(f"figures/{f}" for f in figures)]
+    svgs = [f"figures/{Path(n).with_suffix('.svg').name}" for n in figures]
+    return [*tables, "report.md", "report.html", *(f"figures/{f}" for f in figures), *svgs]
+
+
+def figure_jobs(fig_dir: Path, summary: pd.DataFrame, stats: pd.DataFrame) -> list[FigureJob]:
+    """The study's figures, to draw into ``fig_dir``."""
+    d1 = float(summary["d1"].iloc[0])
+    tol = float(summary["success_tolerance"].iloc[0])
+    jobs = [
+        FigureJob(_success_figure, fig_dir / FIGURES[0], (stats,)),
+        FigureJob(
+            _ecdf_figure,
+            fig_dir / FIGURES[1],
+            (summary, "min_distance_m", "min distance [m]", False, [(d1, f"d1 = {d1:g} m")]),
+        ),
+        FigureJob(
+            _ecdf_figure,
+            fig_dir / FIGURES[2],
+            (
+                summary,
+                "max_pos_err_m",
+                "max position error [m]",
+                True,
+                [(tol, f"tolerance {tol:g} m")],
+            ),
+        ),
+    ]
+    if {"obstacles.0.position.0", "obstacles.0.position.1"} <= set(summary.columns):
+        jobs.append(FigureJob(_obstacle_figure, fig_dir / FIGURES[3], (summary,)))
+    if "solve_us_median" in summary.columns:
+        jobs.append(FigureJob(_profile_figure, fig_dir / FIGURES[4], (summary,)))
+    return jobs
+
+
+def study_page(out: Path, manifest: dict[str, Any], blocks: list[Block]) -> str:
+    """The text of a study's ``report.html``: the report's blocks, figures embedded."""
+    from voabench.reporting.document import to_html
+    from voabench.reporting.html.page import html_page
+
+    title = f"voabench study: {manifest['config']['name']}"
+    return html_page(title, to_html(blocks, out), plotly=False)
+
+
+def _write_text(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)

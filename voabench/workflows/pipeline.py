@@ -26,7 +26,7 @@ from voabench.harness.store import (
     manifest_outputs,
     read_summary_table,
 )
-from voabench.reporting.figures import SceneModels, write_figures
+from voabench.reporting.figures import SceneModels, figure_jobs, start_drawing
 from voabench.reporting.html import write_report_html
 from voabench.reporting.manifest import ManifestRun, read_manifest, write_manifest
 from voabench.reporting.markdown import write_report
@@ -97,14 +97,19 @@ def write_outputs(out: Path) -> tuple[Path, list[Path]]:
     and the figures'."""
     if is_study(read_manifest(out)):
         names = write_study_outputs(out)
-        return out / "report.md", [out / n for n in names if n.startswith("figures/")]
-    report, figures = write_report(out), write_figures(out, SCENE_MODELS)
-    write_report_html(out, SCENE_MODELS)
+        return out / "report.md", [out / n for n in names if n.endswith(".png")]
+    drawing = start_drawing(figure_jobs(out, SCENE_MODELS))  # drawn while report.md is written
+    report = write_report(out)
+    figures = drawing.wait()
+    write_report_html(out, SCENE_MODELS)  # embeds the figures' SVG
     return report, figures
 
 
 def _written(out: Path, report: Path, figures: list[Path]) -> list[str]:
-    names = [MANIFEST_FILE, report.name, *(f"figures/{p.name}" for p in figures)]
+    """The files the report step wrote: each figure's PNG and the SVG beside it."""
+    svgs = [p.with_suffix(".svg") for p in figures]
+    names = [MANIFEST_FILE, report.name]
+    names += [f"figures/{p.name}" for p in [*figures, *svgs] if p.is_file()]
     extra = (STATS_FILE, PAIRED_FILE, PAIRED_METRICS_FILE, WORST_FILE, REPORT_HTML_FILE)
     names += [n for n in extra if (out / n).is_file()]
     return names

@@ -99,7 +99,10 @@ th, td { border: 1px solid #ddd; padding: 0.15em 0.45em; }
 th { background: #f4f4f4; }
 td.r { text-align: right; font-variant-numeric: tabular-nums; }
 code { font-size: 0.95em; }
-.vb-figure { height: 360px; }
+figure.vb-fig { margin: 0.8em 0; }
+figure.vb-fig svg { max-width: 100%; height: auto; }
+figure.vb-fig figcaption { font-size: 0.8em; color: #555; }
+table.vb-outcomes td { font-weight: 600; }
 """
 
 
@@ -281,14 +284,16 @@ def replay_section(replays: Sequence[RunReplay]) -> str:
     )
 
 
-def html_page(title: str, body: str, scripts: str = "") -> str:
-    """A complete page: ``body`` and ``scripts`` after the embedded plotly.js and the style."""
+def html_page(title: str, body: str, scripts: str = "", plotly: bool = True) -> str:
+    """A complete page: ``body`` and ``scripts`` after the style and, for a page with a
+    replay (``plotly``), the embedded plotly.js."""
+    library = f"<script>{plotly_js()}</script>\n" if plotly else ""
     return (
         '<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
         f"<title>{html.escape(title)}</title>\n"
         '<meta name="viewport" content="width=device-width, initial-scale=1">\n'
         f"<style>{STYLE}</style>\n"
-        f"<script>{plotly_js()}</script>\n"
+        f"{library}"
         "</head>\n<body>\n"
         f"{body}\n{scripts}\n</body>\n</html>\n"
     )
