@@ -20,8 +20,9 @@ def register(sub: Any) -> None:
             "Write one self-contained HTML file (plotly.js embedded; opens offline from disk) "
             "replaying up to four runs of DIR side by side from its stored tables: the robot "
             "in 3-D with the obstacles and their d1/d2 shells, a time slider, and the distance "
-            "and error plots. Default runs: for a study (sweep or sample), the worst run of "
-            "each scheme; otherwise one run per scheme of the first scenario and solver."
+            "and error plots. Default runs: for a sweep, the worst run of each scheme; for a "
+            "study (sample), the worst runs it reran with every tick into DIR/worst; "
+            "otherwise one run per scheme of the first scenario and solver."
         ),
     )
     p.add_argument("dir", metavar="DIR", help="output directory of voabench run")
@@ -37,7 +38,7 @@ def register(sub: Any) -> None:
 
 def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """Check DIR's tables, then write the replay file."""
-    from voabench.reporting.html import write_view
+    from voabench.reporting.html import replay_source, write_view
     from voabench.workflows.pipeline import SCENE_MODELS
 
     out = Path(args.dir)
@@ -46,9 +47,12 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         raise UsageError(f"view: --out {args.out}: is a directory (give a file name)")
     if dest is not None and not dest.parent.is_dir():
         raise UsageError(f"view: --out {args.out}: no such directory {dest.parent}")
-    if out.is_dir() and all((out / n).is_file() for n in ("summary.csv", "manifest.json")):
-        check_stored_tables(out, "view", ticks=(out / "ticks.parquet").is_file())
     try:
+        source = replay_source(out)
+        if source.is_dir() and all(
+            (source / n).is_file() for n in ("summary.csv", "manifest.json")
+        ):
+            check_stored_tables(source, "view", ticks=(source / "ticks.parquet").is_file())
         path = write_view(out, SCENE_MODELS, args.runs, dest)
     except ViewError as exc:  # said as the command's own error
         raise UsageError(f"view: {exc}") from None

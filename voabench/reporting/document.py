@@ -185,7 +185,8 @@ def _html_figures(b: Figures, root: Path) -> str:
         return f'<p class="vb-note">Figures: {", ".join(links)}.</p>\n' if b.names else ""
     for alt, name in zip(alts, b.names, strict=True):
         svg = inline_svg(root / Path(name).with_suffix(".svg"))
-        fid = html.escape(re.sub(r"[^A-Za-z0-9_-]+", "-", Path(name).with_suffix("").as_posix()))
+        stem = Path(name).with_suffix("").as_posix().removeprefix("figures/")
+        fid = html.escape(re.sub(r"[^A-Za-z0-9_-]+", "-", stem))
         if svg is None:
             body = f'<img src="{html.escape(quote(name))}" alt="{html.escape(alt)}">'
         else:

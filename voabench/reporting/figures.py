@@ -258,6 +258,9 @@ def new_figure(
             if share and (i or j):
                 kw.update(sharex=axes[0, 0], sharey=axes[0, 0])
             axes[i, j] = fig.add_subplot(grid[i, j], **kw)
+    if share:
+        for ax in axes.flat:
+            ax.label_outer()  # shared axes: tick labels on the outer panels only
     return fig, axes
 
 
@@ -385,11 +388,13 @@ def _path3d(
             drawn.append(pts)
             (line,) = ax.plot(pts[:, 0], pts[:, 1], pts[:, 2], color=str(g), lw=1.2)
             tag(line, links)
-        rd = thin(t["t"].to_numpy(), t[["rd_x", "rd_y", "rd_z"]].to_numpy())
-        r = thin(t["t"].to_numpy(), t[["r_x", "r_y", "r_z"]].to_numpy())
-        tag(ax.plot(*rd[1].T, "k--", lw=0.9)[0], "desired path")
-        tag(ax.plot(*r[1].T, color="tab:blue", lw=1.2)[0], "end effector")
-        base = thin(t["t"].to_numpy(), t[["x_o", "y_o"]].to_numpy())[1]
+        # smooth paths: evenly spaced ticks keep their shape
+        every = np.unique(np.linspace(0, len(t) - 1, min(len(t), MAX_POINTS)).astype(int))
+        rd = t[["rd_x", "rd_y", "rd_z"]].to_numpy()[every]
+        r = t[["r_x", "r_y", "r_z"]].to_numpy()[every]
+        tag(ax.plot(*rd.T, "k--", lw=0.9)[0], "desired path")
+        tag(ax.plot(*r.T, color="tab:blue", lw=1.2)[0], "end effector")
+        base = t[["x_o", "y_o"]].to_numpy()[every]
         tag(ax.plot(base[:, 0], base[:, 1], np.zeros(len(base)), color="tab:green", lw=1.0)[0],
             "platform track")  # fmt: skip
         if obstacles.size:

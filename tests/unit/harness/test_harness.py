@@ -87,11 +87,16 @@ def test_run_writes_all_five_outputs(quick_run: Path) -> None:
         assert (quick_run / name).is_file() and (quick_run / name).stat().st_size > 0
     figures = sorted(p.name for p in (quick_run / "figures").glob("*.png"))
     assert figures == [
+        "activity_base.png",
         "min_distance_base.png",
         "path3d_base.png",
+        "performance_profile.png",
         "pos_error_base.png",
+        "rates_base.png",
         "solve_time.png",
     ]
+    svgs = sorted(p.name for p in (quick_run / "figures").glob("*.svg"))
+    assert svgs == [f.replace(".png", ".svg") for f in figures]
     summary = read_summary(str(quick_run / "summary.csv"))
     assert list(summary.columns) == list(SUMMARY_COLUMNS)
     assert set(CONTRACT_SUMMARY_COLUMNS) <= set(summary.columns)

@@ -55,7 +55,8 @@ def test_the_study_obstacle_figure_draws_unsolved_runs(monkeypatch, tmp_path: Pa
     )
     assert study._obstacle_figure(tmp_path / "study_obstacles.png", summary)
     (ax,) = drawn[0].axes
-    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    (legend,) = drawn[0].legends
+    labels = [t.get_text() for t in legend.get_texts()]
     assert labels == ["success", "collided", "unsolved"]
     unsolved = ax.collections[labels.index("unsolved")].get_offsets()
     assert unsolved.tolist() == [[0.2, 0.1]]

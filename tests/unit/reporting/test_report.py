@@ -61,10 +61,11 @@ def test_report_command_reproduces_report_md_byte_for_byte(run_dir: Path, tmp_pa
     assert names == sorted(
         [
             f"{kind}_{s}.png"
-            for kind in ("path3d", "min_distance", "pos_error")
+            for kind in ("path3d", "min_distance", "pos_error", "rates", "activity")
             for s in ("near", "far")
         ]
-        + ["solve_time.png", "obstacle_map.png"]  # near and far place the obstacle apart
+        # near and far place the obstacle apart
+        + ["solve_time.png", "performance_profile.png", "obstacle_map.png"]
     )
     for name in names:
         assert (copy / "figures" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

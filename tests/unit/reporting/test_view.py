@@ -14,11 +14,11 @@ import pandas as pd
 import pytest
 
 from voabench.cli import main
+from voabench.reporting.figures import figure_files, thin
 from voabench.reporting.html import default_runs, load_replays
 from voabench.reporting.html.geometry import platform_outline
 from voabench.reporting.html.model import FRAME_INTERVAL, frame_rows
 from voabench.reporting.html.page import replay_payload
-from voabench.reporting.html.report_html import markdown_html, thin
 from voabench.reporting.manifest import read_manifest
 from voabench.results.summary import read_summary
 from voabench.workflows.pipeline import SCENE_MODELS
@@ -255,8 +255,13 @@ def test_report_html_holds_the_report_tables_figures_and_replay(circle_dir: Path
     for run_id in read_summary(str(circle_dir / "summary.csv"))["run_id"]:
         assert f"<code>{run_id}</code>" in text
     assert 'id="voabench-replay-data"' in text
-    assert 'id="fig-min-distance-base"' in text and 'id="fig-pos-error-base"' in text
-    assert text.count("plotly.js v") == 1
+    for name in figure_files(read_summary(str(circle_dir / "summary.csv"))):
+        stem = name.removesuffix(".png")
+        svg = (circle_dir / "figures" / f"{stem}.svg").read_text(encoding="utf-8")
+        assert f'<figure class="vb-fig" id="fig-{stem}"><svg' in text
+        assert svg[svg.index("<svg") :] in text  # the drawn SVG itself, embedded
+    assert text.count("plotly.js v") == 1  # the replay's only
+    assert '<table class="vb-outcomes">' in text
 
 
 def test_report_command_rewrites_report_html(circle_dir: Path, tmp_path: Path) -> None:
@@ -267,21 +272,6 @@ def test_report_command_rewrites_report_html(circle_dir: Path, tmp_path: Path) -
     assert (copy / "report.html").read_text(encoding="utf-8") == (
         circle_dir / "report.html"
     ).read_text(encoding="utf-8")
-
-
-def test_markdown_tables_and_text_convert() -> None:
-    md = (
-        "# Title\n\nSome *rel.* text with `code <x>`.\n\n"
-        "| a | b |\n|:--|--:|\n| `x\\|y` | 1.5 |\n\n- one\n- two\n\n![f](figures/f.png)\n"
-    )
-    assert markdown_html(md) == (
-        "<h1>Title</h1>\n"
-        "<p>Some <em>rel.</em> text with <code>code &lt;x&gt;</code>.</p>\n"
-        "<table><thead><tr><th>a</th><th>b</th></tr></thead><tbody>\n"
-        '<tr><td class="l"><code>x|y</code></td><td class="r">1.5</td></tr>\n'
-        "</tbody></table>\n"
-        "<ul><li>one</li><li>two</li></ul>\n"
-    )
 
 
 def test_thinning_keeps_each_buckets_extremes(rng: np.random.Generator) -> None:

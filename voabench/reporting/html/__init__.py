@@ -3,8 +3,8 @@
 :func:`write_view` writes one self-contained HTML file (plotly.js embedded, works offline from
 disk) replaying up to four runs of an output directory side by side, synchronized, from the
 stored tables alone (:mod:`voabench.reporting.html.model`). :func:`write_report_html` writes
-``report.html`` beside ``report.md``: the report's tables, its figures as interactive plots and
-the replay of the default runs (:mod:`voabench.reporting.html.report_html`).
+``report.html`` beside ``report.md``: the report's tables, its figures (embedded SVG) and the
+replay of the default runs (:mod:`voabench.reporting.html.report_html`).
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ __all__ = [
     "ViewError",
     "default_runs",
     "load_replays",
+    "replay_source",
     "write_report_html",
     "write_view",
 ]
@@ -52,6 +53,28 @@ def atomic_write_text(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
+def replay_source(out: Path) -> Path:
+    """The output directory whose runs ``voabench view out`` replays: ``out`` itself, or for a
+    study (which stores no ticks of its own) the worst runs it reran with every tick into
+    ``out/worst``; :class:`ViewError` where that folder holds no ticks."""
+    from voabench.reporting.manifest import is_study, read_manifest
+
+    try:
+        study = out.is_dir() and is_study(read_manifest(out))
+    except (OSError, ValueError, AttributeError):
+        return out  # read_output names what is wrong
+    if not study:
+        return out
+    worst = out / "worst"
+    if not (worst / "ticks.parquet").is_file() or not (worst / "summary.csv").is_file():
+        raise ViewError(
+            f"{out} is a study: its replay shows the worst runs rerun with every tick into "
+            f"{worst}, which holds no ticks.parquet (voabench run writes it; rerun a run alone "
+            "with voabench run CONFIG --only RUN_ID)"
+        )
+    return worst
+
+
 def write_view(
     out: Path,
     models: SceneModels,
@@ -60,14 +83,16 @@ def write_view(
 ) -> Path:
     """Write the replay of ``run_ids`` (default: :func:`default_runs`) of ``out`` to ``dest``
     (default ``out/replay.html``); return the path. ``models`` rebuilds each run's robot from
-    its resolved config. Nothing is written on an error."""
+    its resolved config; a study's are its worst runs (:func:`replay_source`). Nothing is
+    written on an error."""
     from voabench.reporting.html.page import replay_page
 
-    summary, manifest = read_output(out)
-    replays = load_replays(out, summary, manifest, models, run_ids)
+    source = replay_source(out)
+    summary, manifest = read_output(source)
+    replays = load_replays(source, summary, manifest, models, run_ids)
     dest = dest if dest is not None else out / "replay.html"
     title = f"voabench replay: {manifest['config']['name']}"
-    atomic_write_text(dest, replay_page(replays, title, str(out)))
+    atomic_write_text(dest, replay_page(replays, title, str(source)))
     return dest
 
 
