@@ -47,7 +47,7 @@ LOAD_MS = 60_000
 class Page:
     """A loaded page, its console errors and the requests it tried beyond file://."""
 
-    def __init__(self, browser, path: Path, fragment: str = "") -> None:
+    def __init__(self, browser, path: Path, fragment: str = "", replay: bool = True) -> None:
         self.errors: list[str] = []
         self.remote: list[str] = []
         self.page = browser.new_page(viewport=VIEWPORT)
@@ -55,9 +55,10 @@ class Page:
         self.page.on("pageerror", lambda e: self.errors.append(str(e)))
         self.page.route("**/*", self._route)
         self.page.goto(path.resolve().as_uri() + fragment)
-        self.page.wait_for_function(
-            "window.voabenchView && window.voabenchView.rendered >= 0", timeout=LOAD_MS
-        )
+        if replay:
+            self.page.wait_for_function(
+                "window.voabenchView && window.voabenchView.rendered >= 0", timeout=LOAD_MS
+            )
 
     def _route(self, route) -> None:
         if route.request.url.startswith("file://"):
@@ -224,7 +225,63 @@ def test_capsules_a_box_obstacle_and_a_url_time(browser, circle_dir: Path, tmp_p
 def test_report_html_loads_with_its_figures(browser, circle_dir: Path) -> None:
     page = Page(browser, circle_dir / "report.html")
     assert page.errors == [] and page.remote == []
-    for div in ("fig-min-distance-base", "fig-pos-error-base", "fig-solve-time"):
-        assert drawn(page.pixels(f"#{div}")) > 0.02, div
+    for fig in ("min_distance_base", "pos_error_base", "rates_base", "performance_profile"):
+        assert drawn(page.pixels(f"#fig-{fig} svg")) > 0.02, fig
     assert page.page.locator(".vb-scene").count() == 3
     page.page.close()
+
+
+#: per embedded figure: its id, the labels of its curves and of its legend texts
+FIGURE_LABELS_JS = """() => Array.from(document.querySelectorAll('figure.vb-fig')).map(f => {
+  const ids = Array.from(f.querySelectorAll('svg [id]')).map(e => e.id);
+  const pick = p => [...new Set(ids.filter(i => i.startsWith(p)).map(i => i.slice(p.length)))];
+  const shown = e => e.getBoundingClientRect().width > 0;
+  const legends = Array.from(f.querySelectorAll('svg [id^="legend:"]')).filter(shown);
+  return {id: f.id, curves: pick('curve:'), legend: pick('legend:'), shownLegend: legends.length};
+})"""
+
+
+def test_study_report_html_legends_outcomes_and_worst_links(browser, study_dir: Path) -> None:
+    """Every curve of every figure on the study page has a legend entry, the outcome table is
+    there with its cells coloured, and the worst-run links open pages that load cleanly."""
+    page = Page(browser, study_dir / "report.html", replay=False)
+    assert page.errors == [] and page.remote == []
+    figures = page.page.evaluate(FIGURE_LABELS_JS)
+    assert {f["id"] for f in figures} >= {
+        "fig-study_success",
+        "fig-study_ecdf_min_distance",
+        "fig-study_ecdf_max_error",
+        "fig-study_obstacles",
+        "fig-study_performance_profile",
+    }
+    for f in figures:
+        assert f["curves"], f["id"]
+        assert set(f["curves"]) <= set(f["legend"]), (f["id"], f["curves"], f["legend"])
+        assert f["shownLegend"] >= len(f["curves"]), f["id"]
+        assert drawn(page.pixels(f"#{f['id']} svg")) > 0.01, f["id"]
+    table = page.page.locator("table.vb-outcomes")
+    assert table.count() == 1
+    heads = table.locator("th").all_inner_texts()
+    assert heads == ["Scheme", "daqp"] or heads[1].endswith("daqp")
+    assert table.locator("tbody tr").all_inner_texts()[0].startswith("woa")
+    colours = page.page.evaluate(
+        "Array.from(document.querySelectorAll('table.vb-outcomes td:nth-child(2)'))"
+        ".map(td => getComputedStyle(td).backgroundColor)"
+    )
+    assert len(colours) == 2 and all(
+        c not in ("rgba(0, 0, 0, 0)", "rgb(255, 255, 255)") for c in colours
+    )
+    links = page.page.evaluate(
+        "Array.from(document.querySelectorAll('a[href^=\"worst/\"]')).map(a => a.href)"
+    )
+    assert any(h.endswith("worst/report.html") for h in links)
+    page.page.close()
+    for href in links:
+        if href.endswith(".html"):
+            worst = Page(browser, Path(href.removeprefix("file://")))
+            assert worst.errors == [] and worst.remote == []
+            assert worst.page.locator(".vb-scene").count() == 2  # the worst run of each scheme
+            assert worst.page.locator("table.vb-outcomes").count() == 1
+            worst.page.close()
+        else:
+            assert Path(href.removeprefix("file://")).is_file(), href
