@@ -185,7 +185,7 @@ def outcomes_section(summary: pd.DataFrame) -> list[Block]:
         Para(
             (
                 "Outcome of the runs of each scheme (rows) and solver (columns), over every "
-                "scenario, seed and repetition: success, collided (min distance < d1), "
+                "scenario, seed and repetition: success, collided (min distance below d1), "
                 "lost_path (max position error above the success tolerance), unsolved, disagrees, "
                 "failed.",
             )
