@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import html
 import re
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -86,9 +86,65 @@ Block = Heading | Para | Table | Bullets | Figures | Html
 # --- Markdown -----------------------------------------------------------------------------------
 
 
-def _md_inline(parts: Sequence[Inline]) -> str:
-    from voabench.reporting.markdown import Markdown, text
+class Markdown(str):
+    """Text that is already Markdown (a code span, a link): :func:`table` writes it as it is."""
 
+
+#: what :func:`text` writes as entities: every HTML tag and entity starts with one of these
+_HTML = {"&": "&amp;", "<": "&lt;", ">": "&gt;"}
+#: ``]`` before one of these closes a link or image, or defines one
+_LINK = re.compile(r"\](?=[(\[:])")
+
+
+def text(value: Any) -> Markdown:
+    """``value`` as literal Markdown text: no tag, entity, link, image or code span can start
+    in it (a config's description and names reach the report, and Markdown viewers render raw
+    HTML). A ``[`` that cannot open a link stays as it is: ``[0.45, -0.05, 0.85]``, ``[s]``."""
+    out = str(value).replace("\\", "\\\\").replace("`", "\\`")
+    out = "".join(_HTML.get(ch, ch) for ch in out)
+    return Markdown(_LINK.sub(r"\\]", out))
+
+
+class Code(Markdown):
+    """A code span: its Markdown text, and in ``raw`` the text it shows (for the HTML page)."""
+
+    raw: str
+
+
+def code(value: Any) -> Code:
+    """``value`` as a Markdown code span (shown literally whatever it holds): fenced by more
+    backticks than the longest run inside it."""
+    body = " ".join(str(value).splitlines())
+    runs = [len(r) for r in re.findall(r"`+", body)]
+    fence = "`" * (max(runs, default=0) + 1)
+    pad = " " if body.startswith(("`", " ")) or body.endswith(("`", " ")) else ""
+    out = Code(f"{fence}{pad}{body}{pad}{fence}")
+    out.raw = body
+    return out
+
+
+def _cell(value: Any) -> str:
+    cell = value if isinstance(value, Markdown) else text(value)
+    # a cell is one line, and a | (even in a code span) would end it
+    return " ".join(cell.splitlines()).replace("|", "\\|")
+
+
+def table(
+    header: Sequence[Any], rows: Iterable[Sequence[Any]], align: Sequence[str] | None = None
+) -> str:
+    """A Markdown table; ``align`` holds ``l`` or ``r`` per column (default: first left). Each
+    cell is escaped with :func:`text` unless it is :class:`Markdown` already."""
+    align = align or ["l"] + ["r"] * (len(header) - 1)
+    lines = [
+        "| " + " | ".join(_cell(h) for h in header) + " |",
+        "|" + "|".join(":--" if a == "l" else "--:" for a in align) + "|",
+    ]
+    for row in rows:
+        lines.append("| " + " | ".join(_cell(c) for c in row) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _md_inline(parts: Sequence[Inline]) -> str:
     out = []
     for p in parts:
         if isinstance(p, Markdown):
@@ -104,8 +160,6 @@ def _md_inline(parts: Sequence[Inline]) -> str:
 
 def to_markdown(blocks: Sequence[Block]) -> str:
     """The blocks as Markdown, a blank line between two."""
-    from voabench.reporting.markdown import table, text
-
     out: list[str] = []
     for b in blocks:
         if isinstance(b, Heading):
@@ -128,8 +182,6 @@ def to_markdown(blocks: Sequence[Block]) -> str:
 
 
 def _html_value(value: Any) -> str:
-    from voabench.reporting.markdown import Code
-
     if isinstance(value, Code):
         return f"<code>{html.escape(value.raw)}</code>"
     if isinstance(value, Em):

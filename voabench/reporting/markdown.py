@@ -12,7 +12,6 @@ from __future__ import annotations
 import copy
 import math
 import os
-import re
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
@@ -30,10 +29,12 @@ from voabench.reporting.document import (
     Heading,
     Para,
     Table,
+    code,
     to_markdown,
 )
 from voabench.reporting.figures import figure_files, ordered
 from voabench.reporting.manifest import read_manifest
+from voabench.reporting.outcomes import outcomes_section
 from voabench.results.summary import OUTCOMES, SHGEOM_SHIFT_US, read_summary, shifted_geometric_mean
 
 
@@ -61,64 +62,6 @@ def us(x: Any) -> str:
     return _num(x, ".1f")
 
 
-class Markdown(str):
-    """Text that is already Markdown (a code span, a link): :func:`table` writes it as it is."""
-
-
-#: what :func:`text` writes as entities: every HTML tag and entity starts with one of these
-_HTML = {"&": "&amp;", "<": "&lt;", ">": "&gt;"}
-#: ``]`` before one of these closes a link or image, or defines one
-_LINK = re.compile(r"\](?=[(\[:])")
-
-
-def text(value: Any) -> Markdown:
-    """``value`` as literal Markdown text: no tag, entity, link, image or code span can start
-    in it (a config's description and names reach the report, and Markdown viewers render raw
-    HTML). A ``[`` that cannot open a link stays as it is: ``[0.45, -0.05, 0.85]``, ``[s]``."""
-    out = str(value).replace("\\", "\\\\").replace("`", "\\`")
-    out = "".join(_HTML.get(ch, ch) for ch in out)
-    return Markdown(_LINK.sub(r"\\]", out))
-
-
-class Code(Markdown):
-    """A code span: its Markdown text, and in ``raw`` the text it shows (for the HTML page)."""
-
-    raw: str
-
-
-def code(value: Any) -> Code:
-    """``value`` as a Markdown code span (shown literally whatever it holds): fenced by more
-    backticks than the longest run inside it."""
-    body = " ".join(str(value).splitlines())
-    runs = [len(r) for r in re.findall(r"`+", body)]
-    fence = "`" * (max(runs, default=0) + 1)
-    pad = " " if body.startswith(("`", " ")) or body.endswith(("`", " ")) else ""
-    out = Code(f"{fence}{pad}{body}{pad}{fence}")
-    out.raw = body
-    return out
-
-
-def _cell(value: Any) -> str:
-    cell = value if isinstance(value, Markdown) else text(value)
-    # a cell is one line, and a | (even in a code span) would end it
-    return " ".join(cell.splitlines()).replace("|", "\\|")
-
-
-def table(
-    header: Sequence[Any], rows: Iterable[Sequence[Any]], align: Sequence[str] | None = None
-) -> str:
-    """A Markdown table; ``align`` holds ``l`` or ``r`` per column (default: first left). Each
-    cell is escaped with :func:`text` unless it is :class:`Markdown` already."""
-    align = align or ["l"] + ["r"] * (len(header) - 1)
-    lines = [
-        "| " + " | ".join(_cell(h) for h in header) + " |",
-        "|" + "|".join(":--" if a == "l" else "--:" for a in align) + "|",
-    ]
-    for row in rows:
-        lines.append("| " + " | ".join(_cell(c) for c in row) + " |")
-    return "\n".join(lines) + "\n"
-
-
 def _header(summary: pd.DataFrame, manifest: dict[str, Any]) -> list[Block]:
     cfg = manifest["config"]
     mach = manifest["machine"]
@@ -141,57 +84,6 @@ def _header(summary: pd.DataFrame, manifest: dict[str, Any]) -> list[Block]:
     if cfg.get("description"):
         out.append(Para((str(cfg["description"]),)))
     return [*out, Table(["", ""], rows, ["l", "l"])]
-
-
-#: cell colours of the outcome table (HTML): light red at no success to light green at all
-_NONE_RGB, _ALL_RGB = np.array([244, 199, 195]), np.array([200, 230, 201])
-
-
-def outcome_cell(df: pd.DataFrame) -> tuple[str, str]:
-    """The outcome table's cell of the runs ``df``: its text and its background colour."""
-    counts = df["outcome"].value_counts()
-    n = len(df)
-    if n == 0:
-        return "-", ""
-    share = float(counts.get("success", 0)) / n
-    rgb = np.round(_NONE_RGB + share * (_ALL_RGB - _NONE_RGB)).astype(int)
-    css = f"background: rgb({rgb[0]}, {rgb[1]}, {rgb[2]})"
-    if n == 1:
-        return str(df["outcome"].iloc[0]), css
-    others = ", ".join(f"{int(counts[o])} {o}" for o in OUTCOMES if o != "success" and o in counts)
-    cell = f"{int(counts.get('success', 0))}/{n} success" + (f" ({others})" if others else "")
-    return cell, css
-
-
-def outcomes_section(summary: pd.DataFrame) -> list[Block]:
-    """The outcome of every run at a glance: schemes (rows) by solvers (columns)."""
-    if not len(summary):
-        return []
-    schemes, solvers = ordered(summary["scheme"]), ordered(summary["solver"])
-    rows, styles = [], []
-    for scheme in schemes:
-        row: list[Any] = [scheme]
-        css: list[str] = [""]
-        for solver in solvers:
-            cell, colour = outcome_cell(
-                summary[(summary["scheme"] == scheme) & (summary["solver"] == solver)]
-            )
-            row.append(cell)
-            css.append(colour)
-        rows.append(row)
-        styles.append(css)
-    return [
-        Heading(2, "Outcomes"),
-        Para(
-            (
-                "Outcome of the runs of each scheme (rows) and solver (columns), over every "
-                "scenario, seed and repetition: success, collided (min distance below d1), "
-                "lost_path (max position error above the success tolerance), unsolved, disagrees, "
-                "failed.",
-            )
-        ),
-        Table(["Scheme", *solvers], rows, ["l"] * (len(solvers) + 1), styles, "vb-outcomes"),
-    ]
 
 
 class _Drawn(str):

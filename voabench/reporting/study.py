@@ -30,7 +30,8 @@ import numpy as np
 import pandas as pd
 
 from voabench.reporting.document import Block, Figures, Heading, Link, Para, Table
-from voabench.reporting.figures import OUTCOME_COLOURS, FigureJob, save_figure, start_drawing
+from voabench.reporting.drawing import FigureJob, save_figure, start_drawing
+from voabench.reporting.figures import OUTCOME_COLOURS
 from voabench.reporting.manifest import is_study as is_study
 from voabench.results.stats import (
     N_BOOTSTRAP,
@@ -162,7 +163,8 @@ def study_section(
     worst: pd.DataFrame,
     metrics: pd.DataFrame | None = None,
 ) -> list[Block]:
-    from voabench.reporting.markdown import code, dist, err
+    from voabench.reporting.document import code
+    from voabench.reporting.markdown import dist, err
 
     n_scenes = summary[["scenario", "seed", "repeat"]].drop_duplicates().shape[0]
     out: list[Block] = [
@@ -259,7 +261,7 @@ def worst_section(worst_dir: Path) -> list[Block]:
         runs = pd.read_csv(worst_dir / "summary.csv", usecols=["run_id"])["run_id"].tolist()
     except (OSError, ValueError):
         runs = []
-    from voabench.reporting.markdown import code
+    from voabench.reporting.document import code
 
     listed: list[Any] = []
     for k, r in enumerate(runs):
@@ -287,7 +289,7 @@ def _is_number(x: Any) -> bool:
 
 
 def _success_figure(path: Path, stats: pd.DataFrame) -> None:
-    from voabench.reporting.figures import legend, new_figure, tag
+    from voabench.reporting.drawing import legend, new_figure, tag
 
     s = stats[stats["outcome"] == "success"].reset_index(drop=True)
     fig, axes = new_figure(1, 1, (max(3.0, 0.9 * len(s)), 3.0), legend_in=1.8, xlabel=False)
@@ -327,7 +329,7 @@ def _ecdf_figure(
     0 at its smallest value and runs on at 1 to the largest value of any curve."""
     from matplotlib.patches import Patch
 
-    from voabench.reporting.figures import CYCLE, colour, legend, new_figure, style, tag
+    from voabench.reporting.drawing import CYCLE, colour, legend, new_figure, style, tag
     from voabench.results.profiles import ECDF_CONFIDENCE, ecdf_band
 
     fig, axes = new_figure(1, 1, (5.2, 3.2), legend_in=2.0)
@@ -366,7 +368,7 @@ def _ecdf_figure(
 
 
 def _obstacle_figure(path: Path, summary: pd.DataFrame) -> bool:
-    from voabench.reporting.figures import legend, new_figure, tag
+    from voabench.reporting.drawing import legend, new_figure, tag
 
     cx, cy = "obstacles.0.position.0", "obstacles.0.position.1"
     if cx not in summary.columns or cy not in summary.columns:
@@ -392,7 +394,7 @@ def _obstacle_figure(path: Path, summary: pd.DataFrame) -> bool:
 def _profile_figure(path: Path, summary: pd.DataFrame) -> None:
     """The performance profile over the study's runs: a problem is a scene and scheme, a
     solver's time on it its run's median solve time; a failed or unsolved run never solves."""
-    from voabench.reporting.figures import profile_figure
+    from voabench.reporting.drawing import profile_figure
 
     keys = ["scenario", "seed", "repeat", "scheme"]
     ok = ~summary["outcome"].isin(["failed", "unsolved"])
@@ -417,10 +419,10 @@ def write_study_outputs(out: Path) -> list[str]:
     from voabench.reporting.markdown import (
         figures_section,
         header_section,
-        outcomes_section,
         settings_section,
         versions_section,
     )
+    from voabench.reporting.outcomes import outcomes_section
 
     names = pq.read_schema(out / "summary.parquet").names
     wanted = [

@@ -15,7 +15,8 @@ import pytest
 from qpbenchmark.shgeom import shgeom
 
 from voabench.cli import main
-from voabench.reporting.markdown import render, table
+from voabench.reporting.document import table
+from voabench.reporting.markdown import render
 from voabench.results.summary import read_summary, shifted_geometric_mean
 from voabench.solvers import available_adapters
 

@@ -66,6 +66,14 @@ def test_no_raw_tag_link_or_code_span_of_a_hostile_config_reaches_the_reports(
     page = (out / "report.html").read_text(encoding="utf-8")
     # outside its scripts (the replay's data is JSON in a script element, escaped there)
     body = re.sub(r"<script\b[^>]*>.*?</script>", "", page, flags=re.S)
+    # the embedded figures: matplotlib's SVG, the names in them as escaped text and attributes
+    figures = re.findall(r'<figure class="vb-fig".*?</figure>', body, flags=re.S)
+    assert figures
+    for fig in figures:
+        assert fig.count("<svg") == 1 and re.search(r"<svg[^>]*onload", fig) is None
+        for tag in ("<img", "<b ", "<iframe"):
+            assert tag not in fig, tag
+    body = re.sub(r'<figure class="vb-fig".*?</figure>', "", body, flags=re.S)
     for tag in ("<img", "<svg", "<b ", "<iframe"):
         assert tag not in body, tag
     # report.html shows every string exactly as the config wrote it

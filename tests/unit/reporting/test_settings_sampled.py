@@ -8,6 +8,7 @@ from typing import Any
 
 from repo_paths import REPO_ROOT
 
+from voabench.reporting.document import to_markdown
 from voabench.reporting.markdown import settings_section
 
 STUDY = REPO_ROOT / "results" / "study_circle_random"
@@ -31,12 +32,14 @@ def _row(text: str) -> dict[str, str]:
 
 
 def test_drawn_values_show_as_their_distributions_not_the_base_value() -> None:
-    text = settings_section(
-        _manifest(
-            {
-                "avoidance.d2": {"choice": [0.08, 0.10, 0.12]},
-                "control.dt": {"uniform": {"low": 0.001, "high": 0.002}},
-            }
+    text = to_markdown(
+        settings_section(
+            _manifest(
+                {
+                    "avoidance.d2": {"choice": [0.08, 0.10, 0.12]},
+                    "control.dt": {"uniform": {"low": 0.001, "high": 0.002}},
+                }
+            )
         )
     )
     row = _row(text)
@@ -59,12 +62,12 @@ def test_a_drawn_vector_component_and_the_method() -> None:
     sample = manifest["config"]["resolved"]["sample"]["vars"]
     del sample["obstacles.0.position"]
     sample["obstacles.0.position.1"] = {"uniform": {"low": -0.45, "high": 0.0}}
-    text = settings_section(manifest)
+    text = to_markdown(settings_section(manifest))
     assert _row(text)["Obstacles [m]"] == "[0.45, uniform [-0.45, 0], 0.85]"
     assert "method lhs" in text
 
 
 def test_a_run_without_sample_has_no_drawn_table() -> None:
     manifest = json.loads((REPO_ROOT / "results" / "paper" / "manifest.json").read_text())
-    text = settings_section(manifest)
+    text = to_markdown(settings_section(manifest))
     assert "Drawn variable" not in text and "scenes drawn" not in text
