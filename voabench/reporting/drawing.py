@@ -55,9 +55,12 @@ def colour(name: str, k: int) -> str:
     return SCHEME_COLOURS.get(name, CYCLE[k % len(CYCLE)])
 
 
-def style(k: int, n: int) -> dict[str, Any]:
+def style(k: int, n: int, y: Any = None) -> dict[str, Any]:
     """Line style and markers of the k-th of n curves; markers at staggered places, so that
-    curves lying on each other still show each one's markers."""
+    curves lying on each other still show each one's markers. A curve ``y`` of fewer than two
+    finite points gets none (matplotlib cannot space markers along it)."""
+    if y is not None and np.isfinite(np.asarray(y, dtype=float)).sum() < 2:
+        return {"ls": LINESTYLES[k % len(LINESTYLES)], "marker": MARKERS[k % len(MARKERS)]}
     return {
         "ls": LINESTYLES[k % len(LINESTYLES)],
         "marker": MARKERS[k % len(MARKERS)],
@@ -261,7 +264,7 @@ def _draw(job: FigureJob) -> tuple[bool, str]:
     try:
         job.draw(job.path, *job.args)
         return True, ""
-    except (ValueError, ArithmeticError, RuntimeError, KeyError) as exc:
+    except (ValueError, ArithmeticError, RuntimeError, KeyError, IndexError) as exc:
         job.path.unlink(missing_ok=True)
         job.path.with_suffix(".svg").unlink(missing_ok=True)
         text = str(exc).strip().splitlines()[0] if str(exc).strip() else ""

@@ -296,7 +296,7 @@ def _per_solver(
             if log:
                 y = np.where(y > 0, y, np.nan)
             x, y = thin(t["t"].to_numpy(dtype=float), y)
-            (line,) = ax.plot(x, y, lw=1.1, color=colour(r.scheme, k), **style(k, len(sub)))
+            (line,) = ax.plot(x, y, lw=1.1, color=colour(r.scheme, k), **style(k, len(sub), y))
             tag(line, r.scheme)
         for value, ls, label in lines:
             tag(ax.axhline(value, ls=ls, color="0.3", lw=0.8), label)
@@ -350,7 +350,8 @@ def _rates(
             ax = axes[i, panel]
             for k, j in enumerate(sel):
                 xs, y = thin(x, t[cols[j]].to_numpy(dtype=float))
-                (line,) = ax.plot(xs, y, lw=1.0, color=CYCLE[k % len(CYCLE)], **style(k, len(sel)))
+                c = CYCLE[k % len(CYCLE)]
+                (line,) = ax.plot(xs, y, lw=1.0, color=c, **style(k, len(sel), y))
                 tag(line, f"{what} {k + 1}")
             _limit_lines(ax, limits[list(sel)], f"{what}s")
             ax.set_title(f"{r.scheme} ({r.solver}): {what} rates", fontsize=9)
@@ -392,7 +393,7 @@ def _activity(path: Path, scenario: Any, runs: pd.DataFrame, ticks: pd.DataFrame
                 lw=1.0,
                 drawstyle="steps-post",
                 color=colour(r.scheme, k),
-                **style(k, len(runs)),
+                **style(k, len(runs), y),
             )
             tag(line, f"{r.scheme} ({r.solver})")
         ax.set_ylabel(f"{label} [count]", fontsize=8)

@@ -351,7 +351,7 @@ def _ecdf_figure(
         c = colour(scheme, k) if one_solver else CYCLE[k % len(CYCLE)]
         band = ax.fill_between(x, low, high, step="post", color=c, alpha=0.18, lw=0)
         band.set_gid(f"band:{name}")
-        (line,) = ax.step(x, f, where="post", lw=1.2, color=c, **style(k, len(groups)))
+        (line,) = ax.step(x, f, where="post", lw=1.2, color=c, **style(k, len(groups), f))
         tag(line, name)
     for v, name in lines:
         tag(ax.axvline(v, color="gray", ls="--", lw=0.8), name)
