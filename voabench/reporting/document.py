@@ -221,9 +221,10 @@ def inline_svg(path: Path) -> str | None:
     dropped), or None if there is none."""
     try:
         text = path.read_text(encoding="utf-8")
-    except OSError:
+    except (OSError, UnicodeDecodeError):
         return None
-    return _PROLOG.sub("", text, count=1)
+    text = _PROLOG.sub("", text, count=1)
+    return text if text.startswith("<svg") else None  # not an SVG: the page links the PNG
 
 
 def _html_figures(b: Figures, root: Path) -> str:
