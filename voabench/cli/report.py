@@ -17,7 +17,7 @@ def register(sub: Any) -> None:
         "report",
         help="rewrite report.md, report.html and figures/ from a run directory",
         description=(
-            "Regenerate DIR/report.md, DIR/report.html (interactive figures and the replay of "
+            "Regenerate DIR/report.md, DIR/report.html (the tables, the figures and the replay of "
             "the default runs) and DIR/figures/ from DIR's stored tables and manifest."
         ),
     )
