@@ -15,7 +15,9 @@ link) pairs, ``p = obstacle * n_links + link index``; ``n_pairs`` recorded pairs
 ones, then with a point cloud one per link for its nearest cloud point); ``per_pair`` rows a
 pair may add (the scheme's ``rows_per_pair``); ``k`` pairs kept per link; ``rows`` capacity of
 ``G`` (``min(k, n_obstacles + n_cloud) * n_links * per_pair``); ``n_cloud`` cloud points,
-``n_cells`` cells of their grid; ``n_moving`` moving obstacles.
+``n_cells`` cells of their grid; ``n_moving`` moving obstacles; ``n_rec`` kept pairs recorded
+for a Python scheme (the most kept pairs, ``min(k, n_obstacles + n_cloud) * n_links``; 0 unless
+``record_pairs``), ``pair_rec`` the width of such a record (:class:`PairRec`).
 """
 
 from __future__ import annotations
@@ -76,6 +78,7 @@ class TickF(Field):
     SMOOTH = "n_pairs"  # S(d)
     CRITICAL_POINT = ("n_pairs", 3)  # C
     LATCHED = ("n_pairs_1", "per_pair")  # rates latched at the d2 crossing
+    PAIR_REC = ("n_rec", "pair_rec")  # kept pairs for a Python scheme, a row each (PairRec)
 
 
 class TickI(Field):
@@ -115,6 +118,26 @@ class Param(IntEnum):
     CLOUD_RADIUS = auto()  # radius of every cloud point [m]
 
 
+class PairRec(IntEnum):
+    """Columns of a ``TickF.PAIR_REC`` row: one kept pair, as the compiled rows saw it."""
+
+    SOURCE = 0  # 0: a listed obstacle, 1: a cloud point
+    INDEX = 1  # the listed obstacle's index, or the cloud point's row in grid order
+    LINK = 2  # index into TickI.LINKS
+    D = 3  # surface distance d
+    SMOOTH = 4  # S(d)
+    U = 5  # unit vector from the obstacle towards the critical point (3)
+    POINT = 8  # critical point C (3)
+    OBSTACLE_POINT = 11  # the obstacle's point nearest to C (3)
+    S = 14  # the critical point's parameter on the link
+    VELOCITY = 15  # obstacle velocity the rows use (3; zero when static or not used)
+    FIRST_ROW = 18  # the pair's first row in the recording pass
+
+
+#: Width of a ``TickF.PAIR_REC`` row.
+PAIR_REC_WIDTH = 19
+
+
 @dataclass(frozen=True)
 class TickDims:
     """Sizes of one tick state."""
@@ -129,10 +152,13 @@ class TickDims:
     n_moving: int = 0
     #: base rates in the decision variable (2: the paper's differential drive)
     n_base: int = 2
+    #: keep a record of every kept pair (``TickF.PAIR_REC``): the Python schemes' pass
+    record_pairs: bool = False
 
     def as_dict(self) -> dict[str, int]:
         n_listed = self.n_obstacles * self.n_links
         n_pairs = n_listed + (self.n_links if self.n_cloud else 0)
+        kept = min(self.k, self.n_obstacles + self.n_cloud) * self.n_links
         return {
             "n_arm": self.n_arm,
             "n": self.n_arm + self.n_base,
@@ -146,7 +172,9 @@ class TickDims:
             "n_pairs_1": max(n_pairs, 1),
             "per_pair": self.per_pair,
             "k": self.k,
-            "rows": min(self.k, self.n_obstacles + self.n_cloud) * self.n_links * self.per_pair,
+            "rows": kept * self.per_pair,
+            "n_rec": kept if self.record_pairs else 0,
+            "pair_rec": PAIR_REC_WIDTH,
             "n_params": len(Param),
             "n_cloud": self.n_cloud,
             "n_cloud_1": max(self.n_cloud, 1),

@@ -13,12 +13,19 @@ point, the rows, the equality and the bounds into the builder's tick state
 (:mod:`voabench.kernel.tick`); :meth:`ProblemBuilder.problem` wraps them, without copying, in a
 ``qpsolvers.Problem``. Which scheme's rows a pair gets is dispatched by
 :mod:`voabench.schemes.registry`.
+
+A Python scheme (:class:`~voabench.schemes.plugin.PairScheme`) takes the same compiled call
+with the recording pass of :mod:`voabench.schemes.record`, which selects the pairs and records
+each kept one's geometry and ``J_c``; :meth:`ProblemBuilder.python_rows` then asks the scheme
+for each pair's rows and writes them into ``G`` and ``h`` in the order the compiled rows have.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from enum import IntEnum
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -28,13 +35,23 @@ from qpsolvers import Problem
 from voabench._support.checks import finite_vector, positive
 from voabench._support.constants import RELAX_WEIGHT
 from voabench.kernel import view1, view2, view3
-from voabench.kernel.tick import Param, TickDims, TickF, TickI, TickState
+from voabench.kernel.tick import PairRec, Param, TickDims, TickF, TickI, TickState
 from voabench.obstacles.grid import build_grid
 from voabench.obstacles.shapes import CAPSULE, ObstacleSet
 from voabench.robot.kernels import whole_body_kinematics
 from voabench.robot.model import WMRRM
-from voabench.schemes.base import AvoidanceSettings
+from voabench.schemes import record
+from voabench.schemes.base import AvoidanceSettings, Scheme
 from voabench.schemes.pairs import build_pairs_and_rows
+from voabench.schemes.plugin import (
+    Pair,
+    PairScheme,
+    SchemeRowsError,
+    check_rows,
+    check_scheme_class,
+    describe_pair,
+    is_python_scheme,
+)
 from voabench.schemes.registry import get_scheme
 
 #: The obstacle set a builder takes (listed shapes and an optional point cloud).
@@ -92,6 +109,18 @@ def eta_bounds(
                     lo = hi
         lb[i] = lo
         ub[i] = hi
+
+
+@njit(cache=True)
+def all_finite(G: np.ndarray, h: np.ndarray, rows: int) -> bool:
+    """Whether the first ``rows`` rows of ``G`` and entries of ``h`` are finite."""
+    for r in range(rows):
+        if not np.isfinite(h[r]):
+            return False
+        for j in range(G.shape[1]):
+            if not np.isfinite(G[r, j]):
+                return False
+    return True
 
 
 @njit(cache=True)
@@ -218,7 +247,8 @@ class ProblemBuilder:
 
     Args:
         robot: the whole-body model.
-        scheme: ``"woa" | "toa1" | "toa" | "voa" | "damper"``.
+        scheme: ``"woa" | "toa1" | "toa" | "voa" | "damper"``, a registered Python scheme's
+            name, or a :class:`~voabench.schemes.plugin.PairScheme` subclass itself.
         obstacles: listed obstacle shapes (some moving) and an optional static point cloud.
         links: vulnerable links, 1-based segment indices (segment ``link`` joins frame
             origins ``link - 1`` and ``link``); default all.
@@ -229,6 +259,8 @@ class ProblemBuilder:
         p: the gain of eq. 11 turning angle limits into rate bounds (paper: "a positive number";
             2.0 by default, enough to stop a joint at 1 rad/s within half a radian).
         feedback_gain: k_p in ``Rdot_W = rdot_d + k_p (r_d - r)``.
+        scheme_params: a Python scheme's parameters (its defaults updated with these); the
+            compiled schemes take none.
 
     Attributes:
         state: the compiled tick state (:class:`~voabench.kernel.tick.TickState`) the kernels
@@ -246,11 +278,30 @@ class ProblemBuilder:
         p: float = 2.0,
         feedback_gain: float = 5.0,
         link_radii: ArrayLike | float | None = None,
+        scheme_params: Mapping[str, Any] | None = None,
     ) -> None:
         self.robot = robot
-        self.scheme = get_scheme(scheme)
+        if isinstance(scheme, type):
+            check_scheme_class(scheme)
+            self.scheme: type[Scheme] = scheme
+        else:
+            self.scheme = get_scheme(scheme)
         self.obstacles = obstacles
         self.avoidance = avoidance or AvoidanceSettings()
+        #: the Python scheme's instance (None for a compiled scheme)
+        self.python_scheme: PairScheme | None = None
+        if is_python_scheme(self.scheme):
+            if self.avoidance.nu_mode == "latched":
+                # the latch is kept per compiled row, and a Python scheme's rows are its own
+                raise ValueError(
+                    f"avoidance.nu_mode 'latched' is not available with the Python scheme "
+                    f"{self.scheme.name!r}"
+                )
+            self.python_scheme = self.scheme(scheme_params)
+        elif scheme_params:
+            raise ValueError(
+                f"scheme {self.scheme.name!r} takes no parameters, got {sorted(scheme_params)}"
+            )
         n_arm, n = robot.n_arm, robot.n_joints
         if links is None:
             links = np.arange(1, n_arm + 1)
@@ -277,6 +328,10 @@ class ProblemBuilder:
         # that writes more rows than it declares
         if not isinstance(per_pair, int) or per_pair < 0:
             raise ValueError(f"{self.scheme.name}: rows_per_pair must be an int >= 0")
+        python = self.python_scheme is not None
+        self._rows_per_pair = per_pair
+        if python:  # the recording pass's J_c rows and then the scheme's rows share G
+            per_pair = max(per_pair, record.ROWS)
         grid = build_grid(obstacles.cloud, av.d2)
         moving = np.array(obstacles.moving, dtype=np.int64)
         dims = TickDims(
@@ -289,6 +344,7 @@ class ProblemBuilder:
             n_cells=grid.start.size - 1,
             n_moving=moving.size,
             n_base=robot.n_base,
+            record_pairs=python,
         )
         sizes = dims.as_dict()
         #: recorded pairs: every (listed obstacle, link), then each link's nearest cloud point
@@ -297,6 +353,8 @@ class ProblemBuilder:
             sizes["n_pairs"],
             sizes["rows"],
         )
+        if python:
+            self.max_rows = sizes["n_rec"] * self._rows_per_pair
         self.state = TickState(dims)
         f, i = self.state.f, self.state.i
         f[TickF.CHAIN][:] = robot.chain.packed()
@@ -346,6 +404,93 @@ class ProblemBuilder:
         self.h_views = [self.h_full[:k] if k else None for k in range(self.max_rows + 1)]
         self._problem = Problem(self.P, self.q, None, None, self.A, self.b, self.lb, self.ub)
         self.n_rows = 0
+        self._pair_rec = f[TickF.PAIR_REC]
+        self._link_numbers = self.links.tolist()
+        r = self._rows_per_pair
+        self._row_slices = [slice(k * r, (k + 1) * r) for k in range(sizes["n_rec"])]
+        #: the Python scheme's pass after the compiled call (None for a compiled scheme):
+        #: ``python_rows(recorded rows) -> rows``
+        self.python_rows = self._python_rows if python else None
+
+    def _python_rows(self, recorded: int) -> int:
+        """``G``, ``h`` of the Python scheme from the recording pass's ``recorded`` rows (each
+        kept pair's J_c); returns the row count. A bad ``rows`` result raises
+        :class:`~voabench.schemes.plugin.SchemeRowsError`."""
+        m = recorded // record.ROWS
+        if m == 0:
+            return 0
+        n, r = self.n, self._rows_per_pair
+        G, h = self.G_full, self.h_full
+        jcs = G[:recorded].reshape(m, record.ROWS, n).copy()
+        rec = self._pair_rec[:m].copy()
+        ref = self.ref.copy()
+        for a in (jcs, rec, ref):  # a scheme reads its pair; it cannot change the tick
+            a.flags.writeable = False
+        scheme = self.python_scheme
+        assert scheme is not None
+        rows, params, slices = scheme.rows, scheme.params, self._row_slices
+        d1, d2 = self.avoidance.d1, self.avoidance.d2
+        link_numbers, cloud_index = self._link_numbers, self.cloud_index
+        # the scalars as Python numbers in one call, the vectors as views of the copies
+        values = rec.tolist()
+        us = rec[:, PairRec.U : PairRec.U + 3]
+        points = rec[:, PairRec.POINT : PairRec.POINT + 3]
+        near = rec[:, PairRec.OBSTACLE_POINT : PairRec.OBSTACLE_POINT + 3]
+        vels = rec[:, PairRec.VELOCITY : PairRec.VELOCITY + 3]
+        shape_g, shape_h, f64 = (r, n), (r,), np.float64
+        for i in range(m):
+            v = values[i]
+            index = int(v[PairRec.INDEX])
+            cloud = v[PairRec.SOURCE] != 0.0
+            pair = Pair(
+                v[PairRec.D],
+                d1,
+                d2,
+                v[PairRec.SMOOTH],
+                us[i],
+                points[i],
+                near[i],
+                jcs[i],
+                ref,
+                vels[i],
+                params,
+                link_numbers[int(v[PairRec.LINK])],
+                -1 if cloud else index,
+                int(cloud_index[index]) if cloud else -1,
+                v[PairRec.S],
+            )
+            try:
+                out = rows(pair)
+            except Exception as exc:
+                text = str(exc).strip().splitlines()
+                raise SchemeRowsError(
+                    f"scheme {scheme.name!r}, rows for {describe_pair(pair)}: raised "
+                    f"{type(exc).__name__}{': ' + text[0] if text else ''}"
+                ) from None
+            gi, hi = out if type(out) is tuple and len(out) == 2 else (None, None)
+            if not (
+                type(gi) is np.ndarray
+                and gi.shape == shape_g
+                and gi.dtype == f64
+                and type(hi) is np.ndarray
+                and hi.shape == shape_h
+                and hi.dtype == f64
+            ):
+                gi, hi = check_rows(scheme, pair, out, n)
+            sl = slices[i]
+            G[sl] = gi
+            h[sl] = hi
+        total = m * r
+        if not all_finite(G, h, total):
+            for i in range(m):  # name the first pair at fault
+                if not all_finite(G[i * r :], h[i * r :], r):
+                    break
+            raise SchemeRowsError(
+                f"scheme {scheme.name!r}, rows for the kept pair {i + 1} of {m} "
+                f"(link {link_numbers[int(rec[i, PairRec.LINK])]}, "
+                f"d = {rec[i, PairRec.D]:.4g} m): G or h is not finite (NaN or inf)"
+            )
+        return total
 
     def safety_builder(self) -> ProblemBuilder | None:
         """A builder that only measures the obstacle distances of the links this one gives no
@@ -438,8 +583,11 @@ class ProblemBuilder:
 
     def build_current(self) -> int:
         """Build from the state, task point and reference rate already in the buffer."""
-        self.n_rows = build_tick(self.scheme.code, *self.state.args)
-        return self.n_rows
+        n_rows = build_tick(self.scheme.code, *self.state.args)
+        if self.python_rows is not None:
+            n_rows = self.python_rows(n_rows)
+        self.n_rows = n_rows
+        return n_rows
 
     def build_checked(
         self,
@@ -475,6 +623,10 @@ class ProblemBuilder:
         n_links = self.links.size
         idx = np.arange(self.n_pairs)
         f, i = self.state.f, self.state.i
+        first_row, n_rows = i[TickI.FIRST_ROW].copy(), i[TickI.N_ROWS].copy()
+        if self.python_scheme is not None:  # recorded as the recording pass's J_c rows
+            first_row = first_row // record.ROWS * self._rows_per_pair
+            n_rows = n_rows // record.ROWS * self._rows_per_pair
         return PairInfo(
             obstacle=np.minimum(idx // n_links, len(self.obstacles)),
             link=self.links[idx % n_links],
@@ -483,8 +635,8 @@ class ProblemBuilder:
             smooth=f[TickF.SMOOTH].copy(),
             critical_point=f[TickF.CRITICAL_POINT].copy(),
             active=i[TickI.ACTIVE].astype(bool),
-            first_row=i[TickI.FIRST_ROW].copy(),
-            n_rows=i[TickI.N_ROWS].copy(),
+            first_row=first_row,
+            n_rows=n_rows,
         )
 
 

@@ -28,10 +28,11 @@ import numpy as np
 from numba import njit
 
 from voabench.kernel import view1, view2, view3
-from voabench.kernel.tick import Param, TickF, TickI
+from voabench.kernel.tick import PairRec, Param, TickF, TickI
 from voabench.obstacles.distance import link_obstacle_core, point_core
 from voabench.obstacles.grid import points_near_segment
 from voabench.obstacles.shapes import POINT, SPHERE
+from voabench.schemes import record
 from voabench.schemes.base import MIN_DIRECTION_NORM, smooth_factor
 from voabench.schemes.registry import scheme_rhs, scheme_rows
 
@@ -146,6 +147,48 @@ def _emit(
     return nrows
 
 
+@njit(cache=True, inline="always")
+def _record_pair(
+    rec: np.ndarray,
+    i: int,
+    source: int,
+    index: int,
+    li: int,
+    d: float,
+    S: float,
+    diff: np.ndarray,
+    cx: float,
+    cy: float,
+    cz: float,
+    ox: float,
+    oy: float,
+    oz: float,
+    s: float,
+    vel: np.ndarray,
+    m: int,
+    use_vel: bool,
+    row: int,
+) -> None:
+    """Row ``i`` of ``TickF.PAIR_REC``: a kept pair as :func:`_emit` saw it (the recording
+    pass of the Python schemes, :mod:`voabench.schemes.record`)."""
+    # as _emit forms u: 1 / |C - O| times C - O (the substitute normal has norm 1)
+    inv = 1.0 / np.sqrt(diff[0] ** 2 + diff[1] ** 2 + diff[2] ** 2)
+    rec[i, PairRec.SOURCE] = source
+    rec[i, PairRec.INDEX] = index
+    rec[i, PairRec.LINK] = li
+    rec[i, PairRec.D] = d
+    rec[i, PairRec.SMOOTH] = S
+    rec[i, PairRec.S] = s
+    rec[i, PairRec.FIRST_ROW] = row
+    c = (cx, cy, cz)
+    o = (ox, oy, oz)
+    for r in range(3):
+        rec[i, PairRec.U + r] = diff[r] * inv
+        rec[i, PairRec.POINT + r] = c[r]
+        rec[i, PairRec.OBSTACLE_POINT + r] = o[r]
+        rec[i, PairRec.VELOCITY + r] = vel[m, r] if use_vel else 0.0
+
+
 @njit(cache=True)
 def build_pairs_and_rows(
     code: int, fbuf: np.ndarray, flay: np.ndarray, ibuf: np.ndarray, ilay: np.ndarray
@@ -192,6 +235,9 @@ def build_pairs_and_rows(
     topi = view2(ibuf, ilay, TickI.TOPI)
     cnt = view1(ibuf, ilay, TickI.CNT)
     kept = view1(ibuf, ilay, TickI.KEPT)
+    pair_rec = view2(fbuf, flay, TickF.PAIR_REC)
+    recording = code == record.CODE
+    n_rec = 0
     d1, d2 = prm[Param.D1], prm[Param.D2]
     extended = prm[Param.EXTENDED_LINE] != 0.0
     latched = prm[Param.LATCHED] != 0.0
@@ -295,6 +341,12 @@ def build_pairs_and_rows(
                 ref, latched, was_active[p] == 0, latched_rates, p, jc, rates, neg_vel, term,
                 G, h, row,
             )  # fmt: skip
+            if recording:
+                _record_pair(
+                    pair_rec, n_rec, 0, m, li, distance[p], smooth[p], diff, cx, cy, cz,
+                    ox, oy, oz, s, vel, m, use_vel, row,
+                )  # fmt: skip
+                n_rec += 1
             n_rows_of[p] = nrows
             was_active[p] = 1
             row += nrows
@@ -314,11 +366,18 @@ def build_pairs_and_rows(
                 dc, s, cx, cy, cz = point_core(ax, ay, az, bx, by, bz, ox, oy, oz, False)
                 diff[0], diff[1], diff[2] = cx - ox, cy - oy, cz - oz
                 d = topd[li, j]
+                S = smooth_factor(d, d1, d2)
                 nrows = _emit(
-                    code, jac, pts, link, s, diff, d, smooth_factor(d, d1, d2), prm, vel, 0,
+                    code, jac, pts, link, s, diff, d, S, prm, vel, 0,
                     False, ref, False, False, latched_rates, 0, jc, rates, neg_vel, term,
                     G, h, row,
                 )  # fmt: skip
+                if recording:
+                    _record_pair(
+                        pair_rec, n_rec, 1, q, li, d, S, diff, cx, cy, cz, ox, oy, oz, s,
+                        vel, 0, False, row,
+                    )  # fmt: skip
+                    n_rec += 1
                 n_rows_of[rec] += nrows
                 row += nrows
     return row

@@ -1,8 +1,11 @@
 """The schemes known by name, and the compiled dispatch from a scheme's code to its rows.
 
-Adding a scheme: its own module (a :class:`~voabench.schemes.base.Scheme` subclass with a
-unique ``CODE``, and the compiled ``pair_rows`` / ``pair_rhs``), one entry in ``_CLASSES`` and
-one branch in each of :func:`scheme_rows` and :func:`scheme_rhs`. The branches are written out
+A scheme written in Python needs none of this: it subclasses
+:class:`~voabench.schemes.plugin.PairScheme` and is registered by
+:func:`~voabench.schemes.plugin.register_scheme`. Adding a compiled scheme: its own module (a
+:class:`~voabench.schemes.base.Scheme` subclass with a unique ``CODE``, and the compiled
+``pair_rows`` / ``pair_rhs``), one entry in ``_CLASSES`` and one branch in each of
+:func:`scheme_rows` and :func:`scheme_rhs`. The branches are written out
 because a compiled kernel cannot look functions up in a table without a per-call cost (passing
 the scheme's function as an argument costs about 4.5 us a call here, half a VOA tick); a code
 with no branch raises instead of falling through to another scheme's rows, and
@@ -15,16 +18,23 @@ import numpy as np
 from numba import njit
 
 from voabench.errors import UnknownName
-from voabench.schemes import damper, toa, toa1, voa, woa
+from voabench.schemes import damper, record, toa, toa1, voa, woa
 from voabench.schemes.base import Scheme
 
 _CLASSES: tuple[type[Scheme], ...] = (woa.WOA, toa1.TOA1, toa.TOA, voa.VOA, damper.Damper)
 
-SCHEMES: dict[str, type[Scheme]] = {cls.name: cls for cls in _CLASSES}
-assert len({cls.code for cls in _CLASSES}) == len(_CLASSES), "scheme codes must be unique"
+#: the compiled schemes the package ships
+BUILTIN: dict[str, type[Scheme]] = {cls.name: cls for cls in _CLASSES}
+#: every scheme known by name: the built-in ones, then the Python schemes plugins registered
+#: (:func:`voabench.schemes.plugin.register_scheme`)
+SCHEMES: dict[str, type[Scheme]] = dict(BUILTIN)
+assert len({cls.code for cls in _CLASSES} | {record.CODE}) == len(_CLASSES) + 1, (
+    "scheme codes must be unique"
+)
 
 
 def get_scheme(name: str) -> type[Scheme]:
+    """The scheme registered under ``name`` (built-in or plugin)."""
     try:
         return SCHEMES[name]
     except KeyError:
@@ -46,6 +56,8 @@ def scheme_rows(
         return voa.pair_rows(jc, diff, d, G, r0)
     if code == damper.CODE:
         return damper.pair_rows(jc, diff, d, G, r0)
+    if code == record.CODE:
+        return record.pair_rows(jc, diff, d, G, r0)
     raise ValueError("scheme code without a branch in scheme_rows")
 
 
@@ -73,5 +85,7 @@ def scheme_rhs(
         voa.pair_rhs(rates, S, d, d1, d2, xi, h, r0, k)
     elif code == damper.CODE:
         damper.pair_rhs(rates, S, d, d1, d2, xi, h, r0, k)
+    elif code == record.CODE:
+        record.pair_rhs(rates, S, d, d1, d2, xi, h, r0, k)
     else:
         raise ValueError("scheme code without a branch in scheme_rhs")

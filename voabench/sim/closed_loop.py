@@ -18,6 +18,7 @@ from voabench._support.checks import finite_vector
 from voabench.kernel.record import RecordF, RecordLayout
 from voabench.kernel.tick import TickF
 from voabench.schemes.builder import ProblemBuilder, build_tick_from, copy_problem, relaxed_problem
+from voabench.schemes.plugin import SchemeRowsError
 from voabench.sim.record import (
     FAILED,
     HOLD,
@@ -98,6 +99,8 @@ def run_closed_loop(
     solve = adapter.unguarded()
     fbuf, flay, ibuf, ilay = builder.state.args
     code_scheme = builder.scheme.code
+    # a Python scheme: its rows after the compiled call (which records the pairs)
+    python_rows = builder.python_rows
     # safety is judged on every link: a second builder measures the links without rows
     shadow = builder.safety_builder()
     unguarded = np.inf
@@ -115,6 +118,12 @@ def run_closed_loop(
     for k in range(n_ticks):
         t0 = perf()
         n_rows = build_tick_from(code_scheme, fbuf, flay, ibuf, ilay, traj, k)
+        if python_rows is not None:
+            try:
+                n_rows = python_rows(n_rows)
+            except SchemeRowsError as exc:
+                status, reason = "failed", f"scheme rows at tick {k} (t={times[k]:.4f} s): {exc}"
+                break
         t1 = perf()
         if shadow is not None:
             s_theta[:] = builder.theta

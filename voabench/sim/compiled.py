@@ -1,8 +1,9 @@
 """The closed loop as one compiled function: build, solve, infeasibility policy, step, record.
 
 :func:`~voabench.sim.closed_loop.run_closed_loop` hands a run here when it is eligible (see
-:func:`why_not_compiled`): a built-in scheme, and DAQP (through its C entry points,
-:mod:`voabench.solvers.daqp_c`) or the discrete LVI-PDNN (already compiled) as the solver.
+:func:`why_not_compiled`): a built-in scheme (a Python scheme's rows are Python calls), and
+DAQP (through its C entry points, :mod:`voabench.solvers.daqp_c`) or the discrete LVI-PDNN
+(already compiled) as the solver.
 Every tick then runs without a Python call: :func:`~voabench.schemes.builder.build_tick_from`,
 the safety builder's distances, the solve (the adapter's compiled twin, with its warm start
 and checks), the infeasibility policy, :func:`~voabench.sim.step.finish_tick`. The Python loop
@@ -36,7 +37,8 @@ import numpy as np
 from voabench._support.checks import finite_vector
 from voabench.kernel.record import RecordF, RecordLayout
 from voabench.schemes.builder import ProblemBuilder
-from voabench.schemes.registry import SCHEMES
+from voabench.schemes.plugin import is_python_scheme
+from voabench.schemes.registry import BUILTIN
 from voabench.sim.record import RunResult, pair_labels, tick_columns
 from voabench.sim.segments import (
     POLICY_CODES,
@@ -74,7 +76,9 @@ def why_not_compiled(
         return "the run records its QPs"
     if type(builder) is not ProblemBuilder:
         return f"the builder is a {type(builder).__name__}, not a ProblemBuilder"
-    if SCHEMES.get(builder.scheme.name) is not builder.scheme:
+    if is_python_scheme(builder.scheme):
+        return f"scheme {builder.scheme.name!r} is a Python scheme (its rows are Python calls)"
+    if BUILTIN.get(builder.scheme.name) is not builder.scheme:
         return f"scheme {builder.scheme.name!r} is not a built-in scheme"
     if adapter.crash is not None:
         return "the solver crashed"
