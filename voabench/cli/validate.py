@@ -43,7 +43,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         print(
             f"  scenario {s.name!r}: {s.mode}, {s.task.path} "
             f"for {s.duration:g} s at dt {s.control.dt:g} s "
-            f"({s.n_ticks} ticks); schemes {', '.join(s.schemes)}; solvers "
+            f"({s.n_ticks} ticks); schemes {', '.join(s.scheme_names)}; solvers "
             f"{', '.join(x.name for x in s.solvers)}; seeds {s.seeds}; repeat {s.repeat}"
         )
     if len(shown) > SHOW_SCENARIOS:

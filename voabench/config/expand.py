@@ -31,6 +31,7 @@ from voabench.config.memory import TICK_BYTES, memory_limit_bytes
 from voabench.config.sample import Sample
 from voabench.config.schema import UNION_TAGS, Scenario, SolverSpec, known_keys, solver_entries
 from voabench.config.schema.files import folder_context
+from voabench.config.schema.schemes import select_schemes
 from voabench.errors import UnknownName
 from voabench.obstacles.shapes import cloud_file
 
@@ -316,16 +317,57 @@ def _validate(raw: dict[str, Any], name: str, where: str, folder: str | None = N
         raise ConfigError(f"{where}: {exc}" if where else str(exc)) from None
 
 
-def check_registries(scenario: Scenario, where: str = "") -> None:
-    """Every scheme must be known; every solver (and the replay reference) must be installed and
-    accept its options. The registries import the compiled core, the schema does not."""
-    from voabench import solvers as registry
+def check_schemes(scenario: Scenario, where: str = "") -> None:
+    """Every scheme must be known and take its parameters; a Python scheme's rows must pass a
+    probe pair with them (:func:`~voabench.schemes.plugin.probe_rows`), and it runs in the
+    Python loop only. The registry imports the compiled core, the schema does not."""
     from voabench.schemes import SCHEMES
+    from voabench.schemes.plugin import is_python_scheme, probe_rows, scheme_params
 
     prefix = f"{where}: " if where else ""
-    for s in scenario.schemes:
-        if s not in SCHEMES:
-            raise UnknownName("scheme", s, SCHEMES, where=f"{prefix}schemes")
+    n = scenario.robot.n_arm() + scenario.robot.n_base()
+    for spec in scenario.schemes:
+        cls = SCHEMES.get(spec.scheme)
+        if cls is None:
+            key = "schemes" if spec.scheme == spec.name else f"schemes.{spec.name}.scheme"
+            raise UnknownName("scheme", spec.scheme, SCHEMES, where=f"{prefix}{key}")
+        key = f"{prefix}schemes.{spec.name}"
+        if not is_python_scheme(cls):
+            if spec.params:
+                raise ConfigError(
+                    f"{key}: unknown parameter {short(next(iter(spec.params)))} (the built-in "
+                    f"scheme {spec.scheme!r} takes none)"
+                )
+            continue
+        if scenario.control.loop == "compiled":
+            raise ConfigError(
+                f"{prefix}control.loop: compiled cannot run the Python scheme {spec.name!r} "
+                "(its rows are Python calls); use auto or python"
+            )
+        if scenario.avoidance.nu_mode == "latched":
+            raise ConfigError(
+                f"{prefix}avoidance.nu_mode: 'latched' is not available with the Python scheme "
+                f"{spec.name!r}"
+            )
+        params = scheme_params(cls, spec.params, where=key)
+        probe = (cls, repr(sorted(params.items())), n)
+        if probe not in _PROBED:
+            probe_rows(cls, params, n)
+            _PROBED.add(probe)
+
+
+#: (scheme class, parameters' hash, decision variables) already probed in this process
+_PROBED: set[tuple[type, str, int]] = set()
+
+
+def check_registries(scenario: Scenario, where: str = "") -> None:
+    """Every scheme must be known (:func:`check_schemes`); every solver (and the replay
+    reference) must be installed and accept its options. The registries import the compiled
+    core, the schema does not."""
+    from voabench import solvers as registry
+
+    prefix = f"{where}: " if where else ""
+    check_schemes(scenario, where)
     specs: list[tuple[str, SolverSpec]] = [("solvers", s) for s in scenario.solvers]
     if scenario.mode == "replay":
         specs.append(("reference", scenario.reference))
@@ -381,8 +423,9 @@ def expand(
 ) -> Experiment:
     """Validate ``raw`` (a config file's mapping) into an :class:`Experiment`.
 
-    ``overrides`` maps dotted keys to values, applied to every scenario; the key ``solvers``
-    takes a list of names (see :func:`select_solvers`). Raises :class:`ConfigError`.
+    ``overrides`` maps dotted keys to values, applied to every scenario; the keys ``solvers``
+    and ``schemes`` take a list of names (see :func:`select_solvers`, :func:`select_schemes`).
+    Raises :class:`ConfigError`.
     """
     raw = dict(raw)
     name = check_name(raw.get("name", default_name))
@@ -447,12 +490,16 @@ def expand(
             )
             scenario = _validate(data, full_name, where, folder)
             solver_key = (
+                tuple(repr(x) for x in scenario.schemes),
+                scenario.control.loop,
+                scenario.avoidance.nu_mode,
+                scenario.robot.n_arm() + scenario.robot.n_base(),
                 tuple(repr(x) for x in scenario.solvers),
                 scenario.accuracy,
                 scenario.mode,
                 repr(scenario.reference),
             )
-            if solver_key not in checked:  # adapters are built once per distinct solver set
+            if solver_key not in checked:  # adapters are built once per distinct matrix
                 check_registries(scenario, where)
                 checked.add(solver_key)
             scenarios.append(scenario)
@@ -499,5 +546,7 @@ def _apply_overrides(data: dict[str, Any], overrides: Mapping[str, Any]) -> None
     for key, value in overrides.items():
         if key == "solvers":
             data["solvers"] = select_solvers(data.get("solvers"), list(value))
+        elif key == "schemes":
+            data["schemes"] = select_schemes(data.get("schemes"), list(value))
         else:
             set_dotted(data, key, copy.deepcopy(value))

@@ -44,11 +44,12 @@ class RunSpec:
         """Hash of everything that determines the run: resume skips a stored run only if equal.
 
         The files the scenario reads count by their content (a run without any hashes as it
-        always did)."""
+        always did), and so do its scheme's parameters."""
         try:
             inputs = self.scenario.input_files()
         except ValueError as exc:  # the file went since validation: the run fails on it
             inputs = {"error": str(exc)}
+        scheme = self.scenario.scheme_spec(self.coords.scheme)
         return canonical_hash(
             {
                 "scenario": self.scenario.model_dump(mode="json"),
@@ -56,6 +57,8 @@ class RunSpec:
                 "solver": self.solver.model_dump(mode="json"),
                 "seed": self.coords.seed,
                 "repeat": self.coords.repeat,
+                # a scheme's own label or parameters (a bare name hashes as it always did)
+                **({} if scheme.plain else {"scheme_spec": scheme.model_dump(mode="json")}),
                 **({"setup_error": self.setup_error} if self.setup_error else {}),
                 **({"inputs": inputs} if inputs else {}),
             }
@@ -120,7 +123,7 @@ def iter_jobs(experiment: Experiment) -> Iterator[Job]:
         extra = tuple(columns.items())
         for seed in s.seeds:
             for repeat in range(s.repeat):
-                for scheme in s.schemes:
+                for scheme in s.scheme_names:
                     group: list[RunSpec] = []
                     for spec in s.solvers:
                         coords = RunCoordinates(

@@ -88,6 +88,8 @@ def build_obstacles(s: Scenario) -> Obstacles:
 
 
 def build_builder(s: Scenario, robot: WMRRM, scheme: str) -> ProblemBuilder:
+    """The problem builder of the scheme labelled ``scheme`` (its parameters from the config)."""
+    spec = s.scheme_spec(scheme)
     av = s.avoidance
     if av.link_radius == "robot" and getattr(robot, "link_radii", None) is None:
         raise ValueError(
@@ -95,7 +97,7 @@ def build_builder(s: Scenario, robot: WMRRM, scheme: str) -> ProblemBuilder:
         )
     return ProblemBuilder(
         robot,
-        scheme,
+        spec.scheme,
         build_obstacles(s),
         links=None if s.links == "all" else s.links,
         avoidance=AvoidanceSettings(
@@ -110,6 +112,7 @@ def build_builder(s: Scenario, robot: WMRRM, scheme: str) -> ProblemBuilder:
         p=s.limits.p,
         feedback_gain=s.control.feedback_gain,
         link_radii=None if av.link_radius == "robot" else av.link_radius,
+        scheme_params=spec.params,
     )
 
 

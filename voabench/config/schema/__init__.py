@@ -10,7 +10,8 @@ rate limits) are checked against its joint count in :meth:`Scenario._check_robot
 
 One module per section: :mod:`._types` (the base model and checked types), :mod:`.robot`,
 :mod:`.initial`, :mod:`.task`, :mod:`.obstacles` (motions, obstacles, point cloud),
-:mod:`.control` (avoidance, limits, control), :mod:`.solvers` and :mod:`.scenario`.
+:mod:`.control` (avoidance, limits, control), :mod:`.schemes`, :mod:`.solvers` and
+:mod:`.scenario`.
 """
 
 from voabench._support.constants import PAPER_THETA0_PI
@@ -35,6 +36,7 @@ from voabench.config.schema.robot import (
     UrdfRobotSection,
 )
 from voabench.config.schema.scenario import UNION_TAGS, Scenario, known_keys, section_models
+from voabench.config.schema.schemes import SchemeSpec, scheme_entries, scheme_entry
 from voabench.config.schema.solvers import SOLVER_VARIANTS, SolverSpec, solver_entries, solver_entry
 from voabench.config.schema.task import (
     TASK_MODELS,
@@ -75,6 +77,7 @@ __all__ = [
     "PointCloudSection",
     "RobotSection",
     "Scenario",
+    "SchemeSpec",
     "Section",
     "SolverSpec",
     "Task",
@@ -84,6 +87,8 @@ __all__ = [
     "WaypointMotion",
     "WaypointsTask",
     "known_keys",
+    "scheme_entries",
+    "scheme_entry",
     "section_models",
     "solver_entries",
     "solver_entry",

@@ -40,6 +40,7 @@ from voabench.config.schema.robot import (
     UrdfRobotSection,
     robot_section,
 )
+from voabench.config.schema.schemes import SchemeSpec, scheme_entries
 from voabench.config.schema.solvers import SolverSpec, reference_entry, solver_entries
 from voabench.config.schema.task import TASK_TAGS, CircleTask, Task, task_models
 from voabench.obstacles.shapes import check_extent, cloud_file
@@ -103,8 +104,13 @@ class Scenario(Section):
             "policy for a QP without solution (relax: the task becomes a penalty, docs/design.md)"
         ),
     )
-    schemes: Annotated[list[str], AfterValidator(non_empty)] = Field(
-        ["woa", "toa", "voa"], description="avoidance schemes (the paper compares woa, toa, voa)"
+    schemes: Annotated[
+        list[SchemeSpec], BeforeValidator(scheme_entries), AfterValidator(non_empty)
+    ] = Field(
+        default_factory=lambda: [SchemeSpec(name=n, scheme=n) for n in ("woa", "toa", "voa")],
+        description=(
+            "avoidance schemes: names or {name: {parameters}} (the paper compares woa, toa, voa)"
+        ),
     )
     solvers: Annotated[
         list[SolverSpec], BeforeValidator(solver_entries), AfterValidator(non_empty)
@@ -166,10 +172,19 @@ class Scenario(Section):
 
     @field_validator("schemes")
     @classmethod
-    def _unique_schemes(cls, v: list[str]) -> list[str]:
+    def _unique_schemes(cls, v: list[SchemeSpec]) -> list[SchemeSpec]:
         # the names are checked against the scheme registry by config.expand.check_registries
-        if len(set(v)) != len(v):
-            raise KeyedError(f"schemes: listed twice: {sorted({s for s in v if v.count(s) > 1})}")
+        names = [s.name for s in v]
+        if len(set(names)) != len(names):
+            raise KeyedError(
+                f"schemes: listed twice: {sorted({s for s in names if names.count(s) > 1})}"
+            )
+        for s in v:
+            if "/" in s.name or not s.name.strip() or any(ord(c) < 32 for c in s.name):
+                raise KeyedError(
+                    f"schemes: {short(s.name)} is not a usable name "
+                    "(no '/', no control characters, not empty)"
+                )
         return v
 
     @field_validator("solvers")
@@ -296,6 +311,19 @@ class Scenario(Section):
     def n_ticks(self) -> int:
         return int(round(self.duration / self.control.dt))
 
+    @property
+    def scheme_names(self) -> list[str]:
+        """The schemes' labels, in order (the ``scheme`` column of the tables)."""
+        return [s.name for s in self.schemes]
+
+    def scheme_spec(self, name: str) -> SchemeSpec:
+        """The scheme entry labelled ``name``; a name the config does not list is that
+        registered scheme with its defaults (what a benchmark asks for by name)."""
+        for s in self.schemes:
+            if s.name == name:
+                return s
+        return SchemeSpec(name=name, scheme=name)
+
     def solver_accuracy(self, spec: SolverSpec) -> str:
         return spec.accuracy or self.accuracy
 
@@ -329,6 +357,7 @@ def section_models() -> list[type[BaseModel]]:
         LimitsSection,
         ControlSection,
         SolverSpec,
+        SchemeSpec,
     ]
 
 

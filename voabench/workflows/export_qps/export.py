@@ -219,7 +219,7 @@ def _export(experiment: Experiment, out: Path, solver: str | None, name: str, ev
         spec = _driver(tuple(s.solvers), s.reference, s.mode, solver)
         drivers.append(spec.name)
         seed = s.seeds[0]
-        for scheme in s.schemes:
+        for scheme in s.scheme_names:
             scene = build_scene(s, scheme, seed)
             adapter = make_adapter(spec.solver, s.solver_accuracy(spec), **spec.options)
             result = run_closed_loop(
