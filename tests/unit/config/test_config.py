@@ -48,7 +48,7 @@ def test_defaults_are_the_papers_circle_experiment() -> None:
     assert [o.position for o in s.obstacles] == [list(PAPER_OBSTACLE)]
     assert (s.avoidance.d1, s.avoidance.d2, s.avoidance.nu_mode) == (0.05, 0.10, "previous")
     assert (s.control.dt, s.control.feedback_gain, s.limits.p) == (0.001, 5.0, 2.0)
-    assert s.schemes == ["woa", "toa", "voa"] and s.links == "all"
+    assert s.scheme_names == ["woa", "toa", "voa"] and s.links == "all"
     assert s.infeasible == "relax" and s.mode == "closed_loop" and s.success_tolerance == 1e-3
     assert s.n_ticks == 10_000
 
@@ -67,7 +67,7 @@ def test_embedded_configs_load() -> None:
     exp = load_experiment("quick", {"solvers": [DAQP]})
     assert exp.name == "quick" and exp.source == "embedded:quick"
     (s,) = exp.scenarios
-    assert s.duration == 2.0 and s.schemes == ["woa", "toa", "voa"]
+    assert s.duration == 2.0 and s.scheme_names == ["woa", "toa", "voa"]
     assert exp.n_runs == 3
 
 
@@ -295,7 +295,7 @@ def test_include_runs_the_scenarios_of_the_listed_configs(tmp_path) -> None:
 
     paper = load_experiment("paper", {"schemes": ["voa"]})
     assert [s.name for s in paper.scenarios] == ["paper_circle", "paper_lissajous"]
-    assert all(s.schemes == ["voa"] for s in paper.scenarios)
+    assert all(s.scheme_names == ["voa"] for s in paper.scenarios)
     circle = load_experiment("paper_circle").scenarios[0]
     assert paper.scenarios[0].model_dump(exclude={"name", "schemes"}) == circle.model_dump(
         exclude={"name", "schemes"}

@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from cli_helpers import one_line_error, write
-from scheme_twins import TWINS, load_example
+from examples_loader import load_example
 
 from voabench.cli import main
 from voabench.config import expand, load_experiment
@@ -26,6 +26,7 @@ from voabench.schemes.plugin import (
     unregister_scheme,
 )
 from voabench.schemes.registry import get_scheme
+from voabench.schemes.twins import TWINS
 from voabench.sim import run_closed_loop
 from voabench.solvers import make_adapter
 
@@ -128,7 +129,7 @@ def _moving_cloud_scene(robot, rng):
 @pytest.mark.parametrize("compiled", sorted(TWINS))
 def test_twins_get_the_same_pairs_and_rows_as_the_compiled_schemes(robot, rng, compiled):
     """Same pairs (d2 rule, per-link cap, moving obstacle, point cloud) and the same rows as
-    the compiled scheme, from formulas written apart (tests/unit/schemes/scheme_twins.py)."""
+    the compiled scheme, from formulas written apart (voabench/schemes/twins.py)."""
     twin = TWINS[compiled]
     check_scheme(twin)
     checked_rows = 0

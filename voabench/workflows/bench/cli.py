@@ -16,7 +16,13 @@ from voabench._support.argtypes import whole_number_at_least
 from voabench._support.constants import ACCURACIES
 from voabench.errors import EXIT_USAGE, UsageError
 from voabench.solvers import NATIVE
-from voabench.workflows.bench import closed_loop, lvi_pdnn, native_vs_generic, study
+from voabench.workflows.bench import (
+    closed_loop,
+    lvi_pdnn,
+    native_vs_generic,
+    python_scheme,
+    study,
+)
 from voabench.workflows.bench import compile as compile_time
 from voabench.workflows.bench.case import BenchCase, BenchSettings, case_from_config, default_case
 from voabench.workflows.bench.obstacle_scaling import (
@@ -29,7 +35,7 @@ from voabench.workflows.bench.obstacle_scaling import (
 DESCRIPTION = """\
 ``voabench bench``: what a control tick costs, measured on a closed-loop experiment.
 
-Five tables, each printed and written as CSV under ``--out``:
+Six tables, each printed and written as CSV under ``--out``:
 
 - ``closed_loop``: per (scheme, solver, loop), the median and p95 tick time, the median solve
   and build times, ticks per second and the wall time of the whole experiment (the simulation
@@ -37,6 +43,10 @@ Five tables, each printed and written as CSV under ``--out``:
   is ``python`` and, where the run allows it (DAQP, the discrete LVI-PDNN), ``compiled``: both
   loops on the same scene, their runs interleaved; ``tick_vs_python`` is the compiled tick over
   the Python one, also printed.
+- ``python_scheme``: VOA written as a Python scheme (``voa_twin``, the rows of
+  ``examples/plugins/voa_scheme.py``) beside the compiled ``voa``, DAQP: median and p95 tick,
+  the median tick and build on the ticks with rows (where the Python scheme is called), and how
+  far its trajectory is from the compiled VOA's.
 - ``native_vs_generic``: each native adapter beside its ``qpsolvers:<name>`` generic call on
   the same recorded QP sequence, warm and cold, with the speed-up; for a backend that reports
   its own time (PIQP), that time and the speed-up it bounds (generic call over backend time:
@@ -70,6 +80,7 @@ TableFunction = Callable[[BenchCase, BenchSettings], pd.DataFrame]
 #: the tables of a plain ``voabench bench``, in the order they run and print (``--skip`` names)
 TABLES: dict[str, TableFunction] = {
     "closed_loop": closed_loop.table,
+    "python_scheme": python_scheme.table,
     "native_vs_generic": native_vs_generic.table,
     "lvi_pdnn": lvi_pdnn.table,
     "compile": compile_time.table,
