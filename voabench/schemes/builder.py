@@ -16,7 +16,8 @@ point, the rows, the equality and the bounds into the builder's tick state
 
 A Python scheme (:class:`~voabench.schemes.plugin.PairScheme`) takes the same compiled call
 with the recording pass of :mod:`voabench.schemes.record`, which selects the pairs and records
-each kept one's geometry and ``J_c``; :meth:`ProblemBuilder.python_rows` then asks the scheme
+each kept one's geometry and ``J_c``; ``ProblemBuilder.python_rows``
+(:class:`~voabench.schemes.python_rows.PythonRows`) then asks the scheme
 for each pair's rows and writes them into ``G`` and ``h`` in the order the compiled rows have.
 """
 
@@ -35,7 +36,7 @@ from qpsolvers import Problem
 from voabench._support.checks import finite_vector, positive
 from voabench._support.constants import RELAX_WEIGHT
 from voabench.kernel import view1, view2, view3
-from voabench.kernel.tick import PairRec, Param, TickDims, TickF, TickI, TickState
+from voabench.kernel.tick import Param, TickDims, TickF, TickI, TickState
 from voabench.obstacles.grid import build_grid
 from voabench.obstacles.shapes import CAPSULE, ObstacleSet
 from voabench.robot.kernels import whole_body_kinematics
@@ -43,15 +44,8 @@ from voabench.robot.model import WMRRM
 from voabench.schemes import record
 from voabench.schemes.base import AvoidanceSettings, Scheme
 from voabench.schemes.pairs import build_pairs_and_rows
-from voabench.schemes.plugin import (
-    Pair,
-    PairScheme,
-    SchemeRowsError,
-    check_rows,
-    check_scheme_class,
-    describe_pair,
-    is_python_scheme,
-)
+from voabench.schemes.plugin import PairScheme, check_scheme_class, is_python_scheme
+from voabench.schemes.python_rows import PythonRows
 from voabench.schemes.registry import get_scheme
 
 #: The obstacle set a builder takes (listed shapes and an optional point cloud).
@@ -109,18 +103,6 @@ def eta_bounds(
                     lo = hi
         lb[i] = lo
         ub[i] = hi
-
-
-@njit(cache=True)
-def all_finite(G: np.ndarray, h: np.ndarray, rows: int) -> bool:
-    """Whether the first ``rows`` rows of ``G`` and entries of ``h`` are finite."""
-    for r in range(rows):
-        if not np.isfinite(h[r]):
-            return False
-        for j in range(G.shape[1]):
-            if not np.isfinite(G[r, j]):
-                return False
-    return True
 
 
 @njit(cache=True)
@@ -404,93 +386,18 @@ class ProblemBuilder:
         self.h_views = [self.h_full[:k] if k else None for k in range(self.max_rows + 1)]
         self._problem = Problem(self.P, self.q, None, None, self.A, self.b, self.lb, self.ub)
         self.n_rows = 0
-        self._pair_rec = f[TickF.PAIR_REC]
-        self._link_numbers = self.links.tolist()
-        r = self._rows_per_pair
-        self._row_slices = [slice(k * r, (k + 1) * r) for k in range(sizes["n_rec"])]
         #: the Python scheme's pass after the compiled call (None for a compiled scheme):
         #: ``python_rows(recorded rows) -> rows``
-        self.python_rows = self._python_rows if python else None
-
-    def _python_rows(self, recorded: int) -> int:
-        """``G``, ``h`` of the Python scheme from the recording pass's ``recorded`` rows (each
-        kept pair's J_c); returns the row count. A bad ``rows`` result raises
-        :class:`~voabench.schemes.plugin.SchemeRowsError`."""
-        m = recorded // record.ROWS
-        if m == 0:
-            return 0
-        n, r = self.n, self._rows_per_pair
-        G, h = self.G_full, self.h_full
-        jcs = G[:recorded].reshape(m, record.ROWS, n).copy()
-        rec = self._pair_rec[:m].copy()
-        ref = self.ref.copy()
-        for a in (jcs, rec, ref):  # a scheme reads its pair; it cannot change the tick
-            a.flags.writeable = False
-        scheme = self.python_scheme
-        assert scheme is not None
-        rows, params, slices = scheme.rows, scheme.params, self._row_slices
-        d1, d2 = self.avoidance.d1, self.avoidance.d2
-        link_numbers, cloud_index = self._link_numbers, self.cloud_index
-        # the scalars as Python numbers in one call, the vectors as views of the copies
-        values = rec.tolist()
-        us = rec[:, PairRec.U : PairRec.U + 3]
-        points = rec[:, PairRec.POINT : PairRec.POINT + 3]
-        near = rec[:, PairRec.OBSTACLE_POINT : PairRec.OBSTACLE_POINT + 3]
-        vels = rec[:, PairRec.VELOCITY : PairRec.VELOCITY + 3]
-        shape_g, shape_h, f64 = (r, n), (r,), np.float64
-        for i in range(m):
-            v = values[i]
-            index = int(v[PairRec.INDEX])
-            cloud = v[PairRec.SOURCE] != 0.0
-            pair = Pair(
-                v[PairRec.D],
-                d1,
-                d2,
-                v[PairRec.SMOOTH],
-                us[i],
-                points[i],
-                near[i],
-                jcs[i],
-                ref,
-                vels[i],
-                params,
-                link_numbers[int(v[PairRec.LINK])],
-                -1 if cloud else index,
-                int(cloud_index[index]) if cloud else -1,
-                v[PairRec.S],
+        self.python_rows: PythonRows | None = None
+        if self.python_scheme is not None:
+            self.python_rows = PythonRows(
+                self.python_scheme,
+                self.state,
+                self.links,
+                self.cloud_index,
+                self.avoidance,
+                self._rows_per_pair,
             )
-            try:
-                out = rows(pair)
-            except Exception as exc:
-                text = str(exc).strip().splitlines()
-                raise SchemeRowsError(
-                    f"scheme {scheme.name!r}, rows for {describe_pair(pair)}: raised "
-                    f"{type(exc).__name__}{': ' + text[0] if text else ''}"
-                ) from None
-            gi, hi = out if type(out) is tuple and len(out) == 2 else (None, None)
-            if not (
-                type(gi) is np.ndarray
-                and gi.shape == shape_g
-                and gi.dtype == f64
-                and type(hi) is np.ndarray
-                and hi.shape == shape_h
-                and hi.dtype == f64
-            ):
-                gi, hi = check_rows(scheme, pair, out, n)
-            sl = slices[i]
-            G[sl] = gi
-            h[sl] = hi
-        total = m * r
-        if not all_finite(G, h, total):
-            for i in range(m):  # name the first pair at fault
-                if not all_finite(G[i * r :], h[i * r :], r):
-                    break
-            raise SchemeRowsError(
-                f"scheme {scheme.name!r}, rows for the kept pair {i + 1} of {m} "
-                f"(link {link_numbers[int(rec[i, PairRec.LINK])]}, "
-                f"d = {rec[i, PairRec.D]:.4g} m): G or h is not finite (NaN or inf)"
-            )
-        return total
 
     def safety_builder(self) -> ProblemBuilder | None:
         """A builder that only measures the obstacle distances of the links this one gives no
