@@ -407,3 +407,15 @@ def test_check_scheme_catches_a_scheme_that_ignores_its_parameter():
 def test_example_schemes_pass_the_conformance_checks(examples):
     check_scheme(examples["voa_scheme"].VOAPython)
     check_scheme(examples["cbf_scheme"].CBF, params={"gamma": 2.0})
+
+
+def test_bench_prints_the_python_scheme_beside_the_compiled_voa(capsys):
+    from voabench.workflows.bench.case import default_case
+    from voabench.workflows.bench.python_scheme import python_scheme_table
+
+    df = python_scheme_table(default_case(1.0), "daqp", 1, "default").set_index(["scheme", "loop"])
+    assert set(df.index) == {("voa", "compiled"), ("voa", "python"), ("voa_twin", "python")}
+    assert (df["max_dev_from_compiled_voa_m"] <= SAME_TRAJECTORY_M).all()
+    assert (df["tick_us_median"] > 0).all()
+    assert "voa_twin" not in SCHEMES  # registered for the table only
+    assert "python_scheme voa_twin/daqp: median tick" in capsys.readouterr().out

@@ -30,7 +30,7 @@ def calls(monkeypatch: pytest.MonkeyPatch) -> list[tuple[str, BenchCase, BenchSe
 def test_a_new_table_is_one_dict_entry(
     calls: list, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    old = ["closed_loop", "native_vs_generic", "lvi_pdnn", "compile", "study"]
+    old = ["closed_loop", "python_scheme", "native_vs_generic", "lvi_pdnn", "compile", "study"]
     args = ["--duration", "0.01", "--schemes", "voa,toa", "damper", "--repeat", "2"]
     assert main([*args, "--skip", *old, "--out", str(tmp_path)]) == 0
     assert [c[0] for c in calls] == ["startup"]
@@ -49,7 +49,7 @@ def test_a_new_table_is_one_dict_entry(
 
 def test_the_tables_run_in_the_registry_order(calls: list, tmp_path: Path) -> None:
     assert main(["--duration", "0.01", "--skip", "lvi_pdnn", "--out", str(tmp_path)]) == 0
-    order = ["closed_loop", "native_vs_generic", "compile", "study", "startup"]
+    order = ["closed_loop", "python_scheme", "native_vs_generic", "compile", "study", "startup"]
     assert [c[0] for c in calls] == order
     assert sorted(p.stem for p in tmp_path.iterdir()) == sorted(order)
 
