@@ -18,13 +18,9 @@ Use it in a config with ``plugins: [./cbf_scheme.py]`` and
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
-from voabench.plugins import PairScheme, register_scheme
 
-if TYPE_CHECKING:
-    from voabench.schemes.plugin import Pair
+from voabench.plugins import Pair, PairScheme, register_scheme
 
 
 class CBF(PairScheme):

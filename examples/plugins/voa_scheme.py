@@ -16,13 +16,9 @@ compiled ``voa``, a Python call per active pair slower.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
-from voabench.plugins import PairScheme, register_scheme
 
-if TYPE_CHECKING:
-    from voabench.schemes.plugin import Pair
+from voabench.plugins import Pair, PairScheme, register_scheme
 
 
 class VOAPython(PairScheme):
