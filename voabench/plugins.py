@@ -35,15 +35,17 @@ from voabench.tasks.params import Finite, Positive, Vec2, Vec3
 
 #: names resolved on first use from the scheme layer (it loads the compiled builder)
 _LAZY = {
+    "Pair": "voabench.schemes.plugin",
     "PairScheme": "voabench.schemes.plugin",
     "register_scheme": "voabench.schemes.plugin",
 }
 
 if TYPE_CHECKING:
-    from voabench.schemes.plugin import PairScheme, register_scheme  # type: ignore[import-not-found]
+    from voabench.schemes.plugin import Pair, PairScheme, register_scheme
 
 __all__ = [
     "Finite",
+    "Pair",
     "PairScheme",
     "Path",
     "PathParams",

@@ -46,13 +46,14 @@ class RunSpec:
         """Hash of everything that determines the run: resume skips a stored run only if equal.
 
         The files the scenario reads and the plugin files count by their content (a run
-        without any hashes as it always did)."""
+        without any hashes as it always did), and so do its scheme's parameters."""
         try:
             inputs = self.scenario.input_files()
         except ValueError as exc:  # the file went since validation: the run fails on it
             inputs = {"error": str(exc)}
         if self.plugin_inputs:
             inputs = {**inputs, **dict(self.plugin_inputs)}
+        scheme = self.scenario.scheme_spec(self.coords.scheme)
         return canonical_hash(
             {
                 "scenario": self.scenario.model_dump(mode="json"),
@@ -60,6 +61,8 @@ class RunSpec:
                 "solver": self.solver.model_dump(mode="json"),
                 "seed": self.coords.seed,
                 "repeat": self.coords.repeat,
+                # a scheme's own label or parameters (a bare name hashes as it always did)
+                **({} if scheme.plain else {"scheme_spec": scheme.model_dump(mode="json")}),
                 **({"setup_error": self.setup_error} if self.setup_error else {}),
                 **({"inputs": inputs} if inputs else {}),
             }
@@ -125,7 +128,7 @@ def iter_jobs(experiment: Experiment) -> Iterator[Job]:
         extra = tuple(columns.items())
         for seed in s.seeds:
             for repeat in range(s.repeat):
-                for scheme in s.schemes:
+                for scheme in s.scheme_names:
                     group: list[RunSpec] = []
                     for spec in s.solvers:
                         coords = RunCoordinates(
