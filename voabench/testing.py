@@ -34,8 +34,10 @@ import numpy as np
 from numpy.typing import NDArray
 from qpsolvers import Problem
 
+from voabench.errors import ConformanceError
+
 if TYPE_CHECKING:
-    from voabench.schemes.conformance import check_scheme  # type: ignore[import-not-found]
+    from voabench.schemes.conformance import check_scheme
 
 __all__ = ["ConformanceError", "KnownQP", "check_scheme", "check_solver", "known_qps"]
 
@@ -49,10 +51,6 @@ X_TOLERANCE = 1e-4
 #: largest accepted KKT residual (stationarity, complementarity) where multipliers are given,
 #: relative to the size of ``q`` (at least 1)
 KKT_TOLERANCE = 1e-4
-
-
-class ConformanceError(AssertionError):
-    """A plugin that does not meet the contract: the message names the check and the case."""
 
 
 @dataclass(frozen=True)

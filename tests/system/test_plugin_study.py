@@ -1,4 +1,4 @@
-"""A study of a plugin solver on a plugin path, from a config in a folder outside the repository
+"""A study of a plugin scheme and a plugin solver on a plugin path, from a config in a folder outside the repository
 with ``plugins: [./my_plugins.py]``: the same summary on ``--jobs 1``, ``--jobs 2`` and a real
 Dask scheduler with two workers started in another folder (which has no copy of the plugin:
 its text travels with the work). A pool whose workers lack an entry point the client loaded
@@ -67,8 +67,30 @@ class StudyArc(Path):
         return np.stack([v * np.cos(a), v * np.sin(a), 0 * a], -1)
 """
 
-PLUGIN = SOLVER_PART + "\n\n" + PATH_PART
-SCHEMES = ["woa", "voa"]
+SCHEME_PART = """\
+import numpy as np
+
+from voabench.plugins import PairScheme, register_scheme
+
+
+@register_scheme
+class StudyBarrier(PairScheme):
+    \"\"\"A control barrier: -u^T (J_c theta_dot - v_o) <= gamma (d - d1).\"\"\"
+
+    name = "study_cbf"
+    rows_per_pair = 1
+    params = {"gamma": 5.0}
+
+    def rows(self, pair):
+        g = -(pair.u @ pair.jacobian)
+        h = pair.params["gamma"] * (pair.d - pair.d1) - float(pair.u @ pair.obstacle_velocity)
+        return g.reshape(1, -1), np.array([h])
+"""
+
+PLUGIN = SOLVER_PART + "\n\n" + PATH_PART + "\n\n" + SCHEME_PART
+SCHEMES = ["woa", "voa", {"study_cbf": {"gamma": 8.0}}]
+#: the scheme column of each entry of SCHEMES
+SCHEME_NAMES = ["woa", "voa", "study_cbf"]
 SOLVERS = ["study_osqp", "daqp"]
 
 STUDY = """\
@@ -184,7 +206,10 @@ def test_a_plugin_study_gives_one_summary_on_every_executor(study: Path, tmp_pat
     a = _summary(one)
     assert len(a) == 4 * len(SCHEMES) * len(SOLVERS)
     assert (a["status"] == "ok").all(), a[["run_id", "status", "reason"]]
-    assert set(a["solver"]) == set(SOLVERS)
+    assert set(a["solver"]) == set(SOLVERS) and set(a["scheme"]) == set(SCHEME_NAMES)
+    # the plugin scheme's rows were live: some scene brings the link within d2 of the obstacle
+    barrier = a[a["scheme"] == "study_cbf"]
+    assert (barrier["min_distance_m"] < 0.1).any(), barrier["min_distance_m"]
     for other in (two, dask):
         pd.testing.assert_frame_equal(a, _summary(other))
         assert (other / "stats.csv").read_text() == (one / "stats.csv").read_text()

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from voabench.errors import ConformanceError
 from voabench.obstacles.shapes import ObstacleSet
 from voabench.robot.presets import jaco2_wheelchair
 from voabench.schemes.base import AvoidanceSettings
@@ -36,8 +37,8 @@ _THETA0 = np.pi * np.array([-1.46, 1.44, 0.48, 1.27, 0.58, 0.77])
 _POSE0 = np.array([0.3, -0.2, 5.4])
 
 
-class SchemeConformanceError(AssertionError):
-    """A Python scheme that does not do what a scheme must (the message says what)."""
+#: the error of every conformance check (also ``voabench.testing.ConformanceError``)
+SchemeConformanceError = ConformanceError
 
 
 def _fail(cls: type, text: str) -> None:
