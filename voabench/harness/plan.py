@@ -12,6 +12,7 @@ the first job is ready at once.
 from __future__ import annotations
 
 import hashlib
+import math
 import re
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -140,6 +141,11 @@ def iter_jobs(experiment: Experiment) -> Iterator[Job]:
                             success_tolerance=s.success_tolerance,
                             agreement_tolerance=s.agreement_tolerance,
                             infeasible_tolerance=s.infeasible_tolerance,
+                            orientation_tolerance=(
+                                s.task.orientation_tolerance
+                                if s.task.orientation != "none"
+                                else math.nan
+                            ),
                         )
                         group.append(RunSpec(index, coords, s, spec, extra, error))
                         index += 1

@@ -110,6 +110,7 @@ def build_builder(s: Scenario, robot: WMRRM, scheme: str) -> ProblemBuilder:
         p=s.limits.p,
         feedback_gain=s.control.feedback_gain,
         link_radii=None if av.link_radius == "robot" else av.link_radius,
+        orientation=s.task.orientation_task(s.control.feedback_gain),
     )
 
 

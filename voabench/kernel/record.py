@@ -2,7 +2,9 @@
 
 A run's record is one float row per tick (``sim.step.finish_tick`` fills it), laid out by
 :class:`RecordF` over the dimensions ``n_arm`` (arm joints), ``n`` (decision variables) and
-``n_pairs`` (recorded pairs, see :mod:`voabench.kernel.tick`). The float fields become the tick
+``n_pairs`` (recorded pairs, see :mod:`voabench.kernel.tick`) and ``n_orient`` (1 for a task
+with orientation rows, else 0: a position-only run has no orientation column, and its row the
+layout it had before the field). The float fields become the tick
 table's columns of the names in :data:`FLOAT_COLUMNS`; the integer fields (stored as floats)
 are converted by the simulator; the last field is every pair's distance.
 """
@@ -24,6 +26,7 @@ class RecordF(Field):
     EE = 3  # end-effector position r
     R_D = 3  # task point r_d
     POS_ERR = 1  # |r - r_d| [m]
+    ORIENT_ERR = "n_orient"  # angle of R_d^T R [rad] (6-row tasks)
     MIN_DISTANCE = 1  # smallest distance over every link [m]
     GUARDED_MIN_DISTANCE = 1  # smallest distance over the pair records [m]
     THETA_DOT = "n"  # the rates applied in the step
@@ -51,6 +54,7 @@ FLOAT_COLUMNS: dict[RecordF, tuple[str, ...] | str] = {
     RecordF.EE: ("r_x", "r_y", "r_z"),
     RecordF.R_D: ("rd_x", "rd_y", "rd_z"),
     RecordF.POS_ERR: ("pos_err_m",),
+    RecordF.ORIENT_ERR: ("orientation_err_rad",),
     RecordF.MIN_DISTANCE: ("min_distance_m",),
     RecordF.GUARDED_MIN_DISTANCE: ("guarded_min_distance_m",),
     RecordF.THETA_DOT: "theta_dot_{}",
@@ -64,8 +68,9 @@ FLOAT_COLUMNS: dict[RecordF, tuple[str, ...] | str] = {
 class RecordLayout:
     """Where each field of a record row sits, for one robot and pair count."""
 
-    def __init__(self, n_arm: int, n: int, n_pairs: int) -> None:
-        packed = Packed(RecordF, {"n_arm": n_arm, "n": n, "n_pairs": n_pairs}, np.float64)
+    def __init__(self, n_arm: int, n: int, n_pairs: int, n_orient: int = 0) -> None:
+        dims = {"n_arm": n_arm, "n": n, "n_pairs": n_pairs, "n_orient": n_orient}
+        packed = Packed(RecordF, dims, np.float64)
         #: the layout table the compiled step takes (see :mod:`voabench.kernel.layout`)
         self.lay: NDArray[np.int64] = packed.lay
         #: the row's length
@@ -85,6 +90,8 @@ class RecordLayout:
         out: list[tuple[str, int]] = []
         for field, names in FLOAT_COLUMNS.items():
             cols = range(self.span(field).start, self.span(field).stop)
+            if not cols:
+                continue
             labels = (
                 [names.format(i) for i in range(1, len(cols) + 1)]
                 if isinstance(names, str)

@@ -9,7 +9,8 @@ by :class:`Param`.
 
 Dimensions (sizes given when a :class:`TickState` is made): ``n_arm`` arm joints; ``n`` decision
 variables (arm joints and ``n_base`` base rates: two wheels, three planar rates or none);
-``n_pts`` frame origins (``n_arm + 1``); ``n_eq`` equality rows (3, the end-effector position);
+``n_pts`` frame origins (``n_arm + 1``); ``n_eq`` equality rows (3, the end-effector position;
+6 with the tool's orientation);
 ``n_obstacles`` listed obstacles; ``n_links`` vulnerable links; ``n_listed`` (listed obstacle,
 link) pairs, ``p = obstacle * n_links + link index``; ``n_pairs`` recorded pairs (the listed
 ones, then with a point cloud one per link for its nearest cloud point); ``per_pair`` rows a
@@ -76,6 +77,11 @@ class TickF(Field):
     SMOOTH = "n_pairs"  # S(d)
     CRITICAL_POINT = ("n_pairs", 3)  # C
     LATCHED = ("n_pairs_1", "per_pair")  # rates latched at the d2 crossing
+    TOOL_ROT = 9  # end-effector frame's rotation in the last joint frame, row-major
+    EE_ROT = 9  # the end-effector frame's rotation in the world, row-major (6-row tasks)
+    JW = (3, "n")  # its world-frame angular Jacobian (6-row tasks)
+    R_D_ROT = 9  # task rotation R_d(t), row-major (6-row tasks)
+    OMEGA_D = 3  # task angular rate omega_d(t), world frame (6-row tasks)
 
 
 class TickI(Field):
@@ -113,6 +119,8 @@ class Param(IntEnum):
     LATCHED = auto()  # 1.0: nu from the rate latched at the d2 crossing
     OBSTACLE_VELOCITY = auto()  # 1.0: rows on the velocity relative to a moving obstacle
     CLOUD_RADIUS = auto()  # radius of every cloud point [m]
+    ORIENT_GAIN = auto()  # k_o of the orientation feedback (6-row tasks)
+    ORIENT_WEIGHT = auto()  # w scaling the angular rows (6-row tasks)
 
 
 @dataclass(frozen=True)
@@ -129,6 +137,8 @@ class TickDims:
     n_moving: int = 0
     #: base rates in the decision variable (2: the paper's differential drive)
     n_base: int = 2
+    #: equality rows: 3 (the end-effector position) or 6 (and the tool's orientation)
+    n_eq: int = 3
 
     def as_dict(self) -> dict[str, int]:
         n_listed = self.n_obstacles * self.n_links
@@ -137,7 +147,7 @@ class TickDims:
             "n_arm": self.n_arm,
             "n": self.n_arm + self.n_base,
             "n_pts": self.n_arm + 1,
-            "n_eq": 3,
+            "n_eq": self.n_eq,
             "n_obstacles": self.n_obstacles,
             "n_obstacles_1": max(self.n_obstacles, 1),
             "n_links": self.n_links,

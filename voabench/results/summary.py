@@ -9,7 +9,8 @@ Outcome of a run, in this order of precedence:
 - ``failed``: the run stopped early (solver crash, non-finite state, ``infeasible: fail``, a
   setup error) or recorded no tick;
 - ``collided``: ``min_distance_m < d1``;
-- ``lost_path``: ``max_pos_err_m > success_tolerance``;
+- ``lost_path``: ``max_pos_err_m > success_tolerance``, or, for a task with orientation rows,
+  ``max_orientation_err_rad > orientation_tolerance``;
 - ``unsolved``: a tick was held (no solution, not even relaxed), or more than the fraction
   ``infeasible_tolerance`` of the ticks had no solution of their own QP (``infeasible_ticks``);
   ``reason`` says which;
@@ -47,6 +48,9 @@ class RunSummary:
         status: ``ok`` or ``failed`` (the simulator's run status); outcome: see the module.
         reason: why a run failed ("" if it did not).
         max_pos_err_m, rms_pos_err_m, final_pos_err_m: end-effector position error [m].
+        max_orientation_err_rad, rms_orientation_err_rad: the tool's orientation error, the
+            angle of ``R_d^T R`` per tick [rad]; NaN for a position-only task (no orientation
+            rows, no orientation error recorded).
         min_distance_m: smallest obstacle distance of any link of the arm over the run [m]
             (safety is judged on every link, whichever ``links`` get avoidance rows);
         guarded_min_distance_m: the same over the links with avoidance rows only [m];
@@ -65,7 +69,8 @@ class RunSummary:
         max_dev_ref: replay only, max over ticks of ``|x - x_ref|_inf``; max_primal_residual,
             max_dual_residual, max_duality_gap: replay only, qpsolvers' KKT residuals.
         success_tolerance, agreement_tolerance, infeasible_tolerance: the thresholds the
-            outcome used.
+            outcome used; orientation_tolerance: the largest orientation error of a success
+            [rad] (NaN for a position-only task, which has none).
     """
 
     run_id: str
@@ -86,6 +91,8 @@ class RunSummary:
     max_pos_err_m: float
     rms_pos_err_m: float
     final_pos_err_m: float
+    max_orientation_err_rad: float
+    rms_orientation_err_rad: float
     min_distance_m: float
     guarded_min_distance_m: float
     d1: float
@@ -115,6 +122,7 @@ class RunSummary:
     success_tolerance: float
     agreement_tolerance: float
     infeasible_tolerance: float
+    orientation_tolerance: float
 
     def row(self) -> dict[str, object]:
         return asdict(self)
@@ -150,6 +158,8 @@ class RunCoordinates:
     success_tolerance: float
     agreement_tolerance: float
     infeasible_tolerance: float = 0.0
+    #: NaN: the task has no orientation rows
+    orientation_tolerance: float = math.nan
 
 
 class TickTable(Protocol):
@@ -210,13 +220,19 @@ def outcome_of(
     max_dev_ref: float,
     agreement_tolerance: float,
     unsolved: str = "",
+    max_orientation_err: float = math.nan,
+    orientation_tolerance: float = math.nan,
 ) -> str:
-    """The outcome (module docstring); ``unsolved`` is :func:`unsolved_reason`'s text."""
+    """The outcome (module docstring); ``unsolved`` is :func:`unsolved_reason`'s text; the
+    orientation error counts where ``orientation_tolerance`` is not NaN (a task with
+    orientation rows)."""
     if status != "ok" or n_ticks == 0:
         return "failed"
     if min_distance < d1:
         return "collided"
     if not max_err <= success_tolerance:
+        return "lost_path"
+    if not math.isnan(orientation_tolerance) and not max_orientation_err <= orientation_tolerance:
         return "lost_path"
     if unsolved:
         return "unsolved"
@@ -242,6 +258,9 @@ def summarize(
     max_err = _max(err)
     rms = float(np.sqrt(np.mean(err**2))) if n else math.nan
     final = float(err[-1]) if n else math.nan
+    orient = col("orientation_err_rad")
+    max_orient = _max(orient) if orient.size else math.nan
+    rms_orient = float(np.sqrt(np.mean(orient**2))) if orient.size else math.nan
     min_d = float(np.min(col("min_distance_m"))) if n else math.nan
     guarded = (
         float(np.min(col("guarded_min_distance_m")))
@@ -270,6 +289,8 @@ def summarize(
         max_dev,
         coords.agreement_tolerance,
         unsolved,
+        max_orient,
+        coords.orientation_tolerance,
     )
     return RunSummary(
         **asdict(coords),
@@ -280,6 +301,8 @@ def summarize(
         max_pos_err_m=max_err,
         rms_pos_err_m=rms,
         final_pos_err_m=final,
+        max_orientation_err_rad=max_orient,
+        rms_orientation_err_rad=rms_orient,
         min_distance_m=min_d,
         guarded_min_distance_m=guarded,
         collided=bool(n and min_d < coords.d1),

@@ -207,3 +207,134 @@ def integrate_state(
     pose[0] += dt * v * np.cos(heading)
     pose[1] += dt * v * np.sin(heading)
     pose[2] += dt * wheel_radius / (2.0 * half_track) * (wr_ - wl)
+
+
+@njit(cache=True, fastmath=False)
+def tool_frame(
+    chain: NDArray[np.float64],
+    tool_rot: NDArray[np.float64],
+    wheel_radius: float,
+    half_track: float,
+    theta: NDArray[np.float64],
+    pose: NDArray[np.float64],
+    rot: NDArray[np.float64],
+    jw: NDArray[np.float64],
+) -> None:
+    """Fill ``rot`` (9,) with the tool frame's world rotation (row-major) and ``jw`` (3, n +
+    n_base) with its world-frame angular Jacobian (``omega = jw theta_dot``).
+
+    ``tool_rot`` is the rotation of the end-effector frame in the last joint frame, row-major
+    (:attr:`voabench.robot.chain.Chain.tool`). The tool frame is ``Rz(heading) R_C(theta)
+    tool_rot``, ``R_C`` the last joint frame in the arm base frame C. A revolute joint turns
+    the tool about its axis in W, a prismatic one does not turn it; a differential drive turns
+    it about z at ``w_r / 2b (phidot_r - phidot_l)`` (eq. 3), an omnidirectional base at
+    ``omega``; ``jw``'s width says the base as in :func:`whole_body_kinematics`.
+    """
+    n = chain.shape[0]
+    ch, sh = np.cos(pose[2]), np.sin(pose[2])
+    r = (ch, -sh, 0.0, sh, ch, 0.0, 0.0, 0.0, 1.0)
+    for i in range(n):
+        row = chain[i]
+        o = ChainCol.ROT
+        placement = (
+            row[o],
+            row[o + 1],
+            row[o + 2],
+            row[o + 3],
+            row[o + 4],
+            row[o + 5],
+            row[o + 6],
+            row[o + 7],
+            row[o + 8],
+        )
+        r = mat3_mul(r, placement)
+        o = ChainCol.AXIS
+        ax, ay, az = row[o], row[o + 1], row[o + 2]
+        if row[ChainCol.KIND] == REVOLUTE:
+            jw[0, i] = r[0] * ax + r[1] * ay + r[2] * az
+            jw[1, i] = r[3] * ax + r[4] * ay + r[5] * az
+            jw[2, i] = r[6] * ax + r[7] * ay + r[8] * az
+            c, s = np.cos(theta[i]), np.sin(theta[i])
+            v = 1.0 - c
+            motion = (
+                c + v * ax * ax,
+                -s * az + v * ax * ay,
+                s * ay + v * ax * az,
+                s * az + v * ay * ax,
+                c + v * ay * ay,
+                -s * ax + v * ay * az,
+                -s * ay + v * az * ax,
+                s * ax + v * az * ay,
+                c + v * az * az,
+            )
+            r = mat3_mul(r, motion)
+        else:
+            jw[0, i], jw[1, i], jw[2, i] = 0.0, 0.0, 0.0
+    t = (
+        tool_rot[0],
+        tool_rot[1],
+        tool_rot[2],
+        tool_rot[3],
+        tool_rot[4],
+        tool_rot[5],
+        tool_rot[6],
+        tool_rot[7],
+        tool_rot[8],
+    )
+    r = mat3_mul(r, t)
+    for k in range(9):
+        rot[k] = r[k]
+    n_base = jw.shape[1] - n
+    for j in range(n, n + n_base):
+        jw[0, j], jw[1, j], jw[2, j] = 0.0, 0.0, 0.0
+    if n_base == 2:
+        k = wheel_radius / (2.0 * half_track)
+        jw[2, n], jw[2, n + 1] = -k, k
+    elif n_base == 3:
+        jw[2, n + 2] = 1.0
+
+
+@njit(inline="always")
+def mat3_mul_t(a: tuple, b: tuple) -> tuple:
+    """The product ``a b^T`` of two 3x3 matrices, each a row-major 9-tuple."""
+    b00, b01, b02, b10, b11, b12, b20, b21, b22 = b
+    return mat3_mul(a, (b00, b10, b20, b01, b11, b21, b02, b12, b22))
+
+
+@njit(cache=True)
+def rotation_log(r: tuple) -> tuple[float, float, float]:
+    """The rotation vector ``log(R)`` (axis times angle in [0, pi]) of a row-major 9-tuple.
+
+    Near ``pi`` the antisymmetric part vanishes, so the axis is read from the symmetric part
+    there (``R + R^T = 2 cos(a) I + 2 (1 - cos(a)) u u^T``), its sign from the antisymmetric
+    part.
+    """
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = r
+    vx, vy, vz = r21 - r12, r02 - r20, r10 - r01
+    s = 0.5 * np.sqrt(vx * vx + vy * vy + vz * vz)
+    c = 0.5 * (r00 + r11 + r22 - 1.0)
+    angle = np.arctan2(s, c)
+    if c > -0.9:
+        # angle / sin(angle), 1 at angle 0 (s = 0 exactly only there on this branch)
+        f = 0.5 * (angle / s if s > 0.0 else 1.0)
+        return f * vx, f * vy, f * vz
+    d0, d1, d2 = r00 - c, r11 - c, r22 - c  # (1 - c) u_i^2
+    if d0 >= d1 and d0 >= d2:
+        ux, uy, uz = d0, 0.5 * (r01 + r10), 0.5 * (r02 + r20)
+    elif d1 >= d2:
+        ux, uy, uz = 0.5 * (r01 + r10), d1, 0.5 * (r12 + r21)
+    else:
+        ux, uy, uz = 0.5 * (r02 + r20), 0.5 * (r12 + r21), d2
+    norm = np.sqrt(ux * ux + uy * uy + uz * uz)
+    if ux * vx + uy * vy + uz * vz < 0.0:
+        norm = -norm
+    return angle * ux / norm, angle * uy / norm, angle * uz / norm
+
+
+@njit(cache=True)
+def rotation_angle(r: tuple) -> float:
+    """The angle in [0, pi] of a rotation, a row-major 9-tuple (``atan2``: exact near 0)."""
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = r
+    vx, vy, vz = r21 - r12, r02 - r20, r10 - r01
+    s = 0.5 * np.sqrt(vx * vx + vy * vy + vz * vz)
+    return np.arctan2(s, 0.5 * (r00 + r11 + r22 - 1.0))

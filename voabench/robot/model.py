@@ -249,6 +249,29 @@ class WMRRM:
                 out[k, :, self.n_arm :] = platform.omni_point_columns(pose[2], offset)
         return out
 
+    def tool_rotation(self, theta: ArrayLike, pose: ArrayLike) -> NDArray[np.float64]:
+        """``(3, 3)`` world rotation of the end-effector frame: ``Rz(heading) R_ee(theta)``."""
+        pose = self.check_pose(pose)
+        _, ee = self.chain.frames(self.check_theta(theta))
+        return platform.rot_z(pose[2]) @ ee[:3, :3]
+
+    def angular_jacobian(self, theta: ArrayLike, pose: ArrayLike) -> NDArray[np.float64]:
+        """``(3, n_joints)`` world-frame angular Jacobian of the end-effector frame.
+
+        A revolute joint turns the tool about its world axis, a prismatic one does not turn
+        it; the base turns it about z at its yaw rate (eq. 3 for a differential drive).
+        """
+        pose = self.check_pose(pose)
+        _, axes = self.arm_points(theta)
+        out = np.zeros((3, self.n_joints))
+        revolute = self.chain.kinds != PRISMATIC
+        out[:, : self.n_arm] = platform.rot_z(pose[2]) @ (axes * revolute[:, None]).T
+        if self.base == "differential":
+            out[2, self.n_arm :] = platform.heading_row(self.wheel_radius, self.half_track)
+        elif self.base == "omnidirectional":
+            out[2, self.n_arm + 2] = 1.0
+        return out
+
     def ee_position(self, theta: ArrayLike, pose: ArrayLike) -> NDArray[np.float64]:
         return self.link_points(theta, pose)[-1]
 

@@ -5,7 +5,8 @@ Every scheme's QP is
     minimize ½ theta_dot^T theta_dot
     subject to J_W theta_dot = Rdot_W,   G theta_dot <= h,   eta- <= theta_dot <= eta+
 
-with ``Rdot_W = rdot_d + k_p (r_d - r)`` (eq. 1 with position feedback), ``G, h`` the stacked
+with ``Rdot_W = rdot_d + k_p (r_d - r)`` (eq. 1 with position feedback; a full-pose task adds
+three angular rows ``w J_w theta_dot = w (omega_d + k_o log(R_d R^T))``), ``G, h`` the stacked
 rows of the (obstacle, link) pairs with ``d < d2``, at most the k nearest per link (eqs. 7-9;
 :mod:`voabench.schemes.pairs`) and ``eta`` the physical-limit
 bounds of eq. 11. One compiled call per tick computes the kinematics, every pair's critical
@@ -31,11 +32,13 @@ from voabench.kernel import view1, view2, view3
 from voabench.kernel.tick import Param, TickDims, TickF, TickI, TickState
 from voabench.obstacles.grid import build_grid
 from voabench.obstacles.shapes import CAPSULE, ObstacleSet
-from voabench.robot.kernels import whole_body_kinematics
+from voabench.robot.kernels import mat3_mul_t, rotation_log, tool_frame, whole_body_kinematics
 from voabench.robot.model import WMRRM
 from voabench.schemes.base import AvoidanceSettings
 from voabench.schemes.pairs import build_pairs_and_rows
 from voabench.schemes.registry import get_scheme
+from voabench.tasks import Path
+from voabench.tasks.orientation import OrientationTask
 
 #: The obstacle set a builder takes (listed shapes and an optional point cloud).
 Obstacles = ObstacleSet
@@ -49,7 +52,8 @@ class TrajCol(IntEnum):
 
     R_D = 0  # task point r_d (3)
     RDOT_D = 3  # task velocity rdot_d (3)
-    MOVING = 6  # then a block of MOVING_WIDTH per moving obstacle, laid out by MovingCol
+    MOVING = 6  # then a block of MOVING_WIDTH per moving obstacle, laid out by MovingCol,
+    # then, for a 6-row task, a block of ORIENT_WIDTH laid out by OrientCol
 
 
 class MovingCol(IntEnum):
@@ -61,6 +65,17 @@ class MovingCol(IntEnum):
 
 #: Columns of one moving obstacle's block in a tick-table row.
 MOVING_WIDTH = 6
+
+
+class OrientCol(IntEnum):
+    """Columns of a 6-row task's orientation block, after the moving obstacles' blocks."""
+
+    ROT = 0  # R_d, row-major (9)
+    OMEGA = 9  # omega_d, world frame (3)
+
+
+#: Columns of the orientation block of a tick-table row.
+ORIENT_WIDTH = 12
 
 
 @njit(cache=True)
@@ -134,6 +149,8 @@ def build_tick(
         for j in range(n):
             A[r, j] = jac[ee, r, j]
         b[r] = rdot_d[r] + kp * (r_d[r] - pts[ee, r])
+    if A.shape[0] > 3:
+        orientation_rows(fbuf, flay)
     eta_bounds(
         theta,
         view1(fbuf, flay, TickF.ANGLE_LOWER),
@@ -144,6 +161,44 @@ def build_tick(
         view1(fbuf, flay, TickF.UB),
     )
     return build_pairs_and_rows(code, fbuf, flay, ibuf, ilay)
+
+
+@njit(cache=True)
+def orientation_rows(fbuf: np.ndarray, flay: np.ndarray) -> None:
+    """Rows 3..5 of the equality: ``w J_w theta_dot = w (omega_d + k_o log(R_d R^T))``.
+
+    ``J_w`` is the tool frame's world-frame angular Jacobian, so the error is the world-frame
+    rotation vector taking the tool's rotation ``R`` to ``R_d`` (``log(R_d R^T) = -R_d
+    log(R_d^T R)``, the body-frame error of the same angle); writes ``EE_ROT`` and ``JW``.
+    """
+    prm = view1(fbuf, flay, TickF.PARAMS)
+    rot = view1(fbuf, flay, TickF.EE_ROT)
+    jw = view2(fbuf, flay, TickF.JW)
+    tool_frame(
+        view2(fbuf, flay, TickF.CHAIN),
+        view1(fbuf, flay, TickF.TOOL_ROT),
+        prm[Param.WHEEL_RADIUS],
+        prm[Param.HALF_TRACK],
+        view1(fbuf, flay, TickF.THETA),
+        view1(fbuf, flay, TickF.POSE),
+        rot,
+        jw,
+    )
+    rd = view1(fbuf, flay, TickF.R_D_ROT)
+    omega_d = view1(fbuf, flay, TickF.OMEGA_D)
+    A = view2(fbuf, flay, TickF.A)
+    b = view1(fbuf, flay, TickF.B)
+    err = rotation_log(
+        mat3_mul_t(
+            (rd[0], rd[1], rd[2], rd[3], rd[4], rd[5], rd[6], rd[7], rd[8]),
+            (rot[0], rot[1], rot[2], rot[3], rot[4], rot[5], rot[6], rot[7], rot[8]),
+        )
+    )
+    w, ko = prm[Param.ORIENT_WEIGHT], prm[Param.ORIENT_GAIN]
+    for r in range(3):
+        for j in range(A.shape[1]):
+            A[3 + r, j] = w * jw[r, j]
+        b[3 + r] = w * (omega_d[r] + ko * err[r])
 
 
 @njit(cache=True)
@@ -165,6 +220,14 @@ def build_tick_from(
     for i in range(3):
         r_d[i] = traj[k, TrajCol.R_D + i]
         rdot_d[i] = traj[k, TrajCol.RDOT_D + i]
+    if view1(fbuf, flay, TickF.B).shape[0] > 3:
+        c = TrajCol.MOVING + MOVING_WIDTH * view1(ibuf, ilay, TickI.MOVING).shape[0]
+        rd = view1(fbuf, flay, TickF.R_D_ROT)
+        omega_d = view1(fbuf, flay, TickF.OMEGA_D)
+        for i in range(9):
+            rd[i] = traj[k, c + OrientCol.ROT + i]
+        for i in range(3):
+            omega_d[i] = traj[k, c + OrientCol.OMEGA + i]
     if traj.shape[1] > TrajCol.MOVING:
         place_moving_obstacles(fbuf, flay, ibuf, ilay, traj, k)
     return build_tick(code, fbuf, flay, ibuf, ilay)
@@ -229,6 +292,8 @@ class ProblemBuilder:
         p: the gain of eq. 11 turning angle limits into rate bounds (paper: "a positive number";
             2.0 by default, enough to stop a joint at 1 rad/s within half a radian).
         feedback_gain: k_p in ``Rdot_W = rdot_d + k_p (r_d - r)``.
+        orientation: the tool's orientation task (6 equality rows), or None (the position
+            task's 3 rows, the paper's).
 
     Attributes:
         state: the compiled tick state (:class:`~voabench.kernel.tick.TickState`) the kernels
@@ -246,8 +311,10 @@ class ProblemBuilder:
         p: float = 2.0,
         feedback_gain: float = 5.0,
         link_radii: ArrayLike | float | None = None,
+        orientation: OrientationTask | None = None,
     ) -> None:
         self.robot = robot
+        self.orientation = orientation
         self.scheme = get_scheme(scheme)
         self.obstacles = obstacles
         self.avoidance = avoidance or AvoidanceSettings()
@@ -265,7 +332,7 @@ class ProblemBuilder:
         if not np.isfinite(feedback_gain) or feedback_gain < 0:
             raise ValueError(f"feedback_gain must be a finite number >= 0, got {feedback_gain!r}")
         self.feedback_gain = float(feedback_gain)
-        self.n, self.n_eq = n, 3
+        self.n, self.n_eq = n, 3 if orientation is None else 6
         self.link_radii = self._link_radii(link_radii)
         self._link_radius_arg = link_radii
         av = self.avoidance
@@ -289,6 +356,7 @@ class ProblemBuilder:
             n_cells=grid.start.size - 1,
             n_moving=moving.size,
             n_base=robot.n_base,
+            n_eq=self.n_eq,
         )
         sizes = dims.as_dict()
         #: recorded pairs: every (listed obstacle, link), then each link's nearest cloud point
@@ -316,6 +384,10 @@ class ProblemBuilder:
         prm[Param.LATCHED] = float(av.nu_mode == "latched")
         prm[Param.OBSTACLE_VELOCITY] = float(av.obstacle_velocity)
         prm[Param.CLOUD_RADIUS] = obstacles.cloud_radius
+        f[TickF.TOOL_ROT][:] = robot.chain.tool[:, :3].reshape(9)
+        if orientation is not None:
+            prm[Param.ORIENT_GAIN] = orientation.gain
+            prm[Param.ORIENT_WEIGHT] = orientation.weight
         f[TickF.OBSTACLES][:] = obstacles.positions
         f[TickF.RADII][:] = obstacles.radii
         f[TickF.OBST_EXTRA][:] = obstacles.extras
@@ -411,6 +483,37 @@ class ProblemBuilder:
         table = np.hstack([path_table, motion]) if motion.size else path_table
         return np.ascontiguousarray(table, dtype=float)
 
+    def task_table(
+        self,
+        path: Path,
+        times: NDArray[np.float64],
+        theta: NDArray[np.float64],
+        pose: NDArray[np.float64],
+    ) -> NDArray[np.float64]:
+        """The tick table of a run along ``path`` starting at ``theta``, ``pose``: the path's
+        :meth:`tick_table`, and for a 6-row task the orientation block (:class:`OrientCol`)."""
+        table = self.tick_table(np.hstack([path.position(times), path.velocity(times)]), times)
+        if self.orientation is None:
+            return table
+        rot, omega = self.orientation.targets(path, times, self.tool_rotation(theta, pose))
+        block = np.hstack([rot.reshape(-1, 9), omega])
+        return np.ascontiguousarray(np.hstack([table, block]), dtype=float)
+
+    def tool_rotation(self, theta: ArrayLike, pose: ArrayLike) -> NDArray[np.float64]:
+        """The tool frame's world rotation (3, 3) at ``theta``, ``pose`` (the kernel's)."""
+        rot, jw = np.empty(9), np.empty((3, self.n))
+        tool_frame(
+            self.state.f[TickF.CHAIN],
+            self.state.f[TickF.TOOL_ROT],
+            self.state.params[Param.WHEEL_RADIUS],
+            self.state.params[Param.HALF_TRACK],
+            finite_vector("theta", theta, self.robot.n_arm),
+            finite_vector("pose", pose, 3),
+            rot,
+            jw,
+        )
+        return rot.reshape(3, 3)
+
     def place_obstacles(self, t: float) -> None:
         """Moving obstacles to their place and velocity at time ``t`` (outside a run)."""
         table = self.tick_table(np.zeros((1, TrajCol.MOVING)), np.array([t]))
@@ -448,9 +551,21 @@ class ProblemBuilder:
         r_d: ArrayLike,
         rdot_d: ArrayLike,
         theta_dot_ref: ArrayLike | None = None,
+        rotation_d: ArrayLike | None = None,
+        omega_d: ArrayLike | None = None,
     ) -> Problem:
-        """Validated :meth:`build` returning a fresh, independent ``qpsolvers.Problem``."""
+        """Validated :meth:`build` returning a fresh, independent ``qpsolvers.Problem``.
+
+        A 6-row task also takes the task rotation ``rotation_d`` (3, 3; default the tool's
+        own) and rate ``omega_d`` (default 0).
+        """
         th = finite_vector("theta", theta, self.robot.n_arm)
+        if self.n_eq > 3:
+            rd = self.tool_rotation(th, pose) if rotation_d is None else rotation_d
+            rd = finite_vector("rotation_d", np.asarray(rd, dtype=float).reshape(-1), 9)
+            self.state.f[TickF.R_D_ROT][:] = rd
+            w = np.zeros(3) if omega_d is None else omega_d
+            self.state.f[TickF.OMEGA_D][:] = finite_vector("omega_d", w, 3)
         ps = finite_vector("pose", pose, 3)
         ref = (
             np.zeros(self.n)

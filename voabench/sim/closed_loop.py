@@ -76,7 +76,7 @@ def run_closed_loop(
     n_ticks = control.n_ticks
     dt = control.dt
     times = np.arange(n_ticks) * dt
-    traj = builder.tick_table(np.hstack([path.position(times), path.velocity(times)]), times)
+    traj = builder.task_table(path, times, theta, pose)
 
     builder.reset()
     builder.theta[:] = theta
@@ -85,7 +85,7 @@ def run_closed_loop(
     builder.ref[:] = 0.0
     adapter.setup(n, builder.n_eq, builder.max_rows, dt)
     relax_adapter: Guarded | None = None
-    layout = RecordLayout(n_arm, n, builder.n_pairs)
+    layout = RecordLayout(n_arm, n, builder.n_pairs, int(builder.n_eq > 3))
     rlay = layout.lay
     rec = np.full((n_ticks, layout.width), np.nan)
     tick_ns = np.zeros(n_ticks)

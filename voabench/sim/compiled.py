@@ -175,7 +175,7 @@ def run_compiled(
     wheels = finite_vector("initial.wheels", initial.wheels, 2)
     n_ticks, dt = control.n_ticks, control.dt
     times = np.arange(n_ticks) * dt
-    traj = builder.tick_table(np.hstack([path.position(times), path.velocity(times)]), times)
+    traj = builder.task_table(path, times, theta, pose)
 
     builder.reset()
     builder.theta[:] = theta
@@ -191,7 +191,7 @@ def run_compiled(
         if getattr(inner, "name", "") == "lvi_pdnn"
         else _daqp_solver(builder, inner)
     )
-    layout = RecordLayout(n_arm, n, builder.n_pairs)
+    layout = RecordLayout(n_arm, n, builder.n_pairs, int(builder.n_eq > 3))
     rec = np.full((n_ticks, layout.width), np.nan)
     tick_ns = np.zeros(n_ticks)
     fails = np.full((n_ticks, 4), np.nan)

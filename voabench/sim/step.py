@@ -8,7 +8,7 @@ from numba import njit
 from voabench.kernel import view1, view2
 from voabench.kernel.record import RecordF
 from voabench.kernel.tick import Param, TickF
-from voabench.robot.kernels import integrate_state
+from voabench.robot.kernels import integrate_state, mat3_mul_t, rotation_angle
 from voabench.solvers.residuals import qp_residuals
 
 
@@ -70,6 +70,16 @@ def finish_tick(
         rec_rd[i] = r_d[i]
         err += (pts[ee, i] - r_d[i]) ** 2
     view1(row, rlay, RecordF.POS_ERR)[0] = np.sqrt(err)
+    if b.shape[0] > 3:
+        rot = view1(fbuf, flay, TickF.EE_ROT)
+        rd = view1(fbuf, flay, TickF.R_D_ROT)
+        # the angle of R_d R^T, that of R_d^T R
+        view1(row, rlay, RecordF.ORIENT_ERR)[0] = rotation_angle(
+            mat3_mul_t(
+                (rd[0], rd[1], rd[2], rd[3], rd[4], rd[5], rd[6], rd[7], rd[8]),
+                (rot[0], rot[1], rot[2], rot[3], rot[4], rot[5], rot[6], rot[7], rot[8]),
+            )
+        )
     dmin = np.inf
     for p in range(distance.shape[0]):
         dmin = min(dmin, distance[p])

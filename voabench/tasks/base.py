@@ -32,7 +32,10 @@ from pydantic import BaseModel, ConfigDict
 #: a path's name: what ``task: {path: NAME}`` is written with
 NAME_PATTERN = re.compile(r"[a-z][a-z0-9_]*")
 #: keys of every task, which a path's parameters cannot reuse
-TASK_KEYS = frozenset({"path", "duration"})
+TASK_KEYS = frozenset(
+    {"path", "duration", "orientation", "orientation_weight", "orientation_gain",
+     "orientation_tolerance"}
+)
 
 
 class PathParams(BaseModel):
@@ -63,6 +66,24 @@ class Path(ABC):
     @abstractmethod
     def velocity(self, t: ArrayLike) -> NDArray[np.float64]:
         """``rdot_d(t)`` [m/s], shaped as :meth:`position`."""
+
+    #: time step of the central difference of :meth:`acceleration`'s default [s]
+    acceleration_step: ClassVar[float] = 1e-5
+
+    def acceleration(self, t: ArrayLike) -> NDArray[np.float64]:
+        """``rddot_d(t)`` [m/s^2], shaped as :meth:`position` (default: the central difference
+        of :meth:`velocity`; a path with an analytic one overrides it)."""
+        tt = np.asarray(t, dtype=float)
+        h = self.acceleration_step
+        return (self.velocity(tt + h) - self.velocity(tt - h)) / (2.0 * h)
+
+    def rotation(
+        self, t: ArrayLike
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+        """The tool rotations ``R_d(t)`` (T, 3, 3) and world rates ``omega_d(t)`` (T, 3) the
+        path gives for ``task: {orientation: follow}``, or None (default: the path gives none,
+        and follow tracks its tangent, normal and binormal; :mod:`voabench.tasks.orientation`)."""
+        return None
 
     @classmethod
     def from_params(cls, params: Any, duration: float) -> Path:

@@ -88,6 +88,11 @@ class Circle(Path):
         w = self.omega * self.radius
         return np.stack([-w * np.sin(ang), w * np.cos(ang), np.zeros_like(ang)], axis=-1)
 
+    def acceleration(self, t: ArrayLike) -> NDArray[np.float64]:
+        ang = self.start_angle + self.omega * np.asarray(t, dtype=float)
+        w2 = self.omega**2 * self.radius
+        return np.stack([-w2 * np.cos(ang), -w2 * np.sin(ang), np.zeros_like(ang)], axis=-1)
+
 
 @dataclass(frozen=True, eq=False)
 class Lissajous(Path):
@@ -148,6 +153,18 @@ class Lissajous(Path):
         amp, f = self.amplitude, self.freq
         return np.stack(
             [amp[0] * f[0] * w * np.cos(ax), amp[1] * f[1] * w * np.cos(ay), np.zeros_like(ax)],
+            axis=-1,
+        )
+
+    def acceleration(self, t: ArrayLike) -> NDArray[np.float64]:
+        ax, ay, w = self._args(t)
+        amp, f = self.amplitude, self.freq
+        return np.stack(
+            [
+                -amp[0] * (f[0] * w) ** 2 * np.sin(ax),
+                -amp[1] * (f[1] * w) ** 2 * np.sin(ay),
+                np.zeros_like(ax),
+            ],
             axis=-1,
         )
 

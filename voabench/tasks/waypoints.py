@@ -9,6 +9,12 @@ point waits at the first point, after the last time at the last one.
 The points come from the config (``times`` and ``points``) or from a CSV file with columns
 ``t, x, y, z`` (a header row naming them; other columns are ignored), e.g. a recorded
 end-effector trajectory.
+
+A tool rotation may be given per waypoint (``rotations``: world-frame rotation vectors, or the
+CSV columns ``rx, ry, rz``), for ``task: {orientation: follow}``: the rotation between two
+waypoints is their spherical linear interpolation in time (``scipy.spatial.transform.Slerp``),
+turning at a constant world rate over each interval; before the first time it is the first
+rotation, after the last the last one, at rest.
 """
 
 from __future__ import annotations
@@ -22,6 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from pydantic import Field, ValidationInfo, field_validator, model_validator
 from scipy.interpolate import CubicSpline
+from scipy.spatial.transform import Rotation, Slerp
 
 from voabench.errors import first_line, short
 from voabench.tasks.base import Path, PathParams
@@ -31,6 +38,8 @@ from voabench.tasks.params import Finite, Vec3
 BOUNDARY = "clamped"
 #: the columns a waypoint CSV file must have
 CSV_COLUMNS = ("t", "x", "y", "z")
+#: the columns of a waypoint CSV file's rotations (optional: all three or none)
+ROTATION_COLUMNS = ("rx", "ry", "rz")
 
 
 def check_waypoints(
@@ -97,6 +106,28 @@ def _read(
     return t, pts
 
 
+def read_waypoint_rotations(path: str | FsPath) -> NDArray[np.float64] | None:
+    """The rotation vectors (N, 3) of a waypoint CSV file's ``rx, ry, rz`` columns, or None if
+    it has none; ValueError naming the file and column if they are incomplete or not finite."""
+    import pandas as pd
+
+    p = FsPath(path)
+    read_waypoints(p)
+    table = pd.read_csv(p)
+    have = [c for c in ROTATION_COLUMNS if c in table.columns]
+    if not have:
+        return None
+    if len(have) != len(ROTATION_COLUMNS):
+        missing = next(c for c in ROTATION_COLUMNS if c not in have)
+        raise ValueError(f"{p.name}: no column {missing!r} (rotations need rx, ry, rz)")
+    cols = table[list(ROTATION_COLUMNS)]
+    bad = [c for c in ROTATION_COLUMNS if not pd.api.types.is_numeric_dtype(cols[c])]
+    values = cols.to_numpy(dtype=float) if not bad else None
+    if values is None or not np.all(np.isfinite(values)):
+        raise ValueError(f"{p.name}: column {(bad or ['rx'])[0]!r} holds values that are not numbers")
+    return values
+
+
 @dataclass(frozen=True, eq=False)
 class Waypoints(Path):
     """A clamped cubic spline through ``points`` (N, 3) reached at ``times`` (N,) [s]."""
@@ -115,7 +146,14 @@ class Waypoints(Path):
             None,
             description=(
                 "CSV file with columns t, x, y, z (a header row; relative to the config "
-                "file's folder), instead of times and points"
+                "file's folder), instead of times and points; columns rx, ry, rz give rotations"
+            ),
+        )
+        rotations: list[Vec3] | None = Field(
+            None,
+            description=(
+                "one tool rotation per time, a world-frame rotation vector [rad] (for "
+                "orientation: follow; slerp between them)"
             ),
         )
 
@@ -134,6 +172,16 @@ class Waypoints(Path):
                 raise ValueError(f"needs one point per time ({len(times)} times, {len(v)} points)")
             return v
 
+        @field_validator("rotations")
+        @classmethod
+        def _one_rotation_per_time(cls, v: list[list[float]] | None, info: ValidationInfo) -> Any:
+            times = info.data.get("times")
+            if v is not None and times is not None and len(v) != len(times):
+                raise ValueError(
+                    f"needs one rotation per time ({len(times)} times, {len(v)} rotations)"
+                )
+            return v
+
         @field_validator("file")
         @classmethod
         def _readable(cls, v: str | None) -> str | None:
@@ -148,22 +196,44 @@ class Waypoints(Path):
                 raise ValueError("give times and points, or a file, not both")
             if self.file is None and (self.times is None or self.points is None):
                 raise ValueError("needs times and points, or a file")
+            if self.file is not None and self.rotations is not None:
+                raise ValueError("give rotations in the file (columns rx, ry, rz), not beside it")
+            if self.file is not None:
+                read_waypoint_rotations(self.file)
             return self
 
     times: NDArray[np.float64]
     points: NDArray[np.float64]
+    #: (N, 3) world-frame rotation vectors, one per time, or None
+    rotations: NDArray[np.float64] | None = None
 
     def __post_init__(self) -> None:
         t, p = check_waypoints(self.times, self.points)
         object.__setattr__(self, "times", t)
         object.__setattr__(self, "points", p)
         object.__setattr__(self, "_spline", CubicSpline(t, p, axis=0, bc_type=BOUNDARY))
+        if self.rotations is not None:
+            rv = np.asarray(self.rotations, dtype=float)
+            if rv.shape != p.shape or not np.all(np.isfinite(rv)):
+                raise ValueError(
+                    f"waypoints: rotations must be one finite [rx, ry, rz] per time, "
+                    f"got shape {rv.shape}"
+                )
+            rot = Rotation.from_rotvec(rv)
+            object.__setattr__(self, "rotations", rv)
+            object.__setattr__(self, "_slerp", Slerp(t, rot))
+            # world rate over each interval: log(R_{i+1} R_i^T) / dt_i
+            rates = (rot[1:] * rot[:-1].inv()).as_rotvec() / np.diff(t)[:, None]
+            object.__setattr__(self, "_rates", rates)
 
     @classmethod
     def from_params(cls, params: Any, duration: float) -> Waypoints:
         if params.file is not None:
-            return cls(*read_waypoints(params.file))
-        return cls(np.asarray(params.times, dtype=float), np.asarray(params.points, dtype=float))
+            return cls(*read_waypoints(params.file), read_waypoint_rotations(params.file))
+        rot = None if params.rotations is None else np.asarray(params.rotations, dtype=float)
+        return cls(
+            np.asarray(params.times, dtype=float), np.asarray(params.points, dtype=float), rot
+        )
 
     @classmethod
     def describe(cls, params: Any) -> str:
@@ -186,3 +256,19 @@ class Waypoints(Path):
         tt, inside = self._clipped(t)
         v = np.asarray(self._spline(tt, 1), dtype=float)  # type: ignore[attr-defined]
         return np.where(inside[..., None], v, 0.0)
+
+    def acceleration(self, t: ArrayLike) -> NDArray[np.float64]:
+        tt, inside = self._clipped(t)
+        a = np.asarray(self._spline(tt, 2), dtype=float)  # type: ignore[attr-defined]
+        return np.where(inside[..., None], a, 0.0)
+
+    def rotation(
+        self, t: ArrayLike
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+        if self.rotations is None:
+            return None
+        tt, inside = self._clipped(np.asarray(t, dtype=float).reshape(-1))
+        rot = self._slerp(tt).as_matrix()  # type: ignore[attr-defined]
+        seg = np.clip(np.searchsorted(self.times, tt, side="right") - 1, 0, self.times.size - 2)
+        omega = np.where(inside[:, None], self._rates[seg], 0.0)  # type: ignore[attr-defined]
+        return rot, omega

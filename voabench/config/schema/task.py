@@ -16,14 +16,30 @@ from pydantic import (
     Field,
     PlainValidator,
     SerializeAsAny,
+    SerializerFunctionWrapHandler,
     ValidationInfo,
+    model_serializer,
     model_validator,
 )
 
 from voabench.config.errors import KeyedError, short
-from voabench.config.schema._types import Positive, Section
+from voabench.config.schema._types import NonNegative, Positive, Section
 from voabench.config.schema.files import config_path, file_sha256
 from voabench.tasks import PATHS, Circle, Line, Lissajous, Path, Waypoints
+from voabench.tasks.orientation import (
+    ORIENTATION_TOLERANCE,
+    ORIENTATION_WEIGHT,
+    OrientationMode,
+    OrientationTask,
+)
+
+#: the orientation keys of a task, left out of its resolved config when orientation is none
+ORIENTATION_KEYS = (
+    "orientation",
+    "orientation_weight",
+    "orientation_gain",
+    "orientation_tolerance",
+)
 
 
 class TaskSection(Section):
@@ -36,6 +52,51 @@ class TaskSection(Section):
     duration: Positive = Field(
         10.0, description="run length [s] (one revolution of the paper's circle)"
     )
+    orientation: OrientationMode = Field(
+        "none",
+        description=(
+            "the tool's orientation: none (position only, the paper's 3 rows), hold (keep the "
+            "starting one), follow (the path's frame or its waypoints' rotations)"
+        ),
+    )
+    orientation_weight: Positive = Field(
+        ORIENTATION_WEIGHT,
+        description=(
+            "w [m/rad] scaling the 3 angular equality rows (1: a rad/s weighs as a m/s, as "
+            "mink's and Pink's frame tasks with equal costs)"
+        ),
+    )
+    orientation_gain: NonNegative | None = Field(
+        None,
+        description=(
+            "k_o [1/s] of the orientation feedback; default control.feedback_gain (both "
+            "errors decay at the same rate)"
+        ),
+    )
+    orientation_tolerance: Positive = Field(
+        ORIENTATION_TOLERANCE,
+        description="largest orientation error of a successful run [rad] (0.06 degree)",
+    )
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
+        # a position-only task is left as it was before the orientation keys, so config
+        # hashes and run fingerprints stay those of the committed results
+        out = handler(self)
+        if out.get("orientation") == "none":
+            for key in ORIENTATION_KEYS:
+                out.pop(key, None)
+        return out
+
+    def orientation_task(self, feedback_gain: float) -> OrientationTask | None:
+        """The task's orientation rows (None: position only); ``feedback_gain`` is k_p, the
+        default k_o."""
+        if self.orientation == "none":
+            return None
+        gain = feedback_gain if self.orientation_gain is None else self.orientation_gain
+        return OrientationTask(
+            self.orientation, self.orientation_weight, float(gain), self.orientation_tolerance
+        )
 
     @classmethod
     def tag(cls) -> str:
@@ -59,7 +120,8 @@ class TaskSection(Section):
 
     def summary(self) -> str:
         """One short line for reports."""
-        return self.path_type.describe(self)
+        line = self.path_type.describe(self)
+        return line if self.orientation == "none" else f"{line}, orientation {self.orientation}"
 
     def input_files(self) -> dict[str, str]:
         """SHA-256 of every file the path reads, by its path as stored."""
