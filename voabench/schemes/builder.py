@@ -621,6 +621,31 @@ def copy_problem(problem: Problem) -> Problem:
     )
 
 
+@njit(cache=True)
+def relaxed_cost_summed(
+    P: np.ndarray, q: np.ndarray, A: np.ndarray, b: np.ndarray, weight: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """``P + w A^T A`` and ``q - w A^T b`` summed row by row in a fixed order.
+
+    The relaxed cost of a 6-row task: numpy's BLAS and the one numba calls give different
+    bits for ``A^T A`` with six rows (not with three), so both loops use this one sum there.
+    """
+    n, m = q.shape[0], A.shape[0]
+    Pr = np.empty((n, n))
+    qr = np.empty(n)
+    for i in range(n):
+        for j in range(n):
+            s = 0.0
+            for r in range(m):
+                s += (weight * A[r, i]) * A[r, j]
+            Pr[i, j] = P[i, j] + s
+        s = 0.0
+        for r in range(m):
+            s += (weight * A[r, i]) * b[r]
+        qr[i] = q[i] - s
+    return Pr, qr
+
+
 def relaxed_problem(problem: Problem, weight: float = RELAX_WEIGHT) -> Problem:
     """The ``relax`` policy's problem: the equality becomes a penalty.
 
@@ -629,6 +654,15 @@ def relaxed_problem(problem: Problem, weight: float = RELAX_WEIGHT) -> Problem:
     every scheme with ``h >= 0`` and bounds with ``lb <= 0 <= ub``.
     """
     A, b = problem.A, problem.b
+    if A.shape[0] > 3:
+        P, q = relaxed_cost_summed(
+            np.ascontiguousarray(problem.P, dtype=float),
+            np.ascontiguousarray(problem.q, dtype=float),
+            np.ascontiguousarray(A, dtype=float),
+            np.ascontiguousarray(b, dtype=float),
+            float(weight),
+        )
+        return Problem(P, q, problem.G, problem.h, None, None, problem.lb, problem.ub)
     return Problem(
         problem.P + weight * A.T @ A,
         problem.q - weight * A.T @ b,
