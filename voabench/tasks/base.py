@@ -33,8 +33,14 @@ from pydantic import BaseModel, ConfigDict
 NAME_PATTERN = re.compile(r"[a-z][a-z0-9_]*")
 #: keys of every task, which a path's parameters cannot reuse
 TASK_KEYS = frozenset(
-    {"path", "duration", "orientation", "orientation_weight", "orientation_gain",
-     "orientation_tolerance"}
+    {
+        "path",
+        "duration",
+        "orientation",
+        "orientation_weight",
+        "orientation_gain",
+        "orientation_tolerance",
+    }
 )
 
 
@@ -77,9 +83,7 @@ class Path(ABC):
         h = self.acceleration_step
         return (self.velocity(tt + h) - self.velocity(tt - h)) / (2.0 * h)
 
-    def rotation(
-        self, t: ArrayLike
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+    def rotation(self, t: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
         """The tool rotations ``R_d(t)`` (T, 3, 3) and world rates ``omega_d(t)`` (T, 3) the
         path gives for ``task: {orientation: follow}``, or None (default: the path gives none,
         and follow tracks its tangent, normal and binormal; :mod:`voabench.tasks.orientation`)."""

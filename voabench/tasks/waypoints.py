@@ -121,11 +121,10 @@ def read_waypoint_rotations(path: str | FsPath) -> NDArray[np.float64] | None:
         missing = next(c for c in ROTATION_COLUMNS if c not in have)
         raise ValueError(f"{p.name}: no column {missing!r} (rotations need rx, ry, rz)")
     cols = table[list(ROTATION_COLUMNS)]
-    bad = [c for c in ROTATION_COLUMNS if not pd.api.types.is_numeric_dtype(cols[c])]
-    values = cols.to_numpy(dtype=float) if not bad else None
-    if values is None or not np.all(np.isfinite(values)):
-        raise ValueError(f"{p.name}: column {(bad or ['rx'])[0]!r} holds values that are not numbers")
-    return values
+    for c in ROTATION_COLUMNS:
+        if not pd.api.types.is_numeric_dtype(cols[c]) or not np.all(np.isfinite(cols[c])):
+            raise ValueError(f"{p.name}: column {c!r} holds values that are not finite numbers")
+    return cols.to_numpy(dtype=float)
 
 
 @dataclass(frozen=True, eq=False)
@@ -262,9 +261,7 @@ class Waypoints(Path):
         a = np.asarray(self._spline(tt, 2), dtype=float)  # type: ignore[attr-defined]
         return np.where(inside[..., None], a, 0.0)
 
-    def rotation(
-        self, t: ArrayLike
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+    def rotation(self, t: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
         if self.rotations is None:
             return None
         tt, inside = self._clipped(np.asarray(t, dtype=float).reshape(-1))

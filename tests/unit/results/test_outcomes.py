@@ -385,3 +385,68 @@ def test_collisions_are_judged_on_every_link(
             row = summary.loc[scheme]
             assert row["outcome"] == "collided" and row["min_distance_m"] < 0.01
             assert row["guarded_min_distance_m"] > 0.15
+
+
+# --- full-pose tasks: the orientation error counts where the task has orientation rows -----------
+
+
+def _pose_ticks(orientation_err: list[float] | None):
+    import pandas as pd
+
+    n = 4
+    data = {
+        "pos_err_m": [1e-5, 2e-5, 3e-5, 1e-5],
+        "min_distance_m": [0.2] * n,
+        "found": [True] * n,
+        "status": ["solved"] * n,
+    }
+    if orientation_err is not None:
+        data["orientation_err_rad"] = orientation_err
+    return pd.DataFrame(data)
+
+
+def _coords(orientation_tolerance: float):
+    from voabench.results.summary import RunCoordinates
+
+    return RunCoordinates(
+        run_id="s/voa/daqp",
+        scenario="s",
+        scheme="voa",
+        solver="daqp",
+        adapter="daqp",
+        accuracy="default",
+        mode="closed_loop",
+        reference="",
+        seed=0,
+        repeat=0,
+        expected_ticks=4,
+        d1=0.05,
+        d2=0.1,
+        success_tolerance=1e-3,
+        agreement_tolerance=1e-4,
+        orientation_tolerance=orientation_tolerance,
+    )
+
+
+def test_an_orientation_error_above_its_tolerance_loses_the_path() -> None:
+    from voabench.results.summary import summarize
+
+    err = [0.0, 3e-4, 2e-3, 1e-4]
+    row = summarize(_coords(1e-3), _pose_ticks(err), "ok", "", 1.0)
+    assert row.outcome == "lost_path"
+    assert row.max_orientation_err_rad == 2e-3
+    assert row.rms_orientation_err_rad == pytest.approx(np.sqrt(np.mean(np.square(err))))
+    assert row.orientation_tolerance == 1e-3
+    ok = summarize(_coords(5e-3), _pose_ticks(err), "ok", "", 1.0)
+    assert ok.outcome == "success"
+
+
+def test_a_position_only_run_has_no_orientation_error() -> None:
+    from voabench.results.summary import SUMMARY_COLUMNS, summarize
+
+    row = summarize(_coords(float("nan")), _pose_ticks(None), "ok", "", 1.0)
+    assert row.outcome == "success"
+    assert np.isnan(row.max_orientation_err_rad) and np.isnan(row.rms_orientation_err_rad)
+    assert np.isnan(row.orientation_tolerance)
+    i = SUMMARY_COLUMNS.index("final_pos_err_m")
+    assert SUMMARY_COLUMNS[i + 1 : i + 3] == ("max_orientation_err_rad", "rms_orientation_err_rad")

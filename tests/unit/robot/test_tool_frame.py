@@ -58,8 +58,10 @@ def pin_tool(model, q, tip, arm_joints, base_map):
 
 def assert_frames_agree(robot, theta, pose, r_ref, jw_ref, tol_j=1e-9) -> None:
     r_c, jw_c = compiled_frame(robot, theta, pose)
-    for rot, jw in ((robot.tool_rotation(theta, pose), robot.angular_jacobian(theta, pose)),
-                    (r_c, jw_c)):
+    for rot, jw in (
+        (robot.tool_rotation(theta, pose), robot.angular_jacobian(theta, pose)),
+        (r_c, jw_c),
+    ):
         np.testing.assert_allclose(rot, r_ref, rtol=0, atol=1e-12)
         np.testing.assert_allclose(jw, jw_ref, rtol=0, atol=tol_j)
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
+import pandas as pd
 import pytest
 from scipy.spatial.transform import Rotation
 
@@ -116,7 +117,7 @@ def test_the_orientation_rows_are_the_angular_jacobian_and_the_log_map() -> None
         theta, pose, [0.3, 0.2, 0.8], [0.0, 0.1, 0.0], rotation_d=rd, omega_d=omega_d
     )
     k_o = 5.0  # the default: control.feedback_gain
-    err = (Rotation.from_matrix(rd) * Rotation.from_matrix(robot.tool_rotation(theta, pose)).inv())
+    err = Rotation.from_matrix(rd) * Rotation.from_matrix(robot.tool_rotation(theta, pose)).inv()
     np.testing.assert_allclose(p.A[3:], 2.5 * robot.angular_jacobian(theta, pose), atol=1e-14)
     np.testing.assert_allclose(p.b[3:], 2.5 * (omega_d + k_o * err.as_rotvec()), atol=1e-12)
     np.testing.assert_allclose(p.A[:3], robot.ee_jacobian(theta, pose), atol=1e-14)
@@ -139,9 +140,7 @@ def test_every_solver_solves_a_six_row_qp(solver: str) -> None:
     assert solver in available_adapters()
     sc = scene("tiago_circle", **{"task.orientation": "hold"})
     theta, pose = sc.initial.theta, sc.initial.pose
-    rd = Rotation.from_rotvec([0.02, 0.01, -0.01]).as_matrix() @ sc.robot.tool_rotation(
-        theta, pose
-    )
+    rd = Rotation.from_rotvec([0.02, 0.01, -0.01]).as_matrix() @ sc.robot.tool_rotation(theta, pose)
     p = sc.builder.build_checked(
         theta, pose, sc.path.position(0.0), sc.path.velocity(0.0), rotation_d=rd
     )
@@ -153,3 +152,69 @@ def test_every_solver_solves_a_six_row_qp(solver: str) -> None:
     res = adapter.solve(p)
     assert res.found, res.status
     np.testing.assert_allclose(res.solution.x, x_ref, rtol=0, atol=1e-6)
+
+
+def test_tiago_circle_holding_its_tool_keeps_the_position_results(tmp_path) -> None:
+    """VOA on tiago_circle with task: {orientation: hold}: the orientation error stays under
+    its 1e-3 rad tolerance, and the position results are those of the position-only run to
+    within the success tolerance (1e-3 m): the tool's orientation takes three of TIAGo's nine
+    rates and leaves the position rows and the avoidance rows what they were."""
+    from repo_paths import REPO_ROOT
+
+    from voabench.cli import main
+    from voabench.results.summary import read_summary
+
+    text = (REPO_ROOT / "voabench" / "configs" / "tiago_circle.yaml").read_text()
+    task = "period: 10.0, duration: 10.0}"
+    assert text.count(task) == 1
+    held = tmp_path / "held.yaml"
+    held.write_text(text.replace(task, task[:-1] + ", orientation: hold}"))
+    plain = tmp_path / "plain.yaml"
+    plain.write_text(text)
+    out = {}
+    for name, cfg in (("held", held), ("plain", plain)):
+        args = ["run", str(cfg), "--out", str(tmp_path / name), "--schemes", "voa"]
+        assert main([*args, "--solvers", "daqp", "--quiet"]) == 0
+        out[name] = (
+            read_summary(str(tmp_path / name / "summary.csv")).iloc[0],
+            pd.read_parquet(tmp_path / name / "ticks.parquet"),
+        )
+    (h, h_ticks), (p, p_ticks) = out["held"], out["plain"]
+    assert h.outcome == "success" and p.outcome == "success"
+    assert h.max_orientation_err_rad <= 1e-3 and h.orientation_tolerance == 1e-3
+    assert np.isnan(p.max_orientation_err_rad)
+    tol = p.success_tolerance
+    assert abs(h.max_pos_err_m - p.max_pos_err_m) <= tol and h.max_pos_err_m <= tol
+    r = ["r_x", "r_y", "r_z"]
+    assert np.abs(h_ticks[r].to_numpy() - p_ticks[r].to_numpy()).max() <= tol
+    assert abs(h.min_distance_m - p.min_distance_m) <= tol
+    assert h.min_distance_m > h.d1 and h.infeasible_ticks == 0
+
+
+def test_export_qps_writes_six_row_qps_a_second_solver_agrees_with(tmp_path) -> None:
+    import qpsolvers
+
+    from voabench.cli import main
+    from voabench.workflows.export_qps.qpset import read_problem_list
+
+    cfg = tmp_path / "pose.yaml"
+    cfg.write_text(
+        "name: pose\nrobot: {preset: tiago, torso_lift: 0.15}\n"
+        "initial: {theta: [0.63328, 0.119381, -1.320433, 1.693148, -0.004893, 0.048718, 0.0], "
+        "heading: 1.57}\n"
+        "task: {path: circle, center: [0, 0, 0.8], radius: 0.5, start_angle: 0.0, "
+        "duration: 0.2, orientation: follow}\n"
+        "obstacles: [[-0.218, -0.056, 0.803]]\nschemes: [voa]\nsolvers: [daqp]\n",
+        encoding="utf-8",
+    )
+    out = tmp_path / "qps"
+    assert main(["export-qps", str(cfg), "--out", str(out), "--every", "20"]) == 0
+    frame = pd.read_parquet(out / "qps_pose.parquet").set_index("name")
+    problems = dict(read_problem_list(out / "qps_pose.parquet"))
+    assert len(problems) == 10 and frame["found"].all()
+    for name, problem in problems.items():
+        assert problem.A.shape == (6, 9) and problem.b.shape == (6,)
+        sol = qpsolvers.solve_problem(
+            problem, solver="clarabel", tol_feas=1e-10, tol_gap_abs=1e-10, tol_gap_rel=1e-10
+        )
+        np.testing.assert_allclose(np.asarray(frame.loc[name, "x"]), sol.x, atol=1e-6)
