@@ -32,10 +32,16 @@ from voabench.kernel import view1, view2, view3
 from voabench.kernel.tick import Param, TickDims, TickF, TickI, TickState
 from voabench.obstacles.grid import build_grid
 from voabench.obstacles.shapes import CAPSULE, ObstacleSet
-from voabench.robot.kernels import mat3_mul_t, rotation_log, tool_frame, whole_body_kinematics
+from voabench.robot.kernels import whole_body_kinematics
 from voabench.robot.model import WMRRM
 from voabench.schemes.base import AvoidanceSettings
 from voabench.schemes.pairs import build_pairs_and_rows
+from voabench.schemes.pose import (
+    orientation_rows,
+    orientation_targets_from,
+    relaxed_summed_problem,
+    tool_rotation,
+)
 from voabench.schemes.registry import get_scheme
 from voabench.tasks import Path
 from voabench.tasks.orientation import OrientationTask
@@ -53,7 +59,7 @@ class TrajCol(IntEnum):
     R_D = 0  # task point r_d (3)
     RDOT_D = 3  # task velocity rdot_d (3)
     MOVING = 6  # then a block of MOVING_WIDTH per moving obstacle, laid out by MovingCol,
-    # then, for a 6-row task, a block of ORIENT_WIDTH laid out by OrientCol
+    # then, for a 6-row task, a block of ORIENT_WIDTH laid out by schemes.pose.OrientCol
 
 
 class MovingCol(IntEnum):
@@ -65,17 +71,6 @@ class MovingCol(IntEnum):
 
 #: Columns of one moving obstacle's block in a tick-table row.
 MOVING_WIDTH = 6
-
-
-class OrientCol(IntEnum):
-    """Columns of a 6-row task's orientation block, after the moving obstacles' blocks."""
-
-    ROT = 0  # R_d, row-major (9)
-    OMEGA = 9  # omega_d, world frame (3)
-
-
-#: Columns of the orientation block of a tick-table row.
-ORIENT_WIDTH = 12
 
 
 @njit(cache=True)
@@ -164,44 +159,6 @@ def build_tick(
 
 
 @njit(cache=True)
-def orientation_rows(fbuf: np.ndarray, flay: np.ndarray) -> None:
-    """Rows 3..5 of the equality: ``w J_w theta_dot = w (omega_d + k_o log(R_d R^T))``.
-
-    ``J_w`` is the tool frame's world-frame angular Jacobian, so the error is the world-frame
-    rotation vector taking the tool's rotation ``R`` to ``R_d`` (``log(R_d R^T) = -R_d
-    log(R_d^T R)``, the body-frame error of the same angle); writes ``EE_ROT`` and ``JW``.
-    """
-    prm = view1(fbuf, flay, TickF.PARAMS)
-    rot = view1(fbuf, flay, TickF.EE_ROT)
-    jw = view2(fbuf, flay, TickF.JW)
-    tool_frame(
-        view2(fbuf, flay, TickF.CHAIN),
-        view1(fbuf, flay, TickF.TOOL_ROT),
-        prm[Param.WHEEL_RADIUS],
-        prm[Param.HALF_TRACK],
-        view1(fbuf, flay, TickF.THETA),
-        view1(fbuf, flay, TickF.POSE),
-        rot,
-        jw,
-    )
-    rd = view1(fbuf, flay, TickF.R_D_ROT)
-    omega_d = view1(fbuf, flay, TickF.OMEGA_D)
-    A = view2(fbuf, flay, TickF.A)
-    b = view1(fbuf, flay, TickF.B)
-    err = rotation_log(
-        mat3_mul_t(
-            (rd[0], rd[1], rd[2], rd[3], rd[4], rd[5], rd[6], rd[7], rd[8]),
-            (rot[0], rot[1], rot[2], rot[3], rot[4], rot[5], rot[6], rot[7], rot[8]),
-        )
-    )
-    w, ko = prm[Param.ORIENT_WEIGHT], prm[Param.ORIENT_GAIN]
-    for r in range(3):
-        for j in range(A.shape[1]):
-            A[3 + r, j] = w * jw[r, j]
-        b[3 + r] = w * (omega_d[r] + ko * err[r])
-
-
-@njit(cache=True)
 def build_tick_from(
     code: int,
     fbuf: np.ndarray,
@@ -222,12 +179,7 @@ def build_tick_from(
         rdot_d[i] = traj[k, TrajCol.RDOT_D + i]
     if view1(fbuf, flay, TickF.B).shape[0] > 3:
         c = TrajCol.MOVING + MOVING_WIDTH * view1(ibuf, ilay, TickI.MOVING).shape[0]
-        rd = view1(fbuf, flay, TickF.R_D_ROT)
-        omega_d = view1(fbuf, flay, TickF.OMEGA_D)
-        for i in range(9):
-            rd[i] = traj[k, c + OrientCol.ROT + i]
-        for i in range(3):
-            omega_d[i] = traj[k, c + OrientCol.OMEGA + i]
+        orientation_targets_from(fbuf, flay, traj, k, c)
     if traj.shape[1] > TrajCol.MOVING:
         place_moving_obstacles(fbuf, flay, ibuf, ilay, traj, k)
     return build_tick(code, fbuf, flay, ibuf, ilay)
@@ -491,7 +443,8 @@ class ProblemBuilder:
         pose: NDArray[np.float64],
     ) -> NDArray[np.float64]:
         """The tick table of a run along ``path`` starting at ``theta``, ``pose``: the path's
-        :meth:`tick_table`, and for a 6-row task the orientation block (:class:`OrientCol`)."""
+        :meth:`tick_table`, and for a 6-row task the orientation block
+        (:class:`~voabench.schemes.pose.OrientCol`)."""
         table = self.tick_table(np.hstack([path.position(times), path.velocity(times)]), times)
         if self.orientation is None:
             return table
@@ -501,18 +454,8 @@ class ProblemBuilder:
 
     def tool_rotation(self, theta: ArrayLike, pose: ArrayLike) -> NDArray[np.float64]:
         """The tool frame's world rotation (3, 3) at ``theta``, ``pose`` (the kernel's)."""
-        rot, jw = np.empty(9), np.empty((3, self.n))
-        tool_frame(
-            self.state.f[TickF.CHAIN],
-            self.state.f[TickF.TOOL_ROT],
-            self.state.params[Param.WHEEL_RADIUS],
-            self.state.params[Param.HALF_TRACK],
-            finite_vector("theta", theta, self.robot.n_arm),
-            finite_vector("pose", pose, 3),
-            rot,
-            jw,
-        )
-        return rot.reshape(3, 3)
+        th = finite_vector("theta", theta, self.robot.n_arm)
+        return tool_rotation(self.state.f, th, finite_vector("pose", pose, 3))
 
     def place_obstacles(self, t: float) -> None:
         """Moving obstacles to their place and velocity at time ``t`` (outside a run)."""
@@ -621,31 +564,6 @@ def copy_problem(problem: Problem) -> Problem:
     )
 
 
-@njit(cache=True)
-def relaxed_cost_summed(
-    P: np.ndarray, q: np.ndarray, A: np.ndarray, b: np.ndarray, weight: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """``P + w A^T A`` and ``q - w A^T b`` summed row by row in a fixed order.
-
-    The relaxed cost of a 6-row task: numpy's BLAS and the one numba calls give different
-    bits for ``A^T A`` with six rows (not with three), so both loops use this one sum there.
-    """
-    n, m = q.shape[0], A.shape[0]
-    Pr = np.empty((n, n))
-    qr = np.empty(n)
-    for i in range(n):
-        for j in range(n):
-            s = 0.0
-            for r in range(m):
-                s += (weight * A[r, i]) * A[r, j]
-            Pr[i, j] = P[i, j] + s
-        s = 0.0
-        for r in range(m):
-            s += (weight * A[r, i]) * b[r]
-        qr[i] = q[i] - s
-    return Pr, qr
-
-
 def relaxed_problem(problem: Problem, weight: float = RELAX_WEIGHT) -> Problem:
     """The ``relax`` policy's problem: the equality becomes a penalty.
 
@@ -655,14 +573,7 @@ def relaxed_problem(problem: Problem, weight: float = RELAX_WEIGHT) -> Problem:
     """
     A, b = problem.A, problem.b
     if A.shape[0] > 3:
-        P, q = relaxed_cost_summed(
-            np.ascontiguousarray(problem.P, dtype=float),
-            np.ascontiguousarray(problem.q, dtype=float),
-            np.ascontiguousarray(A, dtype=float),
-            np.ascontiguousarray(b, dtype=float),
-            float(weight),
-        )
-        return Problem(P, q, problem.G, problem.h, None, None, problem.lb, problem.ub)
+        return relaxed_summed_problem(problem, weight)
     return Problem(
         problem.P + weight * A.T @ A,
         problem.q - weight * A.T @ b,

@@ -14,7 +14,8 @@ from numba import njit
 
 from voabench.kernel import view1
 from voabench.kernel.tick import TickF
-from voabench.schemes.builder import build_tick_from, relaxed_cost_summed
+from voabench.schemes.builder import build_tick_from
+from voabench.schemes.pose import relaxed_cost_summed
 from voabench.sim.record import FAILED, HOLD, RELAXED, SOLVED
 from voabench.sim.step import finish_tick
 from voabench.solvers._clock import now_ns
@@ -37,7 +38,7 @@ def relaxed_qp(
     """``P + w A^T A`` and ``q - w A^T b`` of :func:`~voabench.schemes.builder.relaxed_problem`,
     evaluated as numpy evaluates that function's expressions (``(w A^T) @ A`` by BLAS, ``(w
     A^T) @ b`` summed in row order), so that both give the same bits; a 6-row task's by
-    :func:`~voabench.schemes.builder.relaxed_cost_summed`, as there."""
+    :func:`~voabench.schemes.pose.relaxed_cost_summed`, as there."""
     if A.shape[0] > 3:
         return relaxed_cost_summed(P, q, A, b, weight)
     wAt = (weight * A).T
