@@ -467,6 +467,8 @@ def _by_solver(summary: pd.DataFrame, ticks: pd.DataFrame, manifest: dict[str, A
 
 def _runs(summary: pd.DataFrame) -> str:
     replay = bool((summary["mode"] == "replay").any())
+    # only full-pose runs have an orientation error: a position-only report stays as it was
+    pose = "max_orientation_err_rad" in summary and summary["max_orientation_err_rad"].notna().any()
     header = [
         "Run",
         "Outcome",
@@ -482,6 +484,8 @@ def _runs(summary: pd.DataFrame) -> str:
         "Solve p95 [µs]",
         "Tick p50 [µs]",
     ]
+    if pose:
+        header.insert(6, "Max orient. error [rad]")
     if replay:
         header.append("Max dev. ref")
     rows = []
@@ -501,6 +505,8 @@ def _runs(summary: pd.DataFrame) -> str:
             us(r.solve_us_p95),
             us(r.tick_us_median),
         ]
+        if pose:
+            row.insert(6, err(r.max_orientation_err_rad))
         if replay:
             row.append(err(r.max_dev_ref))
         rows.append(row)

@@ -189,6 +189,9 @@ def test_tiago_circle_holding_its_tool_keeps_the_position_results(tmp_path) -> N
     assert np.abs(h_ticks[r].to_numpy() - p_ticks[r].to_numpy()).max() <= tol
     assert abs(h.min_distance_m - p.min_distance_m) <= tol
     assert h.min_distance_m > h.d1 and h.infeasible_ticks == 0
+    # report.md's runs table shows the orientation error of full-pose runs only
+    assert "Max orient. error [rad]" in (tmp_path / "held" / "report.md").read_text()
+    assert "orient." not in (tmp_path / "plain" / "report.md").read_text()
 
 
 def test_export_qps_writes_six_row_qps_a_second_solver_agrees_with(tmp_path) -> None:
