@@ -3,8 +3,11 @@
 A path type is a subclass of :class:`Path` with a ``name`` (its ``path:`` tag), a pydantic model
 of its config keys (``Params``) and the two functions of time every control tick reads:
 ``position(t) = r_d(t)`` and ``velocity(t) = rdot_d(t)``. :func:`register_path` makes it
-available to configs; the built-in paths are registered the same way. A plugin module (or any
-code run before the config is read) registers its own::
+available to configs; the built-in paths are registered the same way. Two more functions are
+optional: ``acceleration(t)`` (default a central difference of the velocity), which gives a
+full-pose task's path frame, and ``rotation(t)`` (default none), tool rotations the path gives
+for ``orientation: follow``. A plugin module (or any code run before the config is read)
+registers its own::
 
     class Spiral(Path):
         name = "spiral"
