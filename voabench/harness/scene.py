@@ -113,6 +113,7 @@ def build_builder(s: Scenario, robot: WMRRM, scheme: str) -> ProblemBuilder:
         feedback_gain=s.control.feedback_gain,
         link_radii=None if av.link_radius == "robot" else av.link_radius,
         scheme_params=spec.params,
+        orientation=s.task.orientation_task(s.control.feedback_gain),
     )
 
 

@@ -5,7 +5,8 @@ Every scheme's QP is
     minimize ½ theta_dot^T theta_dot
     subject to J_W theta_dot = Rdot_W,   G theta_dot <= h,   eta- <= theta_dot <= eta+
 
-with ``Rdot_W = rdot_d + k_p (r_d - r)`` (eq. 1 with position feedback), ``G, h`` the stacked
+with ``Rdot_W = rdot_d + k_p (r_d - r)`` (eq. 1 with position feedback; a full-pose task adds
+three angular rows ``w J_w theta_dot = w (omega_d + k_o log(R_d R^T))``), ``G, h`` the stacked
 rows of the (obstacle, link) pairs with ``d < d2``, at most the k nearest per link (eqs. 7-9;
 :mod:`voabench.schemes.pairs`) and ``eta`` the physical-limit
 bounds of eq. 11. One compiled call per tick computes the kinematics, every pair's critical
@@ -46,7 +47,15 @@ from voabench.schemes.base import AvoidanceSettings, Scheme
 from voabench.schemes.pairs import build_pairs_and_rows
 from voabench.schemes.plugin import PairScheme, check_scheme_class, is_python_scheme
 from voabench.schemes.python_rows import PythonRows
+from voabench.schemes.pose import (
+    orientation_rows,
+    orientation_targets_from,
+    relaxed_summed_problem,
+    tool_rotation,
+)
 from voabench.schemes.registry import get_scheme
+from voabench.tasks import Path
+from voabench.tasks.orientation import OrientationTask
 
 #: The obstacle set a builder takes (listed shapes and an optional point cloud).
 Obstacles = ObstacleSet
@@ -60,7 +69,8 @@ class TrajCol(IntEnum):
 
     R_D = 0  # task point r_d (3)
     RDOT_D = 3  # task velocity rdot_d (3)
-    MOVING = 6  # then a block of MOVING_WIDTH per moving obstacle, laid out by MovingCol
+    MOVING = 6  # then a block of MOVING_WIDTH per moving obstacle, laid out by MovingCol,
+    # then, for a 6-row task, a block of ORIENT_WIDTH laid out by schemes.pose.OrientCol
 
 
 class MovingCol(IntEnum):
@@ -145,6 +155,8 @@ def build_tick(
         for j in range(n):
             A[r, j] = jac[ee, r, j]
         b[r] = rdot_d[r] + kp * (r_d[r] - pts[ee, r])
+    if A.shape[0] > 3:
+        orientation_rows(fbuf, flay)
     eta_bounds(
         theta,
         view1(fbuf, flay, TickF.ANGLE_LOWER),
@@ -176,6 +188,9 @@ def build_tick_from(
     for i in range(3):
         r_d[i] = traj[k, TrajCol.R_D + i]
         rdot_d[i] = traj[k, TrajCol.RDOT_D + i]
+    if view1(fbuf, flay, TickF.B).shape[0] > 3:
+        c = TrajCol.MOVING + MOVING_WIDTH * view1(ibuf, ilay, TickI.MOVING).shape[0]
+        orientation_targets_from(fbuf, flay, traj, k, c)
     if traj.shape[1] > TrajCol.MOVING:
         place_moving_obstacles(fbuf, flay, ibuf, ilay, traj, k)
     return build_tick(code, fbuf, flay, ibuf, ilay)
@@ -243,6 +258,8 @@ class ProblemBuilder:
         feedback_gain: k_p in ``Rdot_W = rdot_d + k_p (r_d - r)``.
         scheme_params: a Python scheme's parameters (its defaults updated with these); the
             compiled schemes take none.
+        orientation: the tool's orientation task (6 equality rows), or None (the position
+            task's 3 rows, the paper's).
 
     Attributes:
         state: the compiled tick state (:class:`~voabench.kernel.tick.TickState`) the kernels
@@ -261,8 +278,10 @@ class ProblemBuilder:
         feedback_gain: float = 5.0,
         link_radii: ArrayLike | float | None = None,
         scheme_params: Mapping[str, Any] | None = None,
+        orientation: OrientationTask | None = None,
     ) -> None:
         self.robot = robot
+        self.orientation = orientation
         if isinstance(scheme, type):
             check_scheme_class(scheme)
             self.scheme: type[Scheme] = scheme
@@ -298,7 +317,7 @@ class ProblemBuilder:
         if not np.isfinite(feedback_gain) or feedback_gain < 0:
             raise ValueError(f"feedback_gain must be a finite number >= 0, got {feedback_gain!r}")
         self.feedback_gain = float(feedback_gain)
-        self.n, self.n_eq = n, 3
+        self.n, self.n_eq = n, 3 if orientation is None else 6
         self.link_radii = self._link_radii(link_radii)
         self._link_radius_arg = link_radii
         av = self.avoidance
@@ -327,6 +346,7 @@ class ProblemBuilder:
             n_moving=moving.size,
             n_base=robot.n_base,
             record_pairs=python,
+            n_eq=self.n_eq,
         )
         sizes = dims.as_dict()
         #: recorded pairs: every (listed obstacle, link), then each link's nearest cloud point
@@ -356,6 +376,10 @@ class ProblemBuilder:
         prm[Param.LATCHED] = float(av.nu_mode == "latched")
         prm[Param.OBSTACLE_VELOCITY] = float(av.obstacle_velocity)
         prm[Param.CLOUD_RADIUS] = obstacles.cloud_radius
+        f[TickF.TOOL_ROT][:] = robot.chain.tool[:, :3].reshape(9)
+        if orientation is not None:
+            prm[Param.ORIENT_GAIN] = orientation.gain
+            prm[Param.ORIENT_WEIGHT] = orientation.weight
         f[TickF.OBSTACLES][:] = obstacles.positions
         f[TickF.RADII][:] = obstacles.radii
         f[TickF.OBST_EXTRA][:] = obstacles.extras
@@ -463,6 +487,28 @@ class ProblemBuilder:
         table = np.hstack([path_table, motion]) if motion.size else path_table
         return np.ascontiguousarray(table, dtype=float)
 
+    def task_table(
+        self,
+        path: Path,
+        times: NDArray[np.float64],
+        theta: NDArray[np.float64],
+        pose: NDArray[np.float64],
+    ) -> NDArray[np.float64]:
+        """The tick table of a run along ``path`` starting at ``theta``, ``pose``: the path's
+        :meth:`tick_table`, and for a 6-row task the orientation block
+        (:class:`~voabench.schemes.pose.OrientCol`)."""
+        table = self.tick_table(np.hstack([path.position(times), path.velocity(times)]), times)
+        if self.orientation is None:
+            return table
+        rot, omega = self.orientation.targets(path, times, self.tool_rotation(theta, pose))
+        block = np.hstack([rot.reshape(-1, 9), omega])
+        return np.ascontiguousarray(np.hstack([table, block]), dtype=float)
+
+    def tool_rotation(self, theta: ArrayLike, pose: ArrayLike) -> NDArray[np.float64]:
+        """The tool frame's world rotation (3, 3) at ``theta``, ``pose`` (the kernel's)."""
+        th = finite_vector("theta", theta, self.robot.n_arm)
+        return tool_rotation(self.state.f, th, finite_vector("pose", pose, 3))
+
     def place_obstacles(self, t: float) -> None:
         """Moving obstacles to their place and velocity at time ``t`` (outside a run)."""
         table = self.tick_table(np.zeros((1, TrajCol.MOVING)), np.array([t]))
@@ -503,9 +549,21 @@ class ProblemBuilder:
         r_d: ArrayLike,
         rdot_d: ArrayLike,
         theta_dot_ref: ArrayLike | None = None,
+        rotation_d: ArrayLike | None = None,
+        omega_d: ArrayLike | None = None,
     ) -> Problem:
-        """Validated :meth:`build` returning a fresh, independent ``qpsolvers.Problem``."""
+        """Validated :meth:`build` returning a fresh, independent ``qpsolvers.Problem``.
+
+        A 6-row task also takes the task rotation ``rotation_d`` (3, 3; default the tool's
+        own) and rate ``omega_d`` (default 0).
+        """
         th = finite_vector("theta", theta, self.robot.n_arm)
+        if self.n_eq > 3:
+            rd = self.tool_rotation(th, pose) if rotation_d is None else rotation_d
+            rd = finite_vector("rotation_d", np.asarray(rd, dtype=float).reshape(-1), 9)
+            self.state.f[TickF.R_D_ROT][:] = rd
+            w = np.zeros(3) if omega_d is None else omega_d
+            self.state.f[TickF.OMEGA_D][:] = finite_vector("omega_d", w, 3)
         ps = finite_vector("pose", pose, 3)
         ref = (
             np.zeros(self.n)
@@ -573,6 +631,8 @@ def relaxed_problem(problem: Problem, weight: float = RELAX_WEIGHT) -> Problem:
     every scheme with ``h >= 0`` and bounds with ``lb <= 0 <= ub``.
     """
     A, b = problem.A, problem.b
+    if A.shape[0] > 3:
+        return relaxed_summed_problem(problem, weight)
     return Problem(
         problem.P + weight * A.T @ A,
         problem.q - weight * A.T @ b,

@@ -3,8 +3,11 @@
 A path type is a subclass of :class:`Path` with a ``name`` (its ``path:`` tag), a pydantic model
 of its config keys (``Params``) and the two functions of time every control tick reads:
 ``position(t) = r_d(t)`` and ``velocity(t) = rdot_d(t)``. :func:`register_path` makes it
-available to configs; the built-in paths are registered the same way. A plugin module (or any
-code run before the config is read) registers its own::
+available to configs; the built-in paths are registered the same way. Two more functions are
+optional: ``acceleration(t)`` (default a central difference of the velocity), which gives a
+full-pose task's path frame, and ``rotation(t)`` (default none), tool rotations the path gives
+for ``orientation: follow``. A plugin module (or any code run before the config is read)
+registers its own::
 
     class Spiral(Path):
         name = "spiral"
@@ -34,7 +37,16 @@ from voabench._support.origin import BUILT_IN, module_origin
 #: a path's name: what ``task: {path: NAME}`` is written with
 NAME_PATTERN = re.compile(r"[a-z][a-z0-9_]*")
 #: keys of every task, which a path's parameters cannot reuse
-TASK_KEYS = frozenset({"path", "duration"})
+TASK_KEYS = frozenset(
+    {
+        "path",
+        "duration",
+        "orientation",
+        "orientation_weight",
+        "orientation_gain",
+        "orientation_tolerance",
+    }
+)
 
 
 class PathParams(BaseModel):
@@ -65,6 +77,22 @@ class Path(ABC):
     @abstractmethod
     def velocity(self, t: ArrayLike) -> NDArray[np.float64]:
         """``rdot_d(t)`` [m/s], shaped as :meth:`position`."""
+
+    #: time step of the central difference of :meth:`acceleration`'s default [s]
+    acceleration_step: ClassVar[float] = 1e-5
+
+    def acceleration(self, t: ArrayLike) -> NDArray[np.float64]:
+        """``rddot_d(t)`` [m/s^2], shaped as :meth:`position` (default: the central difference
+        of :meth:`velocity`; a path with an analytic one overrides it)."""
+        tt = np.asarray(t, dtype=float)
+        h = self.acceleration_step
+        return (self.velocity(tt + h) - self.velocity(tt - h)) / (2.0 * h)
+
+    def rotation(self, t: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+        """The tool rotations ``R_d(t)`` (T, 3, 3) and world rates ``omega_d(t)`` (T, 3) the
+        path gives for ``task: {orientation: follow}``, or None (default: the path gives none,
+        and follow tracks its tangent, normal and binormal; :mod:`voabench.tasks.orientation`)."""
+        return None
 
     @classmethod
     def from_params(cls, params: Any, duration: float) -> Path:
