@@ -46,13 +46,13 @@ from voabench.schemes import record
 from voabench.schemes.base import AvoidanceSettings, Scheme
 from voabench.schemes.pairs import build_pairs_and_rows
 from voabench.schemes.plugin import PairScheme, check_scheme_class, is_python_scheme
-from voabench.schemes.python_rows import PythonRows
 from voabench.schemes.pose import (
     orientation_rows,
     orientation_targets_from,
     relaxed_summed_problem,
     tool_rotation,
 )
+from voabench.schemes.python_rows import PythonRows
 from voabench.schemes.registry import get_scheme
 from voabench.tasks import Path
 from voabench.tasks.orientation import OrientationTask
