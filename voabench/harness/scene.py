@@ -14,6 +14,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from voabench.config import Scenario
 from voabench.config.schema import UrdfRobotSection
+from voabench.obstacles.rider import RIDERS
 from voabench.robot import PRESETS, WMRRM
 from voabench.robot.dh import DHTable
 from voabench.robot.presets import AUTO_MOUNT_HEIGHT
@@ -80,11 +81,57 @@ def build_robot(s: Scenario, path: Path | None = None) -> WMRRM:
 
 
 def build_obstacles(s: Scenario) -> Obstacles:
+    """The listed obstacles, then the rider's bodies (attached to the platform), and the cloud."""
     shapes = tuple(o.to_shape() for o in s.obstacles)
+    if s.rider is not None:
+        shapes = shapes + RIDERS[s.rider]()
     pc = s.point_cloud
     if pc is None:
         return Obstacles(shapes)
     return Obstacles(shapes, pc.points(), pc.radius)
+
+
+def segment_radii(s: Scenario, robot: WMRRM) -> NDArray[np.float64]:
+    """Every arm segment's capsule radius as the obstacle pairs see it (``avoidance.link_radius``:
+    one number for all, the robot's, or one per vulnerable link, 0 for the others)."""
+    radius = s.avoidance.link_radius
+    n_arm = robot.n_arm
+    if radius == "robot":
+        return np.asarray(robot.link_radii, dtype=float).reshape(n_arm)
+    r = np.asarray(radius, dtype=float).reshape(-1)
+    if r.size == 1:
+        return np.full(n_arm, float(r[0]))
+    out = np.zeros(n_arm)
+    links = np.arange(1, n_arm + 1) if s.links == "all" else np.asarray(s.links)
+    out[links - 1] = r
+    return out
+
+
+def self_pairs(s: Scenario, robot: WMRRM, radii: NDArray[np.float64]) -> NDArray[np.int64] | None:
+    """The scenario's link-link pairs (None: no self-collision).
+
+    ``auto``: every two arm segments i < j - 1 whose chain between them (segments i + 1 .. j - 1,
+    measured at the initial angles) is longer than d2 plus both radii: two segments joined by a
+    shorter chain are never farther apart than it, so their rows would never switch off, and
+    inside d1 they would always collide (the JACO2's 9.8 mm segment 3 joins 2 and 4).
+    """
+    sc = s.self_collision
+    if sc is None:
+        return None
+    if sc.pairs != "auto":
+        return np.array(sc.pairs, dtype=np.int64).reshape(-1, 2)
+    theta = s.initial.theta_rad()
+    pts = robot.link_points(theta, [0.0, 0.0, 0.0])
+    lengths = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    n_arm = robot.n_arm
+    r = radii + sc.margin
+    pairs = [
+        (i, j)
+        for i in range(1, n_arm + 1)
+        for j in range(i + 2, n_arm + 1)
+        if float(lengths[i : j - 1].sum()) > s.avoidance.d2 + r[i - 1] + r[j - 1]
+    ]
+    return np.array(pairs, dtype=np.int64).reshape(-1, 2)
 
 
 def build_builder(s: Scenario, robot: WMRRM, scheme: str) -> ProblemBuilder:
@@ -93,6 +140,13 @@ def build_builder(s: Scenario, robot: WMRRM, scheme: str) -> ProblemBuilder:
         raise ValueError(
             f"avoidance.link_radius: robot {s.robot.preset!r} has no link collision radii"
         )
+    own: dict[str, object] = {}
+    if s.self_collision is not None:
+        radii = segment_radii(s, robot)
+        own = {
+            "self_pairs": self_pairs(s, robot, radii),
+            "self_radii": radii + s.self_collision.margin,
+        }
     return ProblemBuilder(
         robot,
         scheme,
@@ -110,6 +164,7 @@ def build_builder(s: Scenario, robot: WMRRM, scheme: str) -> ProblemBuilder:
         p=s.limits.p,
         feedback_gain=s.control.feedback_gain,
         link_radii=None if av.link_radius == "robot" else av.link_radius,
+        **own,
     )
 
 

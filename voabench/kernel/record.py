@@ -25,7 +25,8 @@ class RecordF(Field):
     R_D = 3  # task point r_d
     POS_ERR = 1  # |r - r_d| [m]
     MIN_DISTANCE = 1  # smallest distance over every link [m]
-    GUARDED_MIN_DISTANCE = 1  # smallest distance over the pair records [m]
+    GUARDED_MIN_DISTANCE = 1  # smallest distance over the obstacle pair records [m]
+    MIN_SELF_DISTANCE = 1  # smallest distance over the link-link pairs [m] (inf: none)
     THETA_DOT = "n"  # the rates applied in the step
     EQ_RESIDUAL = 1  # QP residuals of those rates
     INEQ_VIOLATION = 1
@@ -53,6 +54,7 @@ FLOAT_COLUMNS: dict[RecordF, tuple[str, ...] | str] = {
     RecordF.POS_ERR: ("pos_err_m",),
     RecordF.MIN_DISTANCE: ("min_distance_m",),
     RecordF.GUARDED_MIN_DISTANCE: ("guarded_min_distance_m",),
+    RecordF.MIN_SELF_DISTANCE: ("min_self_distance_m",),
     RecordF.THETA_DOT: "theta_dot_{}",
     RecordF.EQ_RESIDUAL: ("eq_residual",),
     RecordF.INEQ_VIOLATION: ("ineq_violation",),
@@ -64,8 +66,12 @@ FLOAT_COLUMNS: dict[RecordF, tuple[str, ...] | str] = {
 class RecordLayout:
     """Where each field of a record row sits, for one robot and pair count."""
 
-    def __init__(self, n_arm: int, n: int, n_pairs: int) -> None:
+    def __init__(self, n_arm: int, n: int, n_pairs: int, n_self: int = 0) -> None:
         packed = Packed(RecordF, {"n_arm": n_arm, "n": n, "n_pairs": n_pairs}, np.float64)
+        #: link-link pairs among the records: without any, the table has no
+        #: ``min_self_distance_m`` column (the tables of runs without self-collision stay as
+        #: they were)
+        self.n_self = n_self
         #: the layout table the compiled step takes (see :mod:`voabench.kernel.layout`)
         self.lay: NDArray[np.int64] = packed.lay
         #: the row's length
@@ -84,6 +90,8 @@ class RecordLayout:
         """Every float field's table columns, as ``(name, row index)`` in row order."""
         out: list[tuple[str, int]] = []
         for field, names in FLOAT_COLUMNS.items():
+            if field == RecordF.MIN_SELF_DISTANCE and not self.n_self:
+                continue
             cols = range(self.span(field).start, self.span(field).stop)
             labels = (
                 [names.format(i) for i in range(1, len(cols) + 1)]

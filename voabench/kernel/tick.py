@@ -14,8 +14,9 @@ variables (arm joints and ``n_base`` base rates: two wheels, three planar rates 
 link) pairs, ``p = obstacle * n_links + link index``; ``n_pairs`` recorded pairs (the listed
 ones, then with a point cloud one per link for its nearest cloud point); ``per_pair`` rows a
 pair may add (the scheme's ``rows_per_pair``); ``k`` pairs kept per link; ``rows`` capacity of
-``G`` (``min(k, n_obstacles + n_cloud) * n_links * per_pair``); ``n_cloud`` cloud points,
-``n_cells`` cells of their grid; ``n_moving`` moving obstacles.
+``G`` (``(min(k, n_obstacles + n_cloud) * n_links + n_self) * per_pair``); ``n_cloud`` cloud points,
+``n_cells`` cells of their grid; ``n_moving`` moving obstacles; ``n_self`` link-link pairs
+(self-collision), recorded after the obstacle pairs (``n_pairs`` counts them).
 """
 
 from __future__ import annotations
@@ -76,6 +77,9 @@ class TickF(Field):
     SMOOTH = "n_pairs"  # S(d)
     CRITICAL_POINT = ("n_pairs", 3)  # C
     LATCHED = ("n_pairs_1", "per_pair")  # rates latched at the d2 crossing
+    OTHER_POINT = ("n_pairs", 3)  # O: the obstacle's (the other link's) point nearest C
+    PAIR_JC = ("n_pairs", 3, "n")  # the Jacobian the pair's rows use (relative: J_c - J_o)
+    SELF_RADII = "n_self"  # a link-link pair's two capsule radii (and margins), summed
 
 
 class TickI(Field):
@@ -93,6 +97,8 @@ class TickI(Field):
     TOPI = ("n_links", "k")  # scratch: the pairs of TOPD
     CNT = "n_links"  # scratch: how many pairs each link keeps
     KEPT = "n_pairs"  # scratch: 1 if the listed pair keeps its rows
+    FRAMES = "n_obstacles"  # frame code of each listed obstacle (0 world, 1 platform)
+    SELF_PAIRS = ("n_self", 2)  # link-link pairs, 1-based segment indices
 
 
 class Param(IntEnum):
@@ -113,6 +119,7 @@ class Param(IntEnum):
     LATCHED = auto()  # 1.0: nu from the rate latched at the d2 crossing
     OBSTACLE_VELOCITY = auto()  # 1.0: rows on the velocity relative to a moving obstacle
     CLOUD_RADIUS = auto()  # radius of every cloud point [m]
+    ATTACHED = auto()  # 1.0: some listed obstacle is attached to the platform
 
 
 @dataclass(frozen=True)
@@ -129,10 +136,12 @@ class TickDims:
     n_moving: int = 0
     #: base rates in the decision variable (2: the paper's differential drive)
     n_base: int = 2
+    #: link-link pairs (self-collision)
+    n_self: int = 0
 
     def as_dict(self) -> dict[str, int]:
         n_listed = self.n_obstacles * self.n_links
-        n_pairs = n_listed + (self.n_links if self.n_cloud else 0)
+        n_pairs = n_listed + (self.n_links if self.n_cloud else 0) + self.n_self
         return {
             "n_arm": self.n_arm,
             "n": self.n_arm + self.n_base,
@@ -146,12 +155,14 @@ class TickDims:
             "n_pairs_1": max(n_pairs, 1),
             "per_pair": self.per_pair,
             "k": self.k,
-            "rows": min(self.k, self.n_obstacles + self.n_cloud) * self.n_links * self.per_pair,
+            "rows": (min(self.k, self.n_obstacles + self.n_cloud) * self.n_links + self.n_self)
+            * self.per_pair,
             "n_params": len(Param),
             "n_cloud": self.n_cloud,
             "n_cloud_1": max(self.n_cloud, 1),
             "n_cells_1": self.n_cells + 1,
             "n_moving": self.n_moving,
+            "n_self": self.n_self,
         }
 
 

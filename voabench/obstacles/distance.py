@@ -17,7 +17,9 @@ core distance.
 - :func:`point_core` / :func:`segment_point`: the paper's critical point (Fig. 4), optionally
   on the extended line; the very arithmetic the point-obstacle rows have always used.
 - :func:`segment_core` / :func:`segment_segment`: Ericson, *Real-Time Collision Detection*,
-  §5.1.9 (clamped closest points of two segments; degenerate segments handled).
+  §5.1.9 (clamped closest points of two segments; degenerate segments handled);
+  :func:`segment_pair_core` also gives the second segment's parameter (a link-link pair's
+  second critical point).
 - :func:`box_core` / :func:`segment_box`: the squared distance from ``a0 + s e`` to a box is a
   convex, piecewise quadratic function of ``s`` whose pieces end where a coordinate crosses a
   face plane; each
@@ -42,8 +44,10 @@ __all__ = [
     "point_core",
     "segment_box",
     "segment_core",
+    "segment_pair_core",
     "segment_point",
     "segment_segment",
+    "shape_core",
 ]
 
 #: Segments shorter than this are treated as points (their direction is undefined).
@@ -77,8 +81,8 @@ def point_core(
     return np.sqrt(dx**2 + dy**2 + dz**2), s, cx, cy, cz
 
 
-@njit(cache=True)
-def segment_core(
+@njit(cache=True, inline="always")
+def segment_pair_core(
     ax: float,
     ay: float,
     az: float,
@@ -91,8 +95,9 @@ def segment_core(
     qx: float,
     qy: float,
     qz: float,
-) -> tuple[float, float, float, float, float, float, float, float]:
-    """``(dist, s, Cx, Cy, Cz, Ox, Oy, Oz)`` between segments ``a -> b`` and ``p -> q``."""
+) -> tuple[float, float, float, float, float, float, float, float, float]:
+    """``(dist, s, t, Cx, Cy, Cz, Ox, Oy, Oz)`` between segments ``a -> b`` and ``p -> q``:
+    ``C = a + s (b - a)``, ``O = p + t (q - p)``, the closest pair."""
     d1x, d1y, d1z = bx - ax, by - ay, bz - az
     d2x, d2y, d2z = qx - px, qy - py, qz - pz
     rx, ry, rz = ax - px, ay - py, az - pz
@@ -124,7 +129,29 @@ def segment_core(
     cx, cy, cz = ax + s * d1x, ay + s * d1y, az + s * d1z
     ox, oy, oz = px + t * d2x, py + t * d2y, pz + t * d2z
     dx, dy, dz = cx - ox, cy - oy, cz - oz
-    return np.sqrt(dx * dx + dy * dy + dz * dz), s, cx, cy, cz, ox, oy, oz
+    return np.sqrt(dx * dx + dy * dy + dz * dz), s, t, cx, cy, cz, ox, oy, oz
+
+
+@njit(cache=True)
+def segment_core(
+    ax: float,
+    ay: float,
+    az: float,
+    bx: float,
+    by: float,
+    bz: float,
+    px: float,
+    py: float,
+    pz: float,
+    qx: float,
+    qy: float,
+    qz: float,
+) -> tuple[float, float, float, float, float, float, float, float]:
+    """``(dist, s, Cx, Cy, Cz, Ox, Oy, Oz)`` between segments ``a -> b`` and ``p -> q``."""
+    d, s, _, cx, cy, cz, ox, oy, oz = segment_pair_core(
+        ax, ay, az, bx, by, bz, px, py, pz, qx, qy, qz
+    )
+    return d, s, cx, cy, cz, ox, oy, oz
 
 
 @njit(cache=True)
@@ -217,9 +244,13 @@ def box_core(
 
 
 @njit(cache=True, inline="always")
-def link_obstacle_core(
-    pts: np.ndarray,
-    i0: int,
+def shape_core(
+    ax: float,
+    ay: float,
+    az: float,
+    bx: float,
+    by: float,
+    bz: float,
     kind: int,
     pos: np.ndarray,
     extra: np.ndarray,
@@ -227,14 +258,12 @@ def link_obstacle_core(
     extended: bool,
     br: np.ndarray,
 ) -> tuple[float, float, float, float, float, float, float, float]:
-    """``(dist, s, C, O)`` from link segment ``pts[i0] -> pts[i0 + 1]`` to obstacle ``m``.
+    """``(dist, s, C, O)`` from the segment ``a -> b`` to obstacle ``m`` (scalars in).
 
     ``pos[m]`` is the obstacle's reference point, ``extra[m]`` a capsule's second end or a
     box's half extents. ``extended`` (the critical point on the link's whole line) applies to
-    point and sphere obstacles only. Reads scalars only: no array views in the pair loop.
+    point and sphere obstacles only.
     """
-    ax, ay, az = pts[i0, 0], pts[i0, 1], pts[i0, 2]
-    bx, by, bz = pts[i0 + 1, 0], pts[i0 + 1, 1], pts[i0 + 1, 2]
     gx, gy, gz = pos[m, 0], pos[m, 1], pos[m, 2]
     if kind == CAPSULE:
         return segment_core(
@@ -246,6 +275,35 @@ def link_obstacle_core(
         )
     d, s, cx, cy, cz = point_core(ax, ay, az, bx, by, bz, gx, gy, gz, extended)
     return d, s, cx, cy, cz, gx, gy, gz
+
+
+@njit(cache=True, inline="always")
+def link_obstacle_core(
+    pts: np.ndarray,
+    i0: int,
+    kind: int,
+    pos: np.ndarray,
+    extra: np.ndarray,
+    m: int,
+    extended: bool,
+    br: np.ndarray,
+) -> tuple[float, float, float, float, float, float, float, float]:
+    """``(dist, s, C, O)`` from link segment ``pts[i0] -> pts[i0 + 1]`` to obstacle ``m``
+    (:func:`shape_core`). Reads scalars only: no array views in the pair loop."""
+    return shape_core(
+        pts[i0, 0],
+        pts[i0, 1],
+        pts[i0, 2],
+        pts[i0 + 1, 0],
+        pts[i0 + 1, 1],
+        pts[i0 + 1, 2],
+        kind,
+        pos,
+        extra,
+        m,
+        extended,
+        br,
+    )
 
 
 def _store(out: np.ndarray, r: tuple) -> float:

@@ -28,6 +28,11 @@ from voabench.obstacles.motion import Motion
 POINT, SPHERE, CAPSULE, BOX = 0, 1, 2, 3
 SHAPE_CODES = {"point": POINT, "sphere": SPHERE, "capsule": CAPSULE, "box": BOX}
 
+#: Frame codes: a shape given in the world, or attached to the platform (its geometry in the
+#: platform frame O: origin the axle midpoint P_o on the floor, x forward, z up).
+WORLD, PLATFORM = 0, 1
+FRAME_CODES = {"world": WORLD, "platform": PLATFORM}
+
 
 @dataclass(frozen=True)
 class Shape:
@@ -38,8 +43,11 @@ class Shape:
         position: a point's or sphere's centre, a capsule's first end, a box's centre [m].
         radius: sphere or capsule radius [m] (0 for points and boxes).
         end: a capsule's second end [m] (moves with ``position``).
-        half_extents: a box's half sizes along x, y, z [m].
+        half_extents: a box's half sizes along x, y, z [m] (of the frame it is given in).
         motion: how ``position`` moves (None: static).
+        frame: ``world``, or ``platform``: the geometry is in the platform frame and moves
+            with the base (a body attached to the robot: the seat, the rider).
+        name: a label for views and reports ("" for none).
     """
 
     kind: str
@@ -48,8 +56,16 @@ class Shape:
     end: NDArray[np.float64] | None = None
     half_extents: NDArray[np.float64] | None = None
     motion: Motion | None = None
+    frame: str = "world"
+    name: str = ""
 
     def __post_init__(self) -> None:
+        if self.frame not in FRAME_CODES:
+            raise ValueError(
+                f"obstacle frame must be one of {sorted(FRAME_CODES)}, got {self.frame!r}"
+            )
+        if self.frame == "platform" and self.motion is not None:
+            raise ValueError("an obstacle attached to the platform has no motion of its own")
         if self.kind not in SHAPE_CODES:
             raise ValueError(
                 f"obstacle shape must be one of {sorted(SHAPE_CODES)}, got {self.kind!r}"
@@ -236,6 +252,14 @@ class ObstacleSet:
     @property
     def moving(self) -> list[int]:
         return [i for i, s in enumerate(self.shapes) if s.motion is not None]
+
+    @property
+    def attached(self) -> list[int]:
+        """The shapes attached to the platform (their geometry in the platform frame)."""
+        return [i for i, s in enumerate(self.shapes) if s.frame == "platform"]
+
+    def frames(self) -> NDArray[np.int64]:
+        return np.array([FRAME_CODES[s.frame] for s in self.shapes], dtype=np.int64)
 
     def kinds(self) -> NDArray[np.int64]:
         return np.array([s.code for s in self.shapes], dtype=np.int64)

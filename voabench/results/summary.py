@@ -8,7 +8,7 @@ Outcome of a run, in this order of precedence:
 
 - ``failed``: the run stopped early (solver crash, non-finite state, ``infeasible: fail``, a
   setup error) or recorded no tick;
-- ``collided``: ``min_distance_m < d1``;
+- ``collided``: ``min_distance_m < d1``, or ``min_self_distance_m < d1`` (self-collision);
 - ``lost_path``: ``max_pos_err_m > success_tolerance``;
 - ``unsolved``: a tick was held (no solution, not even relaxed), or more than the fraction
   ``infeasible_tolerance`` of the ticks had no solution of their own QP (``infeasible_ticks``);
@@ -50,8 +50,10 @@ class RunSummary:
         min_distance_m: smallest obstacle distance of any link of the arm over the run [m]
             (safety is judged on every link, whichever ``links`` get avoidance rows);
         guarded_min_distance_m: the same over the links with avoidance rows only [m];
+        min_self_distance_m: smallest link-link distance over the run, surface to surface
+            [m] (NaN: the run has no self-collision pairs);
         d1, d2: thresholds.
-        collided: ``min_distance_m < d1``.
+        collided: ``min_distance_m < d1`` or ``min_self_distance_m < d1``.
         infeasible_ticks: ticks whose QP the solver did not solve (``found`` false).
         relaxed_ticks, hold_ticks: ticks the infeasibility policy relaxed or held.
         pruned_pairs: pairs within d2 whose rows the per-link cap dropped, summed over ticks;
@@ -88,6 +90,7 @@ class RunSummary:
     final_pos_err_m: float
     min_distance_m: float
     guarded_min_distance_m: float
+    min_self_distance_m: float
     d1: float
     d2: float
     collided: bool
@@ -248,6 +251,11 @@ def summarize(
         if "guarded_min_distance_m" in names
         else math.nan
     )
+    min_self = (
+        float(np.min(col("min_self_distance_m"))) if "min_self_distance_m" in names else math.nan
+    )
+    # the closest the arm came to anything: an obstacle, an attached body or itself
+    closest = min(min_d, min_self) if not math.isnan(min_self) else min_d
     found = np.asarray(ticks["found"], dtype=bool) if n else np.zeros(0, dtype=bool)
 
     def status_count(name: str) -> int:
@@ -262,7 +270,7 @@ def summarize(
     outcome = outcome_of(
         status,
         n,
-        min_d,
+        closest,
         coords.d1,
         max_err,
         coords.success_tolerance,
@@ -282,7 +290,8 @@ def summarize(
         final_pos_err_m=final,
         min_distance_m=min_d,
         guarded_min_distance_m=guarded,
-        collided=bool(n and min_d < coords.d1),
+        min_self_distance_m=min_self,
+        collided=bool(n and closest < coords.d1),
         infeasible_ticks=infeasible,
         relaxed_ticks=status_count("relaxed"),
         hold_ticks=held,

@@ -199,7 +199,12 @@ class PairInfo:
 
     Listed obstacles first (``obstacle`` = its index); with a point cloud, one record per link
     for its nearest cloud point (``obstacle`` = the number of listed obstacles), whose rows are
-    all that link's cloud rows.
+    all that link's cloud rows; then one record per link-link pair (``obstacle`` = -1,
+    ``other_link`` its second link, else -1). ``obstacle_point`` is O, the obstacle's (the
+    other link's) point nearest the critical point; ``jacobian`` (pairs, 3, n) the Jacobian
+    the pair's rows were made from on this tick (``J_c``, or the relative ``J_c - J_o`` of a
+    body attached to the platform or of another link), valid where ``n_rows > 0`` (a cloud
+    record's rows each have their own point: none is kept).
     """
 
     obstacle: NDArray[np.int64]
@@ -211,6 +216,9 @@ class PairInfo:
     active: NDArray[np.bool_]
     first_row: NDArray[np.int64]
     n_rows: NDArray[np.int64]
+    other_link: NDArray[np.int64] | None = None
+    obstacle_point: NDArray[np.float64] | None = None
+    jacobian: NDArray[np.float64] | None = None
 
 
 class ProblemBuilder:
@@ -229,6 +237,12 @@ class ProblemBuilder:
         p: the gain of eq. 11 turning angle limits into rate bounds (paper: "a positive number";
             2.0 by default, enough to stop a joint at 1 rad/s within half a radian).
         feedback_gain: k_p in ``Rdot_W = rdot_d + k_p (r_d - r)``.
+        self_pairs: link-link pairs (self-collision), each two 1-based segment indices of the
+            arm, not adjacent (default none).
+        self_radii: the capsule radius of every arm segment for the link-link pairs [m] (one
+            number, or one per segment; default the builder's radius where one number was
+            given for every link, else the robot's ``link_radii``, else 0); each pair's
+            distance is its segments' distance minus both radii.
 
     Attributes:
         state: the compiled tick state (:class:`~voabench.kernel.tick.TickState`) the kernels
@@ -246,6 +260,8 @@ class ProblemBuilder:
         p: float = 2.0,
         feedback_gain: float = 5.0,
         link_radii: ArrayLike | float | None = None,
+        self_pairs: ArrayLike | None = None,
+        self_radii: ArrayLike | float | None = None,
     ) -> None:
         self.robot = robot
         self.scheme = get_scheme(scheme)
@@ -268,6 +284,8 @@ class ProblemBuilder:
         self.n, self.n_eq = n, 3
         self.link_radii = self._link_radii(link_radii)
         self._link_radius_arg = link_radii
+        self.self_pairs = self._self_pairs(self_pairs)
+        self.self_radii = self._self_radii(self_radii, link_radii)
         av = self.avoidance
         n_links, n_obst, n_cloud = self.links.size, len(obstacles), obstacles.n_cloud
         if n_cloud and av.nu_mode == "latched":
@@ -289,6 +307,7 @@ class ProblemBuilder:
             n_cells=grid.start.size - 1,
             n_moving=moving.size,
             n_base=robot.n_base,
+            n_self=len(self.self_pairs),
         )
         sizes = dims.as_dict()
         #: recorded pairs: every (listed obstacle, link), then each link's nearest cloud point
@@ -316,6 +335,7 @@ class ProblemBuilder:
         prm[Param.LATCHED] = float(av.nu_mode == "latched")
         prm[Param.OBSTACLE_VELOCITY] = float(av.obstacle_velocity)
         prm[Param.CLOUD_RADIUS] = obstacles.cloud_radius
+        prm[Param.ATTACHED] = float(bool(obstacles.attached))
         f[TickF.OBSTACLES][:] = obstacles.positions
         f[TickF.RADII][:] = obstacles.radii
         f[TickF.OBST_EXTRA][:] = obstacles.extras
@@ -325,6 +345,10 @@ class ProblemBuilder:
         f[TickF.CLOUD_META][:] = grid.meta
         i[TickI.CLOUD_START][: grid.start.size] = grid.start
         i[TickI.KINDS][:] = obstacles.kinds()
+        i[TickI.FRAMES][:] = obstacles.frames() if len(obstacles) else 0
+        i[TickI.SELF_PAIRS][:] = self.self_pairs
+        sp = self.self_pairs
+        f[TickF.SELF_RADII][:] = self.self_radii[sp[:, 0] - 1] + self.self_radii[sp[:, 1] - 1]
         i[TickI.MOVING][:] = moving
         i[TickI.LINKS][:] = self.links
         #: cloud row of each grid-sorted point (the grid's order is not the input's)
@@ -372,6 +396,41 @@ class ProblemBuilder:
             self.feedback_gain,
             radius if radius is not None and np.ndim(radius) == 0 else None,
         )
+
+    def _self_pairs(self, pairs: ArrayLike | None) -> NDArray[np.int64]:
+        n_arm = self.robot.n_arm
+        if pairs is None:
+            return np.zeros((0, 2), dtype=np.int64)
+        sp = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+        for i, j in sp.tolist():
+            if not (1 <= i <= n_arm and 1 <= j <= n_arm) or abs(i - j) < 2:
+                raise ValueError(
+                    f"self-collision pairs must be two arm links in 1..{n_arm}, not adjacent, "
+                    f"got {[i, j]}"
+                )
+        if len({tuple(sorted(q)) for q in sp.tolist()}) != len(sp):
+            raise ValueError(f"self-collision pairs must not repeat, got {sp.tolist()}")
+        return np.ascontiguousarray(sp)
+
+    def _self_radii(
+        self, self_radii: ArrayLike | float | None, link_radii: ArrayLike | float | None
+    ) -> NDArray[np.float64]:
+        n_arm = self.robot.n_arm
+        if self_radii is None:
+            if link_radii is not None and np.ndim(link_radii) == 0:
+                self_radii = float(link_radii)  # type: ignore[arg-type]
+            else:
+                robot_radii = getattr(self.robot, "link_radii", None)
+                self_radii = 0.0 if robot_radii is None else robot_radii
+        r = np.asarray(self_radii, dtype=float).reshape(-1)
+        if r.size == 1:
+            r = np.full(n_arm, float(r[0]))
+        if r.shape != (n_arm,) or not np.all(np.isfinite(r)) or np.any(r < 0):
+            raise ValueError(
+                f"self-collision radii must be one number >= 0 or one per arm link ({n_arm}), "
+                f"got {np.asarray(self_radii).tolist()}"
+            )
+        return np.ascontiguousarray(r)
 
     def _link_radii(self, link_radii: ArrayLike | float | None) -> NDArray[np.float64]:
         n_links = self.links.size
@@ -473,11 +532,19 @@ class ProblemBuilder:
     def pairs(self) -> PairInfo:
         """Pair records of the current tick (copies)."""
         n_links = self.links.size
-        idx = np.arange(self.n_pairs)
+        n_self = len(self.self_pairs)
+        n_obst_rec = self.n_pairs - n_self
+        idx = np.arange(n_obst_rec)
         f, i = self.state.f, self.state.i
+        sp = self.self_pairs
         return PairInfo(
-            obstacle=np.minimum(idx // n_links, len(self.obstacles)),
-            link=self.links[idx % n_links],
+            obstacle=np.concatenate(
+                [np.minimum(idx // n_links, len(self.obstacles)), np.full(n_self, -1)]
+            ).astype(np.int64),
+            link=np.concatenate([self.links[idx % n_links], sp[:, 0]]).astype(np.int64),
+            other_link=np.concatenate([np.full(n_obst_rec, -1), sp[:, 1]]).astype(np.int64),
+            obstacle_point=f[TickF.OTHER_POINT].copy(),
+            jacobian=f[TickF.PAIR_JC].copy(),
             distance=f[TickF.DISTANCE].copy(),
             s=f[TickF.S].copy(),
             smooth=f[TickF.SMOOTH].copy(),

@@ -20,6 +20,16 @@ A moving obstacle's rows constrain the critical point's velocity *relative to* t
 TOA); the scheme's own ``pair_rows`` applied to the 3x1 "Jacobian" ``-v_o`` gives
 ``o = -w^T v_o``, so the relative row reads ``G theta_dot + o <= nu(rate + o)`` and
 ``h = nu - o``. With ``v_o = 0``, ``o = 0`` and the rows are bit for bit the static ones.
+
+Relative pairs (docs/design.md, section 5.1). A body attached to the platform (``frame:
+platform``) is measured in the platform frame (a box stays axis-aligned there) and its point
+``O`` moves with the base rates, which are decision variables: its rows use
+``J_c - J_o`` in place of ``J_c`` (``J_o``: the platform point's Jacobian, base columns only).
+A link-link pair (self-collision) has critical points ``C`` on link i and ``O`` on link j
+from the exact segment-segment distance, and its rows use ``J_c(i) - J_c(j)``. These pairs
+are recorded after the obstacle pairs, are not subject to the per-link cap, and their rows
+come last. ``PAIR_JC`` records the Jacobian each kept pair's rows were made from (the
+relative one where the pair is relative).
 """
 
 from __future__ import annotations
@@ -29,15 +39,24 @@ from numba import njit
 
 from voabench.kernel import view1, view2, view3
 from voabench.kernel.tick import Param, TickF, TickI
-from voabench.obstacles.distance import link_obstacle_core, point_core
+from voabench.obstacles.distance import (
+    link_obstacle_core,
+    point_core,
+    segment_pair_core,
+    shape_core,
+)
 from voabench.obstacles.grid import points_near_segment
-from voabench.obstacles.shapes import POINT, SPHERE
+from voabench.obstacles.shapes import PLATFORM, POINT, SPHERE
 from voabench.schemes.base import MIN_DIRECTION_NORM, smooth_factor
 from voabench.schemes.registry import scheme_rhs, scheme_rows
 
 #: ``TickF.STATS`` entries: pairs with d < d2, pairs dropped by the per-link cap, of them
 #: inside d1
 STAT_WITHIN_D2, STAT_PRUNED, STAT_PRUNED_INSIDE_D1 = 0, 1, 2
+
+#: how a pair's rows relate the critical point's motion: to a world point (``J_c``), to a
+#: point fixed on the platform (``J_c - J_o``), to a point of another link (``J_c(i) - J_c(j)``)
+REL_NONE, REL_PLATFORM, REL_LINK = 0, 1, 2
 
 
 @njit(cache=True, inline="always")
@@ -101,8 +120,20 @@ def _emit(
     G: np.ndarray,
     h: np.ndarray,
     row: int,
+    rel: int,
+    geo: tuple[float, float, float, float, float],
+    link2: int,
+    pair_jc: np.ndarray,
 ) -> int:
-    """Rows of one kept pair, at parameter ``s`` of the link, with ``diff = C - O`` set."""
+    """Rows of one kept pair, at parameter ``s`` of the link, with ``diff = C - O`` set.
+
+    ``rel`` (:data:`REL_NONE` ...) says what ``O`` is; ``geo = (rx, ry, ch, sh, t)``: for a
+    platform point its horizontal offset ``rx, ry`` from P_o and the heading's cosine and
+    sine, for a point of link ``link2`` its parameter ``t`` there. ``p >= 0``: the pair record
+    whose ``PAIR_JC`` receives the Jacobian the rows use. (At most 30 arguments: CPython
+    passes more as one tuple, which numba cannot inline.)
+    """
+    rx, ry, ch, sh, t = geo
     n = jac.shape[2]
     dc = np.sqrt(diff[0] ** 2 + diff[1] ** 2 + diff[2] ** 2)
     if dc < MIN_DIRECTION_NORM:
@@ -122,6 +153,34 @@ def _emit(
     for r in range(3):
         for j in range(n):
             jc[r, j] = (1.0 - s) * jac[link - 1, r, j] + s * jac[link, r, j]
+    if rel == REL_PLATFORM:
+        # O is fixed on the platform: it moves with the base rates (section 3's columns of a
+        # point at offset r from P_o); the arm's rates do not move it
+        na = pts.shape[0] - 1
+        nb = n - na
+        if nb == 2:
+            k = prm[Param.WHEEL_RADIUS] / (2.0 * prm[Param.HALF_TRACK])
+            half = 0.5 * prm[Param.WHEEL_RADIUS]
+            vx, vy = ch * half, sh * half
+            jc[0, na] -= vx + k * ry
+            jc[1, na] -= vy - k * rx
+            jc[0, na + 1] -= vx - k * ry
+            jc[1, na + 1] -= vy + k * rx
+        elif nb == 3:
+            jc[0, na] -= ch
+            jc[1, na] -= sh
+            jc[0, na + 1] += sh
+            jc[1, na + 1] -= ch
+            jc[0, na + 2] += ry
+            jc[1, na + 2] -= rx
+    elif rel == REL_LINK:
+        for r in range(3):
+            for j in range(n):
+                jc[r, j] -= (1.0 - t) * jac[link2 - 1, r, j] + t * jac[link2, r, j]
+    if p >= 0:
+        for r in range(3):
+            for j in range(n):
+                pair_jc[p, r, j] = jc[r, j]
     nrows = scheme_rows(code, jc, diff, dc, G, row)
     if nrows > rates.shape[0]:
         raise ValueError("a scheme wrote more rows than its rows_per_pair")
@@ -152,11 +211,12 @@ def build_pairs_and_rows(
 ) -> int:
     """Pair records and rows of one tick; returns the row count.
 
-    Reads the frame origins and Jacobians, the obstacles, the cloud and its grid, the reference
-    rate and the avoidance parameters of the tick state; writes ``G``, ``H``, the pair records
-    (listed pair ``p = obstacle * n_links + link index``, then with a cloud record
-    ``n_listed + link index``, its link's nearest cloud point, whose rows are all that link's
-    cloud rows) and ``STATS``, and updates ``WAS_ACTIVE`` (listed pairs) for latching.
+    Reads the frame origins and Jacobians, the obstacles, the cloud and its grid, the
+    link-link pairs, the reference rate and the avoidance parameters of the tick state;
+    writes ``G``, ``H``, the pair records (listed pair ``p = obstacle * n_links + link
+    index``, then with a cloud record ``n_listed + link index``, its link's nearest cloud
+    point, whose rows are all that link's cloud rows, then one record per link-link pair) and
+    ``STATS``, and updates ``WAS_ACTIVE`` (listed and link-link pairs) for latching.
     """
     pts = view2(fbuf, flay, TickF.POINTS)
     jac = view3(fbuf, flay, TickF.JACOBIANS)
@@ -182,9 +242,14 @@ def build_pairs_and_rows(
     s_param = view1(fbuf, flay, TickF.S)
     smooth = view1(fbuf, flay, TickF.SMOOTH)
     critical = view2(fbuf, flay, TickF.CRITICAL_POINT)
+    other = view2(fbuf, flay, TickF.OTHER_POINT)
+    pair_jc = view3(fbuf, flay, TickF.PAIR_JC)
     latched_rates = view2(fbuf, flay, TickF.LATCHED)
+    self_radii = view1(fbuf, flay, TickF.SELF_RADII)
     links = view1(ibuf, ilay, TickI.LINKS)
     kinds = view1(ibuf, ilay, TickI.KINDS)
+    frames = view1(ibuf, ilay, TickI.FRAMES)
+    self_pairs = view2(ibuf, ilay, TickI.SELF_PAIRS)
     active_of = view1(ibuf, ilay, TickI.ACTIVE)
     first_row = view1(ibuf, ilay, TickI.FIRST_ROW)
     n_rows_of = view1(ibuf, ilay, TickI.N_ROWS)
@@ -196,10 +261,19 @@ def build_pairs_and_rows(
     extended = prm[Param.EXTENDED_LINE] != 0.0
     latched = prm[Param.LATCHED] != 0.0
     use_vel = prm[Param.OBSTACLE_VELOCITY] != 0.0
+    attached = prm[Param.ATTACHED] != 0.0
     has_rows = rates.shape[0] > 0
     nl = links.shape[0]
     n_obst = kinds.shape[0]
     n_listed = n_obst * nl
+    n_cloud = cloud.shape[0]
+    n_self = self_pairs.shape[0]
+    self_base = n_listed + (nl if n_cloud > 0 else 0)
+    # the platform frame: where P_o stands and which way it faces (attached bodies only)
+    x_o, y_o, ch, sh = 0.0, 0.0, 1.0, 0.0
+    if attached:
+        pose = view1(fbuf, flay, TickF.POSE)
+        x_o, y_o, ch, sh = pose[0], pose[1], np.cos(pose[2]), np.sin(pose[2])
     stats[0], stats[1], stats[2] = 0.0, 0.0, 0.0
     n_within = 0
     # link by link (each link's pairs met in obstacle order, as the k-nearest lists need), the
@@ -211,20 +285,35 @@ def build_pairs_and_rows(
         ax, ay, az = pts[link - 1, 0], pts[link - 1, 1], pts[link - 1, 2]
         bx, by, bz = pts[link, 0], pts[link, 1], pts[link, 2]
         r_link = link_radii[li]
+        # the link in the platform frame, where attached bodies are given
+        pax, pay, pbx, pby = 0.0, 0.0, 0.0, 0.0
+        if attached:
+            pax = ch * (ax - x_o) + sh * (ay - y_o)
+            pay = -sh * (ax - x_o) + ch * (ay - y_o)
+            pbx = ch * (bx - x_o) + sh * (by - y_o)
+            pby = -sh * (bx - x_o) + ch * (by - y_o)
         for m in range(n_obst):
             p = m * nl + li
             kind = kinds[m]
-            if kind == POINT or kind == SPHERE:
+            if attached and frames[m] == PLATFORM:
+                dc, s, _, _, _, qx, qy, oz = shape_core(
+                    pax, pay, az, pbx, pby, bz, kind, pos, extra, m, extended, br
+                )
+                cx, cy, cz = ax + s * (bx - ax), ay + s * (by - ay), az + s * (bz - az)
+                ox, oy = x_o + ch * qx - sh * qy, y_o + sh * qx + ch * qy
+            elif kind == POINT or kind == SPHERE:
                 dc, s, cx, cy, cz = point_core(
                     ax, ay, az, bx, by, bz, pos[m, 0], pos[m, 1], pos[m, 2], extended
                 )
+                ox, oy, oz = pos[m, 0], pos[m, 1], pos[m, 2]
             else:
-                dc, s, cx, cy, cz, _, _, _ = link_obstacle_core(
+                dc, s, cx, cy, cz, ox, oy, oz = link_obstacle_core(
                     pts, link - 1, kind, pos, extra, m, extended, br
                 )
             d = dc - radii[m] - r_link
             distance[p], s_param[p] = d, s
             critical[p, 0], critical[p, 1], critical[p, 2] = cx, cy, cz
+            other[p, 0], other[p, 1], other[p, 2] = ox, oy, oz
             first_row[p] = 0
             n_rows_of[p] = 0
             kept[p] = 0
@@ -238,7 +327,6 @@ def build_pairs_and_rows(
                 smooth[p] = 1.0  # smooth_factor beyond d2
                 active_of[p] = 0
     stats[STAT_WITHIN_D2] += n_within
-    n_cloud = cloud.shape[0]
     if n_cloud > 0:
         meta = view1(fbuf, flay, TickF.CLOUD_META)
         start = view1(ibuf, ilay, TickI.CLOUD_START)
@@ -252,6 +340,7 @@ def build_pairs_and_rows(
             margin = d2 + link_radii[li] + cloud_radius
             total = points_near_segment(meta, start, ax, ay, az, bx, by, bz, margin, cand)
             best, best_s, bcx, bcy, bcz = np.inf, 0.0, 0.0, 0.0, 0.0
+            box, boy, boz = 0.0, 0.0, 0.0
             for q in range(min(total, n_cloud)):
                 idx = cand[q]
                 dc, s, cx, cy, cz = point_core(
@@ -260,18 +349,42 @@ def build_pairs_and_rows(
                 d = dc - cloud_radius - link_radii[li]
                 if d < best:
                     best, best_s, bcx, bcy, bcz = d, s, cx, cy, cz
+                    box, boy, boz = cloud[idx, 0], cloud[idx, 1], cloud[idx, 2]
                 if d < d2:
                     stats[STAT_WITHIN_D2] += 1
                     if has_rows:
                         _keep(topd, topi, cnt, li, d, n_listed + idx, d1, stats)
             distance[rec], s_param[rec], smooth[rec] = best, best_s, smooth_factor(best, d1, d2)
             critical[rec, 0], critical[rec, 1], critical[rec, 2] = bcx, bcy, bcz
+            other[rec, 0], other[rec, 1], other[rec, 2] = box, boy, boz
             active_of[rec] = 1 if best < d2 else 0
             first_row[rec] = 0
             n_rows_of[rec] = 0
+    for q in range(n_self):
+        rec = self_base + q
+        i, j = self_pairs[q, 0], self_pairs[q, 1]
+        dc, s, _, cx, cy, cz, ox, oy, oz = segment_pair_core(
+            pts[i - 1, 0], pts[i - 1, 1], pts[i - 1, 2], pts[i, 0], pts[i, 1], pts[i, 2],
+            pts[j - 1, 0], pts[j - 1, 1], pts[j - 1, 2], pts[j, 0], pts[j, 1], pts[j, 2],
+        )  # fmt: skip
+        d = dc - self_radii[q]
+        distance[rec], s_param[rec] = d, s
+        critical[rec, 0], critical[rec, 1], critical[rec, 2] = cx, cy, cz
+        other[rec, 0], other[rec, 1], other[rec, 2] = ox, oy, oz
+        first_row[rec] = 0
+        n_rows_of[rec] = 0
+        if d < d2:
+            smooth[rec] = smooth_factor(d, d1, d2)
+            active_of[rec] = 1
+            stats[STAT_WITHIN_D2] += 1
+        else:
+            smooth[rec] = 1.0
+            active_of[rec] = 0
     if not has_rows:
         for p in range(n_listed):
             was_active[p] = active_of[p]
+        for q in range(n_self):
+            was_active[self_base + q] = active_of[self_base + q]
         return 0
     for li in range(nl):
         for j in range(cnt[li]):
@@ -279,6 +392,10 @@ def build_pairs_and_rows(
                 kept[topi[li, j]] = 1
     row = 0
     for m in range(n_obst):
+        on_platform = attached and frames[m] == PLATFORM
+        rel = REL_PLATFORM if on_platform else REL_NONE
+        # an attached body has no motion of its own: its point's velocity is in J_o
+        vel_m = use_vel and not on_platform
         for li in range(nl):
             p = m * nl + li
             first_row[p] = row
@@ -286,14 +403,15 @@ def build_pairs_and_rows(
                 was_active[p] = 0
                 continue
             link = links[li]
-            dc, s, cx, cy, cz, ox, oy, oz = link_obstacle_core(
-                pts, link - 1, kinds[m], pos, extra, m, extended, br
-            )
-            diff[0], diff[1], diff[2] = cx - ox, cy - oy, cz - oz
+            ox, oy = other[p, 0], other[p, 1]
+            diff[0] = critical[p, 0] - ox
+            diff[1] = critical[p, 1] - oy
+            diff[2] = critical[p, 2] - other[p, 2]
             nrows = _emit(
-                code, jac, pts, link, s, diff, distance[p], smooth[p], prm, vel, m, use_vel,
-                ref, latched, was_active[p] == 0, latched_rates, p, jc, rates, neg_vel, term,
-                G, h, row,
+                code, jac, pts, link, s_param[p], diff, distance[p], smooth[p], prm, vel, m,
+                vel_m, ref, latched, was_active[p] == 0, latched_rates,
+                p, jc, rates, neg_vel, term, G, h, row, rel, (ox - x_o, oy - y_o, ch, sh, 0.0), 0,
+                pair_jc,
             )  # fmt: skip
             n_rows_of[p] = nrows
             was_active[p] = 1
@@ -316,9 +434,29 @@ def build_pairs_and_rows(
                 d = topd[li, j]
                 nrows = _emit(
                     code, jac, pts, link, s, diff, d, smooth_factor(d, d1, d2), prm, vel, 0,
-                    False, ref, False, False, latched_rates, 0, jc, rates, neg_vel, term,
-                    G, h, row,
+                    False, ref, False, False, latched_rates, -1, jc, rates, neg_vel, term,
+                    G, h, row, REL_NONE, (0.0, 0.0, ch, sh, 0.0), 0, pair_jc,
                 )  # fmt: skip
                 n_rows_of[rec] += nrows
                 row += nrows
+    for q in range(n_self):
+        rec = self_base + q
+        first_row[rec] = row
+        if active_of[rec] == 0:
+            was_active[rec] = 0
+            continue
+        i, j = self_pairs[q, 0], self_pairs[q, 1]
+        _, s, t, cx, cy, cz, ox, oy, oz = segment_pair_core(
+            pts[i - 1, 0], pts[i - 1, 1], pts[i - 1, 2], pts[i, 0], pts[i, 1], pts[i, 2],
+            pts[j - 1, 0], pts[j - 1, 1], pts[j - 1, 2], pts[j, 0], pts[j, 1], pts[j, 2],
+        )  # fmt: skip
+        diff[0], diff[1], diff[2] = cx - ox, cy - oy, cz - oz
+        nrows = _emit(
+            code, jac, pts, i, s, diff, distance[rec], smooth[rec], prm, vel, 0, False, ref,
+            latched, was_active[rec] == 0, latched_rates, rec, jc, rates, neg_vel, term, G, h,
+            row, REL_LINK, (0.0, 0.0, ch, sh, t), j, pair_jc,
+        )  # fmt: skip
+        n_rows_of[rec] = nrows
+        was_active[rec] = 1
+        row += nrows
     return row

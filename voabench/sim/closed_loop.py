@@ -85,7 +85,7 @@ def run_closed_loop(
     builder.ref[:] = 0.0
     adapter.setup(n, builder.n_eq, builder.max_rows, dt)
     relax_adapter: Guarded | None = None
-    layout = RecordLayout(n_arm, n, builder.n_pairs)
+    layout = RecordLayout(n_arm, n, builder.n_pairs, len(builder.self_pairs))
     rlay = layout.lay
     rec = np.full((n_ticks, layout.width), np.nan)
     tick_ns = np.zeros(n_ticks)

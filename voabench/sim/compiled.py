@@ -191,7 +191,7 @@ def run_compiled(
         if getattr(inner, "name", "") == "lvi_pdnn"
         else _daqp_solver(builder, inner)
     )
-    layout = RecordLayout(n_arm, n, builder.n_pairs)
+    layout = RecordLayout(n_arm, n, builder.n_pairs, len(builder.self_pairs))
     rec = np.full((n_ticks, layout.width), np.nan)
     tick_ns = np.zeros(n_ticks)
     fails = np.full((n_ticks, 4), np.nan)

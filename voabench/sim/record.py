@@ -74,10 +74,13 @@ class RunResult:
 
 
 def pair_labels(builder: Any) -> list[str]:
-    """The labels of a builder's pair records (``o{obstacle}_l{link}``, ``cloud_l{link}``)."""
+    """The labels of a builder's pair records (``o{obstacle}_l{link}``, ``cloud_l{link}``,
+    ``self_l{i}_l{j}``)."""
     listed = [f"o{k}_l{link}" for k in range(len(builder.obstacles)) for link in builder.links]
     cloud = [f"cloud_l{link}" for link in builder.links] if builder.obstacles.n_cloud else []
-    return listed + cloud
+    pairs = getattr(builder, "self_pairs", ())
+    own = [f"self_l{int(i)}_l{int(j)}" for i, j in pairs]
+    return listed + cloud + own
 
 
 def bare_status(status: str) -> str:

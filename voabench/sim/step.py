@@ -33,8 +33,8 @@ def finish_tick(
     Row ``k`` of ``rec`` receives the fields of :class:`~voabench.kernel.record.RecordF` (laid
     out by ``rlay``) but ``TICK_NS``, the caller's. ``unguarded`` is the smallest distance of
     the links without pair records (``inf`` if none; every link when the rows use the extended
-    line): ``min_distance_m`` is over every link, ``guarded_min_distance_m`` over the pair
-    records. ``x`` also becomes the builder's reference rate for the next tick. Returns False
+    line): ``min_distance_m`` is over every link, ``guarded_min_distance_m`` over the obstacle
+    pair records, ``min_self_distance_m`` over the link-link pairs (``inf`` if none). ``x`` also becomes the builder's reference rate for the next tick. Returns False
     if the new state is not finite.
     """
     theta = view1(fbuf, flay, TickF.THETA)
@@ -70,12 +70,18 @@ def finish_tick(
         rec_rd[i] = r_d[i]
         err += (pts[ee, i] - r_d[i]) ** 2
     view1(row, rlay, RecordF.POS_ERR)[0] = np.sqrt(err)
+    # the link-link pairs' records come last
+    n_obst_rec = distance.shape[0] - view1(fbuf, flay, TickF.SELF_RADII).shape[0]
     dmin = np.inf
-    for p in range(distance.shape[0]):
+    for p in range(n_obst_rec):
         dmin = min(dmin, distance[p])
+    dself = np.inf
+    for p in range(n_obst_rec, distance.shape[0]):
+        dself = min(dself, distance[p])
     everywhere = min(unguarded, np.inf if prm[Param.EXTENDED_LINE] != 0.0 else dmin)
     view1(row, rlay, RecordF.MIN_DISTANCE)[0] = everywhere
     view1(row, rlay, RecordF.GUARDED_MIN_DISTANCE)[0] = dmin
+    view1(row, rlay, RecordF.MIN_SELF_DISTANCE)[0] = dself
     rec_x = view1(row, rlay, RecordF.THETA_DOT)
     for i in range(n):
         rec_x[i] = x[i]

@@ -67,6 +67,26 @@ class AvoidanceSection(Section):
         return self
 
 
+class SelfCollisionSection(Section):
+    """Link-link pairs of the arm (docs/design.md, section 5.1): the same d1/d2 rule and rows."""
+
+    pairs: Literal["auto"] | list[Annotated[list[int], Field(min_length=2, max_length=2)]] = Field(
+        "auto",
+        description=(
+            "auto: every two arm links that are not adjacent and are joined by more than d2 "
+            "of chain (closer ones are always within d2, as good as adjacent); or a list of "
+            "[i, j], 1-based arm links, not adjacent"
+        ),
+    )
+    margin: NonNegative = Field(
+        0.0,
+        description=(
+            "extra radius of every link in its link-link pairs [m], on top of its capsule "
+            "radius (0: the links as the obstacle pairs see them)"
+        ),
+    )
+
+
 class LimitsSection(Section):
     """Physical-limit parameters (paper eq. 11)."""
 

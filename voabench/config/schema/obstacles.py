@@ -8,7 +8,13 @@ import operator
 from typing import Annotated, Any, Literal, get_args
 
 import numpy as np
-from pydantic import Field, field_validator, model_validator
+from pydantic import (
+    Field,
+    SerializerFunctionWrapHandler,
+    field_validator,
+    model_serializer,
+    model_validator,
+)
 
 from voabench.config.errors import short
 from voabench.config.schema._types import Finite, NonNegative, Positive, Section, Vec3
@@ -96,6 +102,13 @@ class ObstacleSection(Section):
     half_extents: Vec3 | None = Field(None, description="box: half sizes along x, y, z [m]")
     velocity: Vec3 | None = Field(None, description="constant velocity [m/s] (a linear motion)")
     motion: Motion | None = Field(None, description="linear | circular | waypoints")
+    frame: Literal["world", "platform"] = Field(
+        "world",
+        description=(
+            "world, or platform: the geometry is given in the platform frame (origin the axle "
+            "midpoint on the floor, x forward) and moves with the base (a body on the robot)"
+        ),
+    )
 
     @model_validator(mode="before")
     @classmethod
@@ -129,7 +142,18 @@ class ObstacleSection(Section):
             raise ValueError(f"a {kind} has no radius (got {self.radius})")
         if self.velocity is not None and self.motion is not None:
             raise ValueError("give either 'velocity' or 'motion', not both")
+        if self.frame == "platform" and (self.velocity is not None or self.motion is not None):
+            raise ValueError("a body on the platform (frame: platform) moves with the base only")
         return self
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
+        # the world frame is left out of the resolved config, so config hashes and run
+        # fingerprints stay those of configs from before the key
+        out = handler(self)
+        if out.get("frame") == "world":
+            del out["frame"]
+        return out
 
     def motion_start(self) -> list[float] | None:
         """Where a circular or waypoint motion puts the obstacle at t = 0 (None: no such
@@ -168,6 +192,7 @@ class ObstacleSection(Section):
             end=arr(self.end),
             half_extents=arr(self.half_extents),
             motion=motion,
+            frame=self.frame,
         )
 
 

@@ -12,7 +12,9 @@ from pydantic import (
     Field,
     PlainValidator,
     SerializeAsAny,
+    SerializerFunctionWrapHandler,
     field_validator,
+    model_serializer,
     model_validator,
 )
 
@@ -20,7 +22,12 @@ from voabench._support.constants import PAPER_THETA0_PI, Accuracy, InfeasiblePol
 from voabench.config.errors import KeyedError, short
 from voabench.config.memory import TICK_BYTES, format_bytes, memory_limit_bytes
 from voabench.config.schema._types import Positive, Section, non_empty
-from voabench.config.schema.control import AvoidanceSection, ControlSection, LimitsSection
+from voabench.config.schema.control import (
+    AvoidanceSection,
+    ControlSection,
+    LimitsSection,
+    SelfCollisionSection,
+)
 from voabench.config.schema.initial import InitialSection, JitterSection
 from voabench.config.schema.obstacles import (
     MOTION_TAGS,
@@ -42,7 +49,12 @@ from voabench.config.schema.robot import (
 )
 from voabench.config.schema.solvers import SolverSpec, reference_entry, solver_entries
 from voabench.config.schema.task import TASK_TAGS, CircleTask, Task, task_models
+from voabench.obstacles.rider import RIDER_PLATFORMS, RIDERS
 from voabench.obstacles.shapes import check_extent, cloud_file
+
+#: keys left out of the resolved config while they hold their default (None), so that config
+#: hashes and run fingerprints stay those of configs from before the keys
+_OMITTED_WHEN_NONE = ("self_collision", "rider")
 
 #: tags pydantic puts in the error location of a tagged union field, by field
 UNION_TAGS: dict[str, frozenset[str]] = {
@@ -88,6 +100,16 @@ class Scenario(Section):
     )
     point_cloud: PointCloudSection | None = Field(
         None, description="static point-cloud obstacles beside the listed ones"
+    )
+    self_collision: SelfCollisionSection | None = Field(
+        None, description="link-link pairs of the arm with avoidance rows (default none)"
+    )
+    rider: str | None = Field(
+        None,
+        description=(
+            f"a preset body set attached to the platform ({', '.join(RIDERS)}): the "
+            "wheelchair's seat and its seated rider (voabench/obstacles/rider.py)"
+        ),
     )
     links: Annotated[Literal["all"] | list[int], BeforeValidator(_links_form)] = Field(
         "all", description="vulnerable links, 1-based (paper: all six)"
@@ -273,6 +295,45 @@ class Scenario(Section):
         return self
 
     @model_validator(mode="after")
+    def _bodies(self) -> Scenario:
+        if self.rider is not None:
+            if self.rider not in RIDERS:
+                raise KeyedError(
+                    f"rider: unknown body set {short(self.rider)}; known: {', '.join(RIDERS)}"
+                )
+            preset = getattr(self.robot, "preset", None)
+            if preset not in RIDER_PLATFORMS:
+                raise KeyedError(
+                    f"rider: {self.rider} sits on the {', '.join(RIDER_PLATFORMS)} platform, "
+                    f"not on robot {short(preset or 'urdf')}"
+                )
+        sc = self.self_collision
+        if sc is not None and sc.pairs != "auto":
+            n_arm = self.robot.n_arm()
+            seen: set[tuple[int, int]] = set()
+            for i, j in sc.pairs:
+                if not (1 <= i <= n_arm and 1 <= j <= n_arm):
+                    raise KeyedError(
+                        f"self_collision.pairs: [{i}, {j}] must be arm links in 1..{n_arm}"
+                    )
+                if abs(i - j) < 2:
+                    what = "the same link" if i == j else "adjacent links (they share a joint)"
+                    raise KeyedError(f"self_collision.pairs: [{i}, {j}] are {what}")
+                key = (min(i, j), max(i, j))
+                if key in seen:
+                    raise KeyedError(f"self_collision.pairs: [{i}, {j}] listed twice")
+                seen.add(key)
+        return self
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
+        out = handler(self)
+        for key in _OMITTED_WHEN_NONE:
+            if out.get(key, 0) is None:
+                del out[key]
+        return out
+
+    @model_validator(mode="after")
     def _motion_start(self) -> Scenario:
         for i, o in enumerate(self.obstacles):
             start = o.motion_start()
@@ -328,6 +389,7 @@ def section_models() -> list[type[BaseModel]]:
         AvoidanceSection,
         LimitsSection,
         ControlSection,
+        SelfCollisionSection,
         SolverSpec,
     ]
 
