@@ -34,7 +34,8 @@ def finish_tick(
     out by ``rlay``) but ``TICK_NS``, the caller's. ``unguarded`` is the smallest distance of
     the links without pair records (``inf`` if none; every link when the rows use the extended
     line): ``min_distance_m`` is over every link, ``guarded_min_distance_m`` over the obstacle
-    pair records, ``min_self_distance_m`` over the link-link pairs (``inf`` if none). ``x`` also becomes the builder's reference rate for the next tick. Returns False
+    pair records, ``min_self_distance_m`` over the link-link pairs (``inf`` if none). ``x``
+    also becomes the builder's reference rate for the next tick. Returns False
     if the new state is not finite.
     """
     theta = view1(fbuf, flay, TickF.THETA)
