@@ -24,9 +24,16 @@ ROBUSTNESS = ROOT / "results" / "robustness_circle"
 CONFIGS = ROOT / "voabench" / "configs"
 
 
-#: summary columns added after the committed results were written (none of them can differ
-#: on those runs: one obstacle never reaches the per-link cap)
-NEWER_COLUMNS = {"pruned_pairs", "pruned_inside_d1_ticks"}
+#: summary columns added after the committed results were written, and the value each has on
+#: those runs (one obstacle never reaches the per-link cap; no run has link-link pairs)
+NEWER_COLUMNS = {"pruned_pairs": 0, "pruned_inside_d1_ticks": 0, "min_self_distance_m": np.nan}
+
+
+def assert_newer_column(col: str, values: pd.Series) -> None:
+    """``values`` of a column the committed results predate are what those runs give it."""
+    expected = NEWER_COLUMNS[col]
+    same = values.isna() if pd.isna(expected) else values == expected
+    assert same.all(), col
 
 
 def assert_same_outcomes(committed: Path, out: Path, expected_runs: int) -> None:
@@ -34,8 +41,8 @@ def assert_same_outcomes(committed: Path, out: Path, expected_runs: int) -> None
     new = read_summary(str(out / "summary.csv")).set_index("run_id")
     old = read_summary(str(committed / "summary.csv")).set_index("run_id").loc[new.index]
     assert len(new) == expected_runs
-    for col in NEWER_COLUMNS - set(old.columns):
-        assert (new[col] == 0).all(), col
+    for col in set(NEWER_COLUMNS) - set(old.columns):
+        assert_newer_column(col, new[col])
     for col in DETERMINISTIC_COLUMNS:
         if col == "run_id" or (col in NEWER_COLUMNS and col not in old.columns):
             continue
@@ -120,6 +127,9 @@ def test_study_scenes_match_the_committed_study(tmp_path: Path) -> None:
     assert sorted(new.index) == sorted(ids)
     for col in DETERMINISTIC_COLUMNS:
         if col == "run_id":
+            continue
+        if col in NEWER_COLUMNS and col not in committed.columns:
+            assert_newer_column(col, new[col])
             continue
         a, b = committed.loc[new.index, col], new[col]
         if pd.api.types.is_float_dtype(a) and pd.api.types.is_float_dtype(b):

@@ -76,9 +76,12 @@ def test_record_layout_tiles_the_row_and_names_the_float_columns():
     from voabench.kernel.record import RecordF, RecordLayout
 
     n_arm, n, n_pairs = 6, 8, 5
-    layout = RecordLayout(n_arm, n, n_pairs)
-    # t, theta, pose, r, r_d, 3 distances / errors, theta_dot, 4 QP checks, 9 counters, pairs
-    assert layout.width == 1 + n_arm + 3 + 3 + 3 + 3 + n + 4 + 9 + n_pairs
+    # without link-link pairs the table has no min_self_distance_m column (the row keeps it)
+    plain = RecordLayout(n_arm, n, n_pairs)
+    assert "min_self_distance_m" not in [name for name, _ in plain.float_columns()]
+    layout = RecordLayout(n_arm, n, n_pairs, n_self=1)
+    # t, theta, pose, r, r_d, 4 distances / errors, theta_dot, 4 QP checks, 9 counters, pairs
+    assert layout.width == plain.width == 1 + n_arm + 3 + 3 + 3 + 4 + n + 4 + 9 + n_pairs
     assert layout.span(RecordF.DISTANCE) == slice(layout.width - n_pairs, layout.width)
     assert layout.offset(RecordF.TICK_NS) == layout.width - n_pairs - 1
     cols = layout.float_columns()
