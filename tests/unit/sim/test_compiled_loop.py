@@ -333,3 +333,18 @@ def test_the_tick_table_keeps_its_dtypes(circle: BenchCase) -> None:
     py = _run(short, "voa", "daqp", "python").ticks
     co = _run(short, "voa", "daqp", "compiled").ticks
     pd.testing.assert_series_equal(py.dtypes, co.dtypes)
+
+
+# -- bodies attached to the platform, link-link pairs ---------------------------------------
+
+
+@pytest.mark.parametrize("config", ["wheelchair_rider", "self_collision"])
+@pytest.mark.parametrize("scheme", ["woa", "toa", "voa", "damper"])
+def test_attached_bodies_and_link_link_pairs(config: str, scheme: str) -> None:
+    """The rider's twelve platform bodies, and the arm's link-link pairs: both loops give the
+    same run, rows, relaxed ticks and per-pair distances included."""
+    case = case_from_config(config)
+    assert _run(case, scheme, "daqp", "auto", duration=0.01).loop == "compiled"
+    py, co = _compare(case, scheme, "daqp")
+    if scheme != "woa":
+        assert co.ticks.active_rows.max() > 0
