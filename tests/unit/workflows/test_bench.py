@@ -67,3 +67,20 @@ def test_bad_study_runs_exit_2_before_any_table(
     assert (
         main(["--duration", "0.01", "--study-runs", "0", "--skip", "study", "--out", str(out)]) == 0
     )
+
+
+def test_the_closed_loop_table_times_the_scene_with_bodies_beside_the_default_one() -> None:
+    """On the paper circle the table also times the rider's twelve platform bodies with the
+    arm's link-link pairs (DAQP), both loops, each row naming its scene."""
+    from voabench.workflows.bench import closed_loop
+    from voabench.workflows.bench.case import bodies_case, default_case
+
+    settings = BenchSettings(["voa"], ["daqp"], 1, "default", 0.05, 1)
+    df = closed_loop.table(default_case(0.05), settings)
+    bodies = bodies_case(0.05)
+    assert list(df.scene) == ["paper_circle/base"] * 2 + [bodies.name] * 2
+    assert bodies.name == "wheelchair_rider/base+self_collision"
+    assert list(df.loop) == ["python", "compiled"] * 2
+    assert (df.ticks == 50).all() and df.tick_us_median.notna().all()
+    builder = bodies.make_builder("voa")
+    assert len(builder.obstacles) == 12 and len(builder.self_pairs) == 8

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from voabench.schemes import ProblemBuilder
 from voabench.sim import ControlSettings, InitialState, RunResult, run_closed_loop
@@ -44,16 +44,20 @@ def run_case(
 
 
 def case_from_config(
-    config: str, scenario: str | None = None, duration: float | None = None
+    config: str,
+    scenario: str | None = None,
+    duration: float | None = None,
+    overrides: dict[str, object] | None = None,
 ) -> BenchCase:
-    """A bench case from a config file or embedded name (its first or named scenario)."""
+    """A bench case from a config file or embedded name (its first or named scenario), with
+    ``overrides`` (dotted keys) applied."""
     from voabench.config.load import load_experiment
     from voabench.harness.scene import build_scene
 
-    overrides = (
-        {"task.duration": duration, "control.duration": None} if duration is not None else None
-    )
-    experiment = load_experiment(config, overrides)
+    overrides = dict(overrides or {})
+    if duration is not None:
+        overrides.update({"task.duration": duration, "control.duration": None})
+    experiment = load_experiment(config, overrides or None)
     scenarios = {s.name: s for s in experiment.scenarios}
     if scenario is not None and scenario not in scenarios:
         raise ValueError(f"scenario {scenario!r} not in {config}; known: {', '.join(scenarios)}")
@@ -71,3 +75,15 @@ def case_from_config(
 def default_case(duration: float | None = None) -> BenchCase:
     """The paper's circle experiment (the embedded ``paper_circle`` config)."""
     return case_from_config("paper_circle", duration=duration)
+
+
+#: the scene with bodies the closed-loop table times beside the default one: the JACO2 with
+#: its wheelchair and rider (twelve bodies on the platform) and its link-link pairs
+BODIES_CONFIG = "wheelchair_rider"
+BODIES_OVERRIDES: dict[str, object] = {"self_collision.pairs": "auto"}
+
+
+def bodies_case(duration: float | None = None) -> BenchCase:
+    """:data:`BODIES_CONFIG` with self-collision on (:data:`BODIES_OVERRIDES`)."""
+    case = case_from_config(BODIES_CONFIG, duration=duration, overrides=BODIES_OVERRIDES)
+    return replace(case, name=f"{case.name}+self_collision")

@@ -3,7 +3,10 @@
 Each (scheme, solver) runs with the Python loop and, where the run allows it, the compiled loop
 (:mod:`voabench.sim.compiled`): one row per loop (column ``loop``), their timed runs interleaved
 so that a change in the machine's load reaches both alike. The compiled row's ``tick_vs_python``
-is its median tick over the Python row's, and is printed with the two ticks.
+is its median tick over the Python row's, and is printed with the two ticks. Column ``scene``
+names the case; run on the default case (the paper circle), the table also times the scene with
+bodies (:func:`~voabench.workflows.bench.case.bodies_case`: the rider's twelve platform bodies
+and the arm's link-link pairs) with DAQP, the solver of its target tick.
 """
 
 from __future__ import annotations
@@ -15,18 +18,19 @@ import numpy as np
 import pandas as pd
 
 from voabench.sim import RunResult
-from voabench.workflows.bench.case import BenchCase, BenchSettings, run_case
+from voabench.workflows.bench.case import BenchCase, BenchSettings, bodies_case, run_case
 
 #: the loops a row may be timed with, in row order
 LOOPS = ("python", "compiled")
 _CONTROL = {"python": "python", "compiled": "auto"}
 
 
-def _row(scheme: str, solver: str, loop: str, runs: list[RunResult]) -> dict:
+def _row(scene: str, scheme: str, solver: str, loop: str, runs: list[RunResult]) -> dict:
     tick = [r.ticks.tick_us.to_numpy() for r in runs]
     walls = np.array([r.wall_s for r in runs])
     last = runs[-1].ticks
     return {
+        "scene": scene,
         "scheme": scheme,
         "solver": solver,
         "loop": loop,
@@ -77,13 +81,13 @@ def closed_loop_table(
             for _ in range(repeat):
                 for loop in todo:
                     runs[loop].append(run_case(cases[loop], scheme, solver, accuracy))
-            found = {loop: _row(scheme, solver, loop, runs[loop]) for loop in todo}
+            found = {loop: _row(case.name, scheme, solver, loop, runs[loop]) for loop in todo}
             if "python" in found and "compiled" in found:
                 py, co = found["python"], found["compiled"]
                 co["tick_vs_python"] = co["tick_us_median"] / py["tick_us_median"]
                 dev = _max_deviation(runs["python"][-1], runs["compiled"][-1])
                 print(
-                    f"closed_loop {scheme}/{solver}: compiled tick {co['tick_us_median']:.2f} us"
+                    f"closed_loop {case.name} {scheme}/{solver}: compiled tick {co['tick_us_median']:.2f} us"
                     f" = {co['tick_vs_python']:.2f} x python {py['tick_us_median']:.2f} us"
                     f" (trajectories within {dev:.1e})",
                     flush=True,
@@ -93,7 +97,23 @@ def closed_loop_table(
 
 
 def table(case: BenchCase, settings: BenchSettings) -> pd.DataFrame:
-    """The ``closed_loop`` table of the command line's schemes and solvers."""
-    return closed_loop_table(
+    """The ``closed_loop`` table of the command line's schemes and solvers; on the default case
+    (the paper circle) also the scene with bodies, with DAQP."""
+    frame = closed_loop_table(
         case, settings.schemes, settings.solvers, settings.repeat, settings.accuracy, LOOPS
     )
+    if case.name != DEFAULT_SCENE or "daqp" not in settings.solvers:
+        return frame
+    bodies = closed_loop_table(
+        bodies_case(settings.duration),
+        settings.schemes,
+        ["daqp"],
+        settings.repeat,
+        settings.accuracy,
+        LOOPS,
+    )
+    return pd.concat([frame, bodies], ignore_index=True)
+
+
+#: the name of :func:`~voabench.workflows.bench.case.default_case`'s case
+DEFAULT_SCENE = "paper_circle/base"
