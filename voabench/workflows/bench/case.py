@@ -78,9 +78,15 @@ def default_case(duration: float | None = None) -> BenchCase:
 
 
 #: the scene with bodies the closed-loop table times beside the default one: the JACO2 with
-#: its wheelchair and rider (twelve bodies on the platform) and its link-link pairs
+#: its wheelchair and rider (twelve bodies on the platform) and its eight link-link pairs,
+#: starting from self_collision.yaml's open pose (the paper's theta(0) folds the wrist within
+#: 2 cm of the upper arm, inside d1 from the first tick)
 BODIES_CONFIG = "wheelchair_rider"
-BODIES_OVERRIDES: dict[str, object] = {"self_collision.pairs": "auto"}
+BODIES_OVERRIDES: dict[str, object] = {
+    "self_collision.pairs": "auto",
+    "initial.theta_pi": None,
+    "initial.theta": [-4.755, 4.123, 0.875, 3.755, 2.111, 2.276],
+}
 
 
 def bodies_case(duration: float | None = None) -> BenchCase:
