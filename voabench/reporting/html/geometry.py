@@ -9,6 +9,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from voabench.obstacles.distance import link_obstacle
+from voabench.obstacles.rider import RIDERS
+
 # Drawing only (no computation uses them; the paper gives no chassis size): the footprint is a
 # rectangle 0.6 m long, a compact powered wheelchair, spanning the drive wheels plus 5 cm a side,
 # from 0.2 m behind the axle to 0.4 m ahead of it (the arm is mounted ahead of the axle).
@@ -68,6 +71,24 @@ class ObstacleTrack:
     codes: NDArray[np.int64]
     cloud: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 3)))
     cloud_radius: float = 0.0
+    #: per obstacle: attached to the platform (its ``local`` geometry in the platform frame)
+    attached: tuple[bool, ...] = ()
+    local: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 7)))
+
+    def attached_nearest(
+        self, k: int, pose: NDArray[np.float64], a: NDArray, b: NDArray, extended: bool
+    ) -> tuple[NDArray, NDArray, float]:
+        """``(C, O, core distance)`` of link ``a -> b`` and attached body ``k`` at ``pose``,
+        measured in the platform frame as the control loop measures it."""
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        origin = np.array([pose[0], pose[1], 0.0])
+        out = np.zeros(7)
+        core = link_obstacle(
+            rot.T @ (a - origin), rot.T @ (b - origin), int(self.codes[k]), self.local[k],
+            extended, out,
+        )  # fmt: skip
+        return a + out[0] * (b - a), origin + rot @ out[4:7], core
 
     def packed(self, frame: int, k: int) -> NDArray[np.float64]:
         """``[x, y, z, radius, x1, y1, z1]`` of obstacle ``k`` at ``frame``, the compiled
@@ -79,13 +100,34 @@ class ObstacleTrack:
         return g
 
 
-def obstacle_track(scenario: Any, t: NDArray[np.float64]) -> ObstacleTrack:
-    """The scenario's listed obstacles at times ``t``: shapes from the config, moving ones
-    placed by their motion (sampled analytically, as the control loop samples them)."""
+def obstacle_track(
+    scenario: Any, t: NDArray[np.float64], pose: NDArray[np.float64] | None = None
+) -> ObstacleTrack:
+    """The scenario's listed obstacles (and its rider's bodies) at times ``t``: shapes from the
+    config, moving ones placed by their motion (sampled analytically, as the control loop
+    samples them), attached ones by the platform's ``pose`` at each time. An attached capsule
+    or box is drawn with the first frame's heading (the drawn boxes are axis-aligned: a
+    rotated box is drawn as its bounding box)."""
     shapes = [o.to_shape() for o in scenario.obstacles]
+    rider = getattr(scenario, "rider", None)
+    if rider is not None:
+        shapes += list(RIDERS[rider]())
     centres = np.zeros((len(t), len(shapes), 3))
     extra = np.zeros((len(shapes), 3))
+    attached = tuple(s.frame == "platform" for s in shapes)
     for k, shape in enumerate(shapes):
+        if attached[k] and pose is not None:
+            c, s = np.cos(pose[:, 2]), np.sin(pose[:, 2])
+            x, y, z = shape.position
+            centres[:, k] = np.column_stack([pose[:, 0] + c * x - s * y,
+                                             pose[:, 1] + s * x + c * y,
+                                             np.full(len(pose), z)])  # fmt: skip
+            rot = np.array([[c[0], -s[0], 0.0], [s[0], c[0], 0.0], [0.0, 0.0, 1.0]])
+            if shape.kind == "capsule":
+                extra[k] = rot @ (shape.end - shape.position)
+            elif shape.kind == "box":
+                extra[k] = np.abs(rot) @ shape.half_extents
+            continue
         if shape.motion is None:
             centres[:, k] = shape.position
         else:
@@ -103,6 +145,8 @@ def obstacle_track(scenario: Any, t: NDArray[np.float64]) -> ObstacleTrack:
         np.array([s.code for s in shapes], dtype=np.int64),
         np.zeros((0, 3)) if cloud is None else np.asarray(cloud.points(), dtype=float),
         0.0 if cloud is None else float(cloud.radius),
+        attached,
+        np.array([sh.packed() for sh in shapes], dtype=float).reshape(-1, 7),
     )
 
 

@@ -195,7 +195,7 @@ def build_replay(
     theta = ticks[[f"theta_{i}" for i in range(1, n + 1)]].to_numpy(dtype=float)[rows]
     pose = ticks[["x_o", "y_o", "heading"]].to_numpy(dtype=float)[rows]
     links = np.stack([robot.link_points(th, p) for th, p in zip(theta, pose, strict=True)])
-    track = obstacle_track(scenario, t[rows])
+    track = obstacle_track(scenario, t[rows], pose)
     obstacles, obstacle_radii = track.centres, track.radii
     segments = vulnerable_links(scenario, n)
     pairs = tuple(Pair(k, link) for k in range(obstacles.shape[1]) for link in segments)
@@ -217,7 +217,9 @@ def build_replay(
                 critical[f, j], nearest[f, j] = c, o
                 computed[f, j] = core - track.cloud_radius - radii[pair.link - 1]
                 continue
-            if track.kinds[pair.obstacle] in ("point", "sphere"):
+            if track.attached and track.attached[pair.obstacle]:
+                c, o, core = track.attached_nearest(pair.obstacle, pose[f], a, b, extended)
+            elif track.kinds[pair.obstacle] in ("point", "sphere"):
                 c, _, core = critical_point(a, b, obstacles[f, pair.obstacle], extended)
                 o = obstacles[f, pair.obstacle]
             else:

@@ -87,7 +87,8 @@ def closed_loop_table(
                 co["tick_vs_python"] = co["tick_us_median"] / py["tick_us_median"]
                 dev = _max_deviation(runs["python"][-1], runs["compiled"][-1])
                 print(
-                    f"closed_loop {case.name} {scheme}/{solver}: compiled tick {co['tick_us_median']:.2f} us"
+                    f"closed_loop {case.name} {scheme}/{solver}: "
+                    f"compiled tick {co['tick_us_median']:.2f} us"
                     f" = {co['tick_vs_python']:.2f} x python {py['tick_us_median']:.2f} us"
                     f" (trajectories within {dev:.1e})",
                     flush=True,
