@@ -219,7 +219,12 @@ def test_bench_tables_on_a_short_run(tmp_path: Path) -> None:
         str(tmp_path),
     ]
     assert bench_main(args) == 0
-    loop = pd.read_csv(tmp_path / "closed_loop.csv")
+    table = pd.read_csv(tmp_path / "closed_loop.csv")
+    # the scene with bodies (the rider, self-collision) is timed with DAQP beside the circle
+    bodies = table[table["scene"] != "paper_circle/base"]
+    assert set(bodies.scene) == {"wheelchair_rider/base+self_collision"}
+    assert list(bodies.loop) == ["python", "compiled"] and (bodies.solver == "daqp").all()
+    loop = table[table["scene"] == "paper_circle/base"]
     assert list(loop[loop["loop"] == "python"].solver) == solvers and (loop["ticks"] == 50).all()
     # DAQP also with the compiled loop, on the same scene, its tick as a fraction of Python's
     compiled = loop[loop["loop"] == "compiled"]
