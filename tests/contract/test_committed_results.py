@@ -163,3 +163,55 @@ def test_study_tables_are_what_its_stored_summary_gives(tmp_path: Path) -> None:
         "solve_us_median",
     }
     assert len(metrics) == 4 * len(pairs)
+
+
+RIDER_STUDY = ROOT / "results" / "wheelchair_rider"
+
+
+@pytest.mark.skipif("daqp" not in available_adapters(), reason="daqp not installed")
+def test_wheelchair_rider_study_scenes_match_the_committed_study(tmp_path: Path) -> None:
+    """Two placements of the committed rider study (one where WOA passes through the rider, one
+    where it does not) rerun alone from the committed config, every scheme: every deterministic
+    summary column equals the committed summary.parquet's row."""
+    committed = pd.read_parquet(RIDER_STUDY / "summary.parquet").set_index("run_id")
+    woa = committed[committed["scheme"] == "woa"]
+    collided = woa[woa["outcome"] == "collided"].index[0].split("/")[0]
+    fine = woa[woa["outcome"] != "collided"].index[0].split("/")[0]
+    schemes = ("woa", "toa", "voa", "damper")
+    ids = [f"{scene}/{scheme}/daqp" for scene in (collided, fine) for scheme in schemes]
+    out = tmp_path / "rider"
+    cfg = CONFIGS / "study_wheelchair_rider.yaml"
+    assert main(["run", str(cfg), "--only", *ids, "--out", str(out), "--quiet"]) == 0
+    new = pd.read_parquet(out / "summary.parquet").set_index("run_id")
+    assert sorted(new.index) == sorted(ids)
+    for col in DETERMINISTIC_COLUMNS:
+        if col == "run_id":
+            continue
+        a, b = committed.loc[new.index, col], new[col]
+        if pd.api.types.is_float_dtype(a) and pd.api.types.is_float_dtype(b):
+            same = np.isclose(a, b, rtol=1e-6, atol=1e-12) | (a.isna() & b.isna())
+        else:
+            same = (a.astype(str) == b.astype(str)).to_numpy()
+        assert same.all(), (col, list(a[~same]), list(b[~same]))
+    assert new.loc[f"{collided}/woa/daqp", "min_distance_m"] < 0.05
+
+
+def test_wheelchair_rider_study_has_wilson_intervals_and_its_tables_regenerate(
+    tmp_path: Path,
+) -> None:
+    """The committed rider study: 500 placements per scheme, each outcome's rate inside its
+    Wilson interval, and ``voabench report`` rewrites its tables byte for byte."""
+    stats = pd.read_csv(RIDER_STUDY / "stats.csv")
+    assert set(stats.scheme) == {"woa", "toa", "voa", "damper"} and (stats.n == 500).all()
+    assert ((stats.rate_low <= stats.rate) & (stats.rate <= stats.rate_high)).all()
+    summary = pd.read_parquet(RIDER_STUDY / "summary.parquet")
+    counts = summary.groupby(["scheme", "outcome"]).size()
+    for row in stats.itertuples():
+        assert counts.get((row.scheme, row.outcome), 0) == row.count
+    out = tmp_path / "study"
+    out.mkdir()
+    for name in ("summary.parquet", "manifest.json"):
+        shutil.copy(RIDER_STUDY / name, out / name)
+    assert main(["report", str(out)]) == 0
+    for name in ("stats.csv", "paired.csv", "paired_metrics.csv", "worst_cases.csv"):
+        assert (out / name).read_bytes() == (RIDER_STUDY / name).read_bytes(), name
