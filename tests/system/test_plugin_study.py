@@ -1,8 +1,8 @@
-"""A study of a plugin scheme and a plugin solver on a plugin path, from a config in a folder outside the repository
-with ``plugins: [./my_plugins.py]``: the same summary on ``--jobs 1``, ``--jobs 2`` and a real
-Dask scheduler with two workers started in another folder (which has no copy of the plugin:
-its text travels with the work). A pool whose workers lack an entry point the client loaded
-fails the runs, naming it."""
+"""A study of a plugin scheme and a plugin solver on a plugin path, from a config in a folder
+outside the repository with ``plugins: [./my_plugins.py]``: the same summary on ``--jobs 1``,
+``--jobs 2`` and a real Dask scheduler with two workers started in another folder (which has no
+copy of the plugin: its text travels with the work). A pool whose workers lack an entry point
+the client loaded fails the runs, naming it."""
 
 from __future__ import annotations
 

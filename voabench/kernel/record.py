@@ -28,7 +28,8 @@ class RecordF(Field):
     POS_ERR = 1  # |r - r_d| [m]
     ORIENT_ERR = "n_orient"  # angle of R_d^T R [rad] (6-row tasks)
     MIN_DISTANCE = 1  # smallest distance over every link [m]
-    GUARDED_MIN_DISTANCE = 1  # smallest distance over the pair records [m]
+    GUARDED_MIN_DISTANCE = 1  # smallest distance over the obstacle pair records [m]
+    MIN_SELF_DISTANCE = 1  # smallest distance over the link-link pairs [m] (inf: none)
     THETA_DOT = "n"  # the rates applied in the step
     EQ_RESIDUAL = 1  # QP residuals of those rates
     INEQ_VIOLATION = 1
@@ -57,6 +58,7 @@ FLOAT_COLUMNS: dict[RecordF, tuple[str, ...] | str] = {
     RecordF.ORIENT_ERR: ("orientation_err_rad",),
     RecordF.MIN_DISTANCE: ("min_distance_m",),
     RecordF.GUARDED_MIN_DISTANCE: ("guarded_min_distance_m",),
+    RecordF.MIN_SELF_DISTANCE: ("min_self_distance_m",),
     RecordF.THETA_DOT: "theta_dot_{}",
     RecordF.EQ_RESIDUAL: ("eq_residual",),
     RecordF.INEQ_VIOLATION: ("ineq_violation",),
@@ -68,9 +70,15 @@ FLOAT_COLUMNS: dict[RecordF, tuple[str, ...] | str] = {
 class RecordLayout:
     """Where each field of a record row sits, for one robot and pair count."""
 
-    def __init__(self, n_arm: int, n: int, n_pairs: int, n_orient: int = 0) -> None:
+    def __init__(
+        self, n_arm: int, n: int, n_pairs: int, n_orient: int = 0, n_self: int = 0
+    ) -> None:
         dims = {"n_arm": n_arm, "n": n, "n_pairs": n_pairs, "n_orient": n_orient}
         packed = Packed(RecordF, dims, np.float64)
+        #: link-link pairs among the records: without any, the table has no
+        #: ``min_self_distance_m`` column (the tables of runs without self-collision stay as
+        #: they were)
+        self.n_self = n_self
         #: the layout table the compiled step takes (see :mod:`voabench.kernel.layout`)
         self.lay: NDArray[np.int64] = packed.lay
         #: the row's length
@@ -89,6 +97,8 @@ class RecordLayout:
         """Every float field's table columns, as ``(name, row index)`` in row order."""
         out: list[tuple[str, int]] = []
         for field, names in FLOAT_COLUMNS.items():
+            if field == RecordF.MIN_SELF_DISTANCE and not self.n_self:
+                continue
             cols = range(self.span(field).start, self.span(field).stop)
             if not cols:
                 continue

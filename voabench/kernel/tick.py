@@ -2,7 +2,7 @@
 
 One float buffer (:class:`TickF`) and one integer buffer (:class:`TickI`) hold the robot
 model, the state, the task point, the obstacles, the QP the builder writes and the pair
-records. The builder fills them in one compiled call per tick (``schemes.builder.build_tick``),
+records. The builder fills them in one compiled call per tick (``schemes.tick_kernel.build_tick``),
 solvers read the QP through views, and the loop's compiled ``sim.finish_tick`` reads the same
 buffers to record the tick and step the state. Scalars live in the ``PARAMS`` field, indexed
 by :class:`Param`.
@@ -15,9 +15,10 @@ variables (arm joints and ``n_base`` base rates: two wheels, three planar rates 
 link) pairs, ``p = obstacle * n_links + link index``; ``n_pairs`` recorded pairs (the listed
 ones, then with a point cloud one per link for its nearest cloud point); ``per_pair`` rows a
 pair may add (the scheme's ``rows_per_pair``); ``k`` pairs kept per link; ``rows`` capacity of
-``G`` (``min(k, n_obstacles + n_cloud) * n_links * per_pair``); ``n_cloud`` cloud points,
-``n_cells`` cells of their grid; ``n_moving`` moving obstacles; ``n_rec`` kept pairs recorded
-for a Python scheme (the most kept pairs, ``min(k, n_obstacles + n_cloud) * n_links``; 0 unless
+``G`` (``(min(k, n_obstacles + n_cloud) * n_links + n_self) * per_pair``); ``n_cloud`` cloud
+points, ``n_cells`` cells of their grid; ``n_moving`` moving obstacles; ``n_self`` link-link
+pairs (self-collision), recorded after the obstacle pairs (``n_pairs`` counts them); ``n_rec``
+kept pairs recorded for a Python scheme (the most kept pairs, obstacle and link-link; 0 unless
 ``record_pairs``), ``pair_rec`` the width of such a record (:class:`PairRec`).
 """
 
@@ -85,6 +86,9 @@ class TickF(Field):
     JW = (3, "n")  # its world-frame angular Jacobian (6-row tasks)
     R_D_ROT = 9  # task rotation R_d(t), row-major (6-row tasks)
     OMEGA_D = 3  # task angular rate omega_d(t), world frame (6-row tasks)
+    OTHER_POINT = ("n_pairs", 3)  # O: the obstacle's (the other link's) point nearest C
+    PAIR_JC = ("n_pairs", 3, "n")  # the Jacobian the pair's rows use (relative: J_c - J_o)
+    SELF_RADII = "n_self"  # a link-link pair's two capsule radii (and margins), summed
 
 
 class TickI(Field):
@@ -102,6 +106,8 @@ class TickI(Field):
     TOPI = ("n_links", "k")  # scratch: the pairs of TOPD
     CNT = "n_links"  # scratch: how many pairs each link keeps
     KEPT = "n_pairs"  # scratch: 1 if the listed pair keeps its rows
+    FRAMES = "n_obstacles"  # frame code of each listed obstacle (0 world, 1 platform)
+    SELF_PAIRS = ("n_self", 2)  # link-link pairs, 1-based segment indices
 
 
 class Param(IntEnum):
@@ -124,6 +130,7 @@ class Param(IntEnum):
     CLOUD_RADIUS = auto()  # radius of every cloud point [m]
     ORIENT_GAIN = auto()  # k_o of the orientation feedback (6-row tasks)
     ORIENT_WEIGHT = auto()  # w scaling the angular rows (6-row tasks)
+    ATTACHED = auto()  # 1.0: some listed obstacle is attached to the platform
 
 
 class PairRec(IntEnum):
@@ -164,11 +171,13 @@ class TickDims:
     record_pairs: bool = False
     #: equality rows: 3 (the end-effector position) or 6 (and the tool's orientation)
     n_eq: int = 3
+    #: link-link pairs (self-collision)
+    n_self: int = 0
 
     def as_dict(self) -> dict[str, int]:
         n_listed = self.n_obstacles * self.n_links
-        n_pairs = n_listed + (self.n_links if self.n_cloud else 0)
-        kept = min(self.k, self.n_obstacles + self.n_cloud) * self.n_links
+        n_pairs = n_listed + (self.n_links if self.n_cloud else 0) + self.n_self
+        kept = min(self.k, self.n_obstacles + self.n_cloud) * self.n_links + self.n_self
         return {
             "n_arm": self.n_arm,
             "n": self.n_arm + self.n_base,
@@ -190,6 +199,7 @@ class TickDims:
             "n_cloud_1": max(self.n_cloud, 1),
             "n_cells_1": self.n_cells + 1,
             "n_moving": self.n_moving,
+            "n_self": self.n_self,
         }
 
 

@@ -26,34 +26,28 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
-from enum import IntEnum
 from typing import Any
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike, NDArray
 from qpsolvers import Problem
 
 from voabench._support.checks import finite_vector, positive
 from voabench._support.constants import RELAX_WEIGHT
-from voabench.kernel import view1, view2, view3
 from voabench.kernel.tick import Param, TickDims, TickF, TickI, TickState
 from voabench.obstacles.grid import build_grid
-from voabench.obstacles.shapes import CAPSULE, ObstacleSet
-from voabench.robot.kernels import whole_body_kinematics
+from voabench.obstacles.shapes import ObstacleSet
 from voabench.robot.model import WMRRM
 from voabench.schemes import record
 from voabench.schemes.base import AvoidanceSettings, Scheme
-from voabench.schemes.pairs import build_pairs_and_rows
 from voabench.schemes.plugin import PairScheme, check_scheme_class, is_python_scheme
 from voabench.schemes.pose import (
-    orientation_rows,
-    orientation_targets_from,
     relaxed_summed_problem,
     tool_rotation,
 )
 from voabench.schemes.python_rows import PythonRows
 from voabench.schemes.registry import get_scheme
+from voabench.schemes.tick_kernel import TrajCol, build_tick, place_moving_obstacles
 from voabench.tasks import Path
 from voabench.tasks.orientation import OrientationTask
 
@@ -64,168 +58,18 @@ Obstacles = ObstacleSet
 DEFAULT_MAX_PAIRS_PER_LINK = AvoidanceSettings.max_pairs_per_link
 
 
-class TrajCol(IntEnum):
-    """Columns of a row of :meth:`ProblemBuilder.tick_table` (one row per tick)."""
-
-    R_D = 0  # task point r_d (3)
-    RDOT_D = 3  # task velocity rdot_d (3)
-    MOVING = 6  # then a block of MOVING_WIDTH per moving obstacle, laid out by MovingCol,
-    # then, for a 6-row task, a block of ORIENT_WIDTH laid out by schemes.pose.OrientCol
-
-
-class MovingCol(IntEnum):
-    """Columns of a moving obstacle's block: the layout of ``ObstacleSet.motion_table``."""
-
-    POS = 0  # reference point (3)
-    VEL = 3  # velocity (3)
-
-
-#: Columns of one moving obstacle's block in a tick-table row.
-MOVING_WIDTH = 6
-
-
-@njit(cache=True)
-def eta_bounds(
-    theta: np.ndarray,
-    angle_lower: np.ndarray,
-    angle_upper: np.ndarray,
-    rate_limits: np.ndarray,
-    p: float,
-    lb: np.ndarray,
-    ub: np.ndarray,
-) -> None:
-    """Eq. 11: ``eta- = max(p(theta- - theta), -rate)``, ``eta+ = min(p(theta+ - theta), rate)``.
-
-    Wheels (the entries past ``theta``) have rate limits only. A joint outside its angle range
-    would get ``eta- > eta+``; the box is then collapsed onto the bound that points back into
-    the range, so it is never empty.
-    """
-    n_arm = theta.shape[0]
-    for i in range(rate_limits.shape[0]):
-        lo, hi = -rate_limits[i], rate_limits[i]
-        if i < n_arm:
-            lo = max(p * (angle_lower[i] - theta[i]), lo)
-            hi = min(p * (angle_upper[i] - theta[i]), hi)
-            if lo > hi:
-                if theta[i] < angle_lower[i]:
-                    hi = lo
-                else:
-                    lo = hi
-        lb[i] = lo
-        ub[i] = hi
-
-
-@njit(cache=True)
-def build_tick(
-    code: int, fbuf: np.ndarray, flay: np.ndarray, ibuf: np.ndarray, ilay: np.ndarray
-) -> int:
-    """Kinematics, pair rows, equality and bounds for one tick; returns the inequality rows.
-
-    Reads the state (``THETA``, ``POSE``), the task point (``R_D``, ``RDOT_D``) and ``REF``
-    (the reference rate for ``nu``) from the tick state (:mod:`voabench.kernel.tick`); writes
-    ``POINTS``, ``JACOBIANS``, the QP (``A``, ``B``, ``G``, ``H``, ``LB``, ``UB``) and the
-    pair records.
-    """
-    chain = view2(fbuf, flay, TickF.CHAIN)
-    prm = view1(fbuf, flay, TickF.PARAMS)
-    theta = view1(fbuf, flay, TickF.THETA)
-    pts = view2(fbuf, flay, TickF.POINTS)
-    jac = view3(fbuf, flay, TickF.JACOBIANS)
-    whole_body_kinematics(
-        chain,
-        view1(fbuf, flay, TickF.TOOL),
-        view1(fbuf, flay, TickF.MOUNT),
-        prm[Param.WHEEL_RADIUS],
-        prm[Param.HALF_TRACK],
-        theta,
-        view1(fbuf, flay, TickF.POSE),
-        view2(fbuf, flay, TickF.P_ARM),
-        view2(fbuf, flay, TickF.Z_ARM),
-        pts,
-        jac,
-    )
-    A = view2(fbuf, flay, TickF.A)
-    b = view1(fbuf, flay, TickF.B)
-    r_d = view1(fbuf, flay, TickF.R_D)
-    rdot_d = view1(fbuf, flay, TickF.RDOT_D)
-    ee = pts.shape[0] - 1
-    n = jac.shape[2]
-    kp = prm[Param.FEEDBACK_GAIN]
-    for r in range(3):
-        for j in range(n):
-            A[r, j] = jac[ee, r, j]
-        b[r] = rdot_d[r] + kp * (r_d[r] - pts[ee, r])
-    if A.shape[0] > 3:
-        orientation_rows(fbuf, flay)
-    eta_bounds(
-        theta,
-        view1(fbuf, flay, TickF.ANGLE_LOWER),
-        view1(fbuf, flay, TickF.ANGLE_UPPER),
-        view1(fbuf, flay, TickF.RATE_LIMITS),
-        prm[Param.P],
-        view1(fbuf, flay, TickF.LB),
-        view1(fbuf, flay, TickF.UB),
-    )
-    return build_pairs_and_rows(code, fbuf, flay, ibuf, ilay)
-
-
-@njit(cache=True)
-def build_tick_from(
-    code: int,
-    fbuf: np.ndarray,
-    flay: np.ndarray,
-    ibuf: np.ndarray,
-    ilay: np.ndarray,
-    traj: np.ndarray,
-    k: int,
-) -> int:
-    """:func:`build_tick` with the task point (and moving obstacles) from row ``k`` of ``traj``.
-
-    ``traj``'s columns are :class:`TrajCol` (see :meth:`ProblemBuilder.tick_table`).
-    """
-    r_d = view1(fbuf, flay, TickF.R_D)
-    rdot_d = view1(fbuf, flay, TickF.RDOT_D)
-    for i in range(3):
-        r_d[i] = traj[k, TrajCol.R_D + i]
-        rdot_d[i] = traj[k, TrajCol.RDOT_D + i]
-    if view1(fbuf, flay, TickF.B).shape[0] > 3:
-        c = TrajCol.MOVING + MOVING_WIDTH * view1(ibuf, ilay, TickI.MOVING).shape[0]
-        orientation_targets_from(fbuf, flay, traj, k, c)
-    if traj.shape[1] > TrajCol.MOVING:
-        place_moving_obstacles(fbuf, flay, ibuf, ilay, traj, k)
-    return build_tick(code, fbuf, flay, ibuf, ilay)
-
-
-@njit(cache=True)
-def place_moving_obstacles(
-    fbuf: np.ndarray, flay: np.ndarray, ibuf: np.ndarray, ilay: np.ndarray, traj: np.ndarray, k: int
-) -> None:
-    """Moving obstacles to row ``k`` of ``traj``: the j-th moving obstacle's reference point and
-    velocity from its block of columns (:class:`TrajCol`, :class:`MovingCol`); a capsule's second
-    end moves with it."""
-    moving = view1(ibuf, ilay, TickI.MOVING)
-    kinds = view1(ibuf, ilay, TickI.KINDS)
-    pos = view2(fbuf, flay, TickF.OBSTACLES)
-    extra = view2(fbuf, flay, TickF.OBST_EXTRA)
-    start = view2(fbuf, flay, TickF.OBST_START)
-    vel = view2(fbuf, flay, TickF.OBST_VEL)
-    for j in range(moving.shape[0]):
-        m = moving[j]
-        c = TrajCol.MOVING + MOVING_WIDTH * j
-        for i in range(3):
-            pos[m, i] = traj[k, c + MovingCol.POS + i]
-            vel[m, i] = traj[k, c + MovingCol.VEL + i]
-            if kinds[m] == CAPSULE:
-                extra[m, i] = start[m, 3 + i] + (pos[m, i] - start[m, i])
-
-
 @dataclass(frozen=True)
 class PairInfo:
     """Which pair produced which rows, with its geometry (one tick).
 
     Listed obstacles first (``obstacle`` = its index); with a point cloud, one record per link
     for its nearest cloud point (``obstacle`` = the number of listed obstacles), whose rows are
-    all that link's cloud rows.
+    all that link's cloud rows; then one record per link-link pair (``obstacle`` = -1,
+    ``other_link`` its second link, else -1). ``obstacle_point`` is O, the obstacle's (the
+    other link's) point nearest the critical point; ``jacobian`` (pairs, 3, n) the Jacobian
+    the pair's rows were made from on this tick (``J_c``, or the relative ``J_c - J_o`` of a
+    body attached to the platform or of another link), valid where ``n_rows > 0`` (a cloud
+    record's rows each have their own point: none is kept).
     """
 
     obstacle: NDArray[np.int64]
@@ -237,6 +81,9 @@ class PairInfo:
     active: NDArray[np.bool_]
     first_row: NDArray[np.int64]
     n_rows: NDArray[np.int64]
+    other_link: NDArray[np.int64] | None = None
+    obstacle_point: NDArray[np.float64] | None = None
+    jacobian: NDArray[np.float64] | None = None
 
 
 class ProblemBuilder:
@@ -260,6 +107,12 @@ class ProblemBuilder:
             compiled schemes take none.
         orientation: the tool's orientation task (6 equality rows), or None (the position
             task's 3 rows, the paper's).
+        self_pairs: link-link pairs (self-collision), each two 1-based segment indices of the
+            arm, not adjacent (default none).
+        self_radii: the capsule radius of every arm segment for the link-link pairs [m] (one
+            number, or one per segment; default the builder's radius where one number was
+            given for every link, else the robot's ``link_radii``, else 0); each pair's
+            distance is its segments' distance minus both radii.
 
     Attributes:
         state: the compiled tick state (:class:`~voabench.kernel.tick.TickState`) the kernels
@@ -279,6 +132,8 @@ class ProblemBuilder:
         link_radii: ArrayLike | float | None = None,
         scheme_params: Mapping[str, Any] | None = None,
         orientation: OrientationTask | None = None,
+        self_pairs: ArrayLike | None = None,
+        self_radii: ArrayLike | float | None = None,
     ) -> None:
         self.robot = robot
         self.orientation = orientation
@@ -320,6 +175,8 @@ class ProblemBuilder:
         self.n, self.n_eq = n, 3 if orientation is None else 6
         self.link_radii = self._link_radii(link_radii)
         self._link_radius_arg = link_radii
+        self.self_pairs = self._self_pairs(self_pairs)
+        self.self_radii = self._self_radii(self_radii, link_radii)
         av = self.avoidance
         n_links, n_obst, n_cloud = self.links.size, len(obstacles), obstacles.n_cloud
         if n_cloud and av.nu_mode == "latched":
@@ -347,6 +204,7 @@ class ProblemBuilder:
             n_base=robot.n_base,
             record_pairs=python,
             n_eq=self.n_eq,
+            n_self=len(self.self_pairs),
         )
         sizes = dims.as_dict()
         #: recorded pairs: every (listed obstacle, link), then each link's nearest cloud point
@@ -380,6 +238,7 @@ class ProblemBuilder:
         if orientation is not None:
             prm[Param.ORIENT_GAIN] = orientation.gain
             prm[Param.ORIENT_WEIGHT] = orientation.weight
+        prm[Param.ATTACHED] = float(bool(obstacles.attached))
         f[TickF.OBSTACLES][:] = obstacles.positions
         f[TickF.RADII][:] = obstacles.radii
         f[TickF.OBST_EXTRA][:] = obstacles.extras
@@ -389,6 +248,10 @@ class ProblemBuilder:
         f[TickF.CLOUD_META][:] = grid.meta
         i[TickI.CLOUD_START][: grid.start.size] = grid.start
         i[TickI.KINDS][:] = obstacles.kinds()
+        i[TickI.FRAMES][:] = obstacles.frames() if len(obstacles) else 0
+        i[TickI.SELF_PAIRS][:] = self.self_pairs
+        sp = self.self_pairs
+        f[TickF.SELF_RADII][:] = self.self_radii[sp[:, 0] - 1] + self.self_radii[sp[:, 1] - 1]
         i[TickI.MOVING][:] = moving
         i[TickI.LINKS][:] = self.links
         #: cloud row of each grid-sorted point (the grid's order is not the input's)
@@ -448,6 +311,41 @@ class ProblemBuilder:
             self.feedback_gain,
             radius if radius is not None and np.ndim(radius) == 0 else None,
         )
+
+    def _self_pairs(self, pairs: ArrayLike | None) -> NDArray[np.int64]:
+        n_arm = self.robot.n_arm
+        if pairs is None:
+            return np.zeros((0, 2), dtype=np.int64)
+        sp = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+        for i, j in sp.tolist():
+            if not (1 <= i <= n_arm and 1 <= j <= n_arm) or abs(i - j) < 2:
+                raise ValueError(
+                    f"self-collision pairs must be two arm links in 1..{n_arm}, not adjacent, "
+                    f"got {[i, j]}"
+                )
+        if len({tuple(sorted(q)) for q in sp.tolist()}) != len(sp):
+            raise ValueError(f"self-collision pairs must not repeat, got {sp.tolist()}")
+        return np.ascontiguousarray(sp)
+
+    def _self_radii(
+        self, self_radii: ArrayLike | float | None, link_radii: ArrayLike | float | None
+    ) -> NDArray[np.float64]:
+        n_arm = self.robot.n_arm
+        if self_radii is None:
+            if link_radii is not None and np.ndim(link_radii) == 0:
+                self_radii = float(link_radii)  # type: ignore[arg-type]
+            else:
+                robot_radii = getattr(self.robot, "link_radii", None)
+                self_radii = 0.0 if robot_radii is None else robot_radii
+        r = np.asarray(self_radii, dtype=float).reshape(-1)
+        if r.size == 1:
+            r = np.full(n_arm, float(r[0]))
+        if r.shape != (n_arm,) or not np.all(np.isfinite(r)) or np.any(r < 0):
+            raise ValueError(
+                f"self-collision radii must be one number >= 0 or one per arm link ({n_arm}), "
+                f"got {np.asarray(self_radii).tolist()}"
+            )
+        return np.ascontiguousarray(r)
 
     def _link_radii(self, link_radii: ArrayLike | float | None) -> NDArray[np.float64]:
         n_links = self.links.size
@@ -586,15 +484,23 @@ class ProblemBuilder:
     def pairs(self) -> PairInfo:
         """Pair records of the current tick (copies)."""
         n_links = self.links.size
-        idx = np.arange(self.n_pairs)
+        n_self = len(self.self_pairs)
+        n_obst_rec = self.n_pairs - n_self
+        idx = np.arange(n_obst_rec)
         f, i = self.state.f, self.state.i
         first_row, n_rows = i[TickI.FIRST_ROW].copy(), i[TickI.N_ROWS].copy()
         if self.python_scheme is not None:  # recorded as the recording pass's J_c rows
             first_row = first_row // record.ROWS * self._rows_per_pair
             n_rows = n_rows // record.ROWS * self._rows_per_pair
+        sp = self.self_pairs
         return PairInfo(
-            obstacle=np.minimum(idx // n_links, len(self.obstacles)),
-            link=self.links[idx % n_links],
+            obstacle=np.concatenate(
+                [np.minimum(idx // n_links, len(self.obstacles)), np.full(n_self, -1)]
+            ).astype(np.int64),
+            link=np.concatenate([self.links[idx % n_links], sp[:, 0]]).astype(np.int64),
+            other_link=np.concatenate([np.full(n_obst_rec, -1), sp[:, 1]]).astype(np.int64),
+            obstacle_point=f[TickF.OTHER_POINT].copy(),
+            jacobian=f[TickF.PAIR_JC].copy(),
             distance=f[TickF.DISTANCE].copy(),
             s=f[TickF.S].copy(),
             smooth=f[TickF.SMOOTH].copy(),

@@ -92,6 +92,10 @@ class Pair(NamedTuple):
     cloud_point: int
     #: the critical point's parameter on the link segment, 0 at its start and 1 at its end
     s: float
+    #: for a link-link pair (``self_collision``), the other link's 1-based segment number
+    #: (``obstacle_point`` is then its point nearest C, ``jacobian`` the relative J_c - J_o,
+    #: ``obstacle`` -1); -1 for an obstacle pair
+    other_link: int = -1
 
 
 class PairScheme(Scheme):
@@ -263,7 +267,12 @@ def check_rows(
 
 def describe_pair(pair: Pair) -> str:
     """``obstacle 0, link 3, d = 0.0712 m`` (or ``cloud point 17, ...``)."""
-    who = f"obstacle {pair.obstacle}" if pair.obstacle >= 0 else f"cloud point {pair.cloud_point}"
+    if pair.other_link >= 0:
+        who = f"link {pair.other_link}"
+    elif pair.obstacle >= 0:
+        who = f"obstacle {pair.obstacle}"
+    else:
+        who = f"cloud point {pair.cloud_point}"
     return f"{who}, link {pair.link}, d = {pair.d:.4g} m"
 
 

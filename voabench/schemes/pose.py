@@ -3,7 +3,7 @@
 A task with orientation rows (``task: {orientation: hold | follow}``, docs/design.md section 4)
 has the three angular rows ``w J_w theta_dot = w (omega_d + k_o log(R_d R^T))`` under the
 position rows; :func:`orientation_rows` writes them into the builder's tick state, reading the
-task rotation and rate that :func:`~voabench.schemes.builder.build_tick_from` copies from the
+task rotation and rate that :func:`~voabench.schemes.tick_kernel.build_tick_from` copies from the
 orientation block of the run's tick table (:class:`OrientCol`).
 """
 

@@ -17,8 +17,9 @@ from qpsolvers import Problem, Solution
 from voabench._support.checks import finite_vector
 from voabench.kernel.record import RecordF, RecordLayout
 from voabench.kernel.tick import TickF
-from voabench.schemes.builder import ProblemBuilder, build_tick_from, copy_problem, relaxed_problem
+from voabench.schemes.builder import ProblemBuilder, copy_problem, relaxed_problem
 from voabench.schemes.plugin import SchemeRowsError
+from voabench.schemes.tick_kernel import build_tick_from
 from voabench.sim.record import (
     FAILED,
     HOLD,
@@ -86,7 +87,9 @@ def run_closed_loop(
     builder.ref[:] = 0.0
     adapter.setup(n, builder.n_eq, builder.max_rows, dt)
     relax_adapter: Guarded | None = None
-    layout = RecordLayout(n_arm, n, builder.n_pairs, int(builder.n_eq > 3))
+    layout = RecordLayout(
+        n_arm, n, builder.n_pairs, n_orient=int(builder.n_eq > 3), n_self=len(builder.self_pairs)
+    )
     rlay = layout.lay
     rec = np.full((n_ticks, layout.width), np.nan)
     tick_ns = np.zeros(n_ticks)

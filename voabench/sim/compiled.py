@@ -4,7 +4,7 @@
 :func:`why_not_compiled`): a built-in scheme (a Python scheme's rows are Python calls), and
 DAQP (through its C entry points, :mod:`voabench.solvers.daqp_c`) or the discrete LVI-PDNN
 (already compiled) as the solver.
-Every tick then runs without a Python call: :func:`~voabench.schemes.builder.build_tick_from`,
+Every tick then runs without a Python call: :func:`~voabench.schemes.tick_kernel.build_tick_from`,
 the safety builder's distances, the solve (the adapter's compiled twin, with its warm start
 and checks), the infeasibility policy, :func:`~voabench.sim.step.finish_tick`. The Python loop
 is the reference: same state, same QPs, same solver calls in the same order, so the same
@@ -195,7 +195,9 @@ def run_compiled(
         if getattr(inner, "name", "") == "lvi_pdnn"
         else _daqp_solver(builder, inner)
     )
-    layout = RecordLayout(n_arm, n, builder.n_pairs, int(builder.n_eq > 3))
+    layout = RecordLayout(
+        n_arm, n, builder.n_pairs, n_orient=int(builder.n_eq > 3), n_self=len(builder.self_pairs)
+    )
     rec = np.full((n_ticks, layout.width), np.nan)
     tick_ns = np.zeros(n_ticks)
     fails = np.full((n_ticks, 4), np.nan)
