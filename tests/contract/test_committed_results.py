@@ -195,6 +195,9 @@ def test_wheelchair_rider_study_scenes_match_the_committed_study(tmp_path: Path)
     for col in DETERMINISTIC_COLUMNS:
         if col == "run_id":
             continue
+        if col in NEWER_COLUMNS and col not in committed.columns:
+            assert_newer_column(col, new[col])
+            continue
         a, b = committed.loc[new.index, col], new[col]
         if pd.api.types.is_float_dtype(a) and pd.api.types.is_float_dtype(b):
             same = np.isclose(a, b, rtol=1e-6, atol=1e-12) | (a.isna() & b.isna())
