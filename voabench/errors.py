@@ -113,8 +113,3 @@ def describe(exc: BaseException) -> str:
     """One line: the exception's type and the first line of its message."""
     text = first_line(exc)
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
-
-
-class ConformanceError(AssertionError):
-    """A plugin that does not meet its contract (``voabench.testing``'s checks): the message
-    names the check and the case. An ``AssertionError``, so a plugin author's test fails with it."""

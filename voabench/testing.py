@@ -25,19 +25,15 @@ Any failure raises :class:`ConformanceError` naming the QP and what was wrong::
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 from qpsolvers import Problem
 
-from voabench.errors import ConformanceError
-
-if TYPE_CHECKING:
-    from voabench.schemes.conformance import check_scheme
+from voabench.schemes.conformance import ConformanceError, check_scheme
 
 __all__ = ["ConformanceError", "KnownQP", "check_scheme", "check_solver", "known_qps"]
 
@@ -276,19 +272,3 @@ def check_solver(
     if failures:
         raise ConformanceError(f"{name}: " + "; ".join(failures))
     return passed
-
-
-_LAZY = {"check_scheme": "voabench.schemes.conformance"}
-
-
-def __getattr__(name: str) -> Any:
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'voabench.testing' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY))

@@ -17,7 +17,6 @@ from typing import Any
 
 import numpy as np
 
-from voabench.errors import ConformanceError
 from voabench.obstacles.shapes import ObstacleSet
 from voabench.robot.presets import jaco2_wheelchair
 from voabench.schemes.base import AvoidanceSettings
@@ -37,7 +36,13 @@ _THETA0 = np.pi * np.array([-1.46, 1.44, 0.48, 1.27, 0.58, 0.77])
 _POSE0 = np.array([0.3, -0.2, 5.4])
 
 
-#: the error of every conformance check (also ``voabench.testing.ConformanceError``)
+class ConformanceError(AssertionError):
+    """A plugin that does not meet its contract (the checks of ``voabench.testing``): the
+    message names the check and the case. An ``AssertionError``, so a plugin author's test
+    fails with it; re-exported as ``voabench.testing.ConformanceError``."""
+
+
+#: the scheme checks' name for it
 SchemeConformanceError = ConformanceError
 
 

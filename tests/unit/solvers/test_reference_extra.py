@@ -51,10 +51,16 @@ def test_without_cvxpy_solvers_lists_reference_as_not_installed(tmp_path: Path) 
         tmp_path,
     )
     assert done.returncode == 0, done.stderr
-    row = next(ln for ln in done.stdout.splitlines() if ln.startswith("reference "))
-    assert row.split()[-1] == "no"
-    daqp = next(ln for ln in done.stdout.splitlines() if ln.startswith("daqp "))
-    assert daqp.split()[-1] == "yes"
+    lines = done.stdout.splitlines()
+    assert lines[0].split()[-2:] == ["installed", "origin"]
+
+    def column(name: str) -> str:
+        row = next(ln for ln in lines if ln.startswith(f"{name} ")).split()
+        assert row[-1] == "built-in", row
+        return row[-2]
+
+    assert column("reference") == "no"
+    assert column("daqp") == "yes"
     assert HINT in done.stdout and "Traceback" not in done.stderr
 
 
