@@ -18,10 +18,13 @@ from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
 
+from voabench._support.lazy_qpsolvers import install as _lazy_qpsolvers  # noqa: E402
 from voabench._support.numba_cache import ensure_fresh as _ensure_fresh_cache  # noqa: E402
 
 # before any kernel loads from numba's cache: drop it if the compiled sources changed
 _ensure_fresh_cache()
+# before anything imports qpsolvers: its backends are imported when a solver is called
+_lazy_qpsolvers()
 
 #: public name -> the module that defines it
 _API = {

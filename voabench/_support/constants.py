@@ -40,3 +40,7 @@ PAPER_THETA0_PI = (-1.46, 1.44, 0.48, 1.27, 0.58, 0.77)
 #: the config alike (the paper gives none; this one, with the paper circle's base heading 5.4
 #: rad, reproduces the paper's circle result: docs/design.md).
 CIRCLE_START_ANGLE = 5.6
+
+#: The built-in schemes' names, in registry order: a config's schemes are checked against them
+#: without importing the schemes' compiled kernels (the registry asserts it holds the same).
+BUILTIN_SCHEMES = ("woa", "toa1", "toa", "voa", "damper")

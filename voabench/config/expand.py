@@ -26,6 +26,7 @@ from typing import Any, overload
 
 from pydantic import ValidationError
 
+from voabench._support.constants import BUILTIN_SCHEMES
 from voabench.config.errors import ConfigError, KeyedError, format_validation_error, short
 from voabench.config.memory import TICK_BYTES, memory_limit_bytes
 from voabench.config.sample import Sample
@@ -318,25 +319,29 @@ def _validate(raw: dict[str, Any], name: str, where: str, folder: str | None = N
 
 def check_registries(scenario: Scenario, where: str = "") -> None:
     """Every scheme must be known; every solver (and the replay reference) must be installed and
-    accept its options. The registries import the compiled core, the schema does not."""
+    accept its options. The schemes' registry imports the compiled core, which a config of
+    built-in schemes does not need; the solvers' registry imports an adapter only to try the
+    options it is given."""
     from voabench import solvers as registry
-    from voabench.schemes import SCHEMES
 
     prefix = f"{where}: " if where else ""
-    for s in scenario.schemes:
-        if s not in SCHEMES:
-            raise UnknownName("scheme", s, SCHEMES, where=f"{prefix}schemes")
+    if not set(scenario.schemes) <= set(BUILTIN_SCHEMES):
+        from voabench.schemes import SCHEMES
+
+        for s in scenario.schemes:
+            if s not in SCHEMES:
+                raise UnknownName("scheme", s, SCHEMES, where=f"{prefix}schemes")
     specs: list[tuple[str, SolverSpec]] = [("solvers", s) for s in scenario.solvers]
     if scenario.mode == "replay":
         specs.append(("reference", scenario.reference))
     for key, spec in specs:
-        if spec.solver not in registry.available_adapters():
+        if not registry.is_installed(spec.solver):
             try:
-                registry.make_adapter(spec.solver)
+                registry.adapter_class(spec.solver)
             except ValueError as exc:
                 raise ConfigError(f"{prefix}{key}: {exc}") from None
         try:
-            registry.make_adapter(spec.solver, scenario.solver_accuracy(spec), **spec.options)
+            registry.check_adapter(spec.solver, scenario.solver_accuracy(spec), **spec.options)
         except (TypeError, ValueError) as exc:
             label = f"{key}.{spec.name}" if key == "solvers" else key
             raise ConfigError(f"{prefix}{label}: {exc}") from None

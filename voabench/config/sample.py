@@ -47,7 +47,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.special import ndtri
 
 from voabench.config.errors import ConfigError, short
 
@@ -125,6 +124,8 @@ class Variable:
         if self.kind == "uniform":
             x = self.a + (self.b - self.a) * u
         else:
+            from scipy.special import ndtri  # a fifth of a second to import: only when drawn
+
             x = self.a + self.b * ndtri(np.clip(u, U_EDGE, 1.0 - U_EDGE))
         return [float(v) for v in x] if self.a.ndim else float(x)
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from voabench._support.constants import BUILTIN_SCHEMES
 from voabench.errors import UnknownName
 from voabench.schemes import damper, toa, toa1, voa, woa
 from voabench.schemes.base import Scheme
@@ -22,6 +23,7 @@ _CLASSES: tuple[type[Scheme], ...] = (woa.WOA, toa1.TOA1, toa.TOA, voa.VOA, damp
 
 SCHEMES: dict[str, type[Scheme]] = {cls.name: cls for cls in _CLASSES}
 assert len({cls.code for cls in _CLASSES}) == len(_CLASSES), "scheme codes must be unique"
+assert tuple(SCHEMES) == BUILTIN_SCHEMES, "constants.BUILTIN_SCHEMES must name _CLASSES"
 
 
 def get_scheme(name: str) -> type[Scheme]:

@@ -1,7 +1,9 @@
 """Solver adapters: a QP in (``qpsolvers.Problem``), a :class:`SolveResult` out.
 
-Each adapter lives in its own module and is registered here by a guarded import, so a backend
-that is not installed is absent from :data:`ADAPTERS` rather than an ``ImportError``:
+Each adapter lives in its own module, known here by name and backend without being imported:
+the module (and its backend) is imported the first time the adapter is looked up or made, so a
+command pays only for the solvers it uses, and a backend that is not installed is absent from
+:data:`ADAPTERS` rather than an ``ImportError``:
 
 - native, persistent: ``osqp``, ``proxqp``, ``piqp``, ``clarabel``, ``daqp``
 - the paper's solver: ``lvi_pdnn`` (discrete by default, ``mode="continuous"`` for the network)
@@ -15,14 +17,19 @@ from __future__ import annotations
 
 import importlib
 import importlib.metadata
+import importlib.util
+from collections.abc import Iterator, MutableMapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+from voabench._support import lazy_qpsolvers
+from voabench._support.constants import ACCURACY_PROFILES
 from voabench.errors import MissingExtraError
-from voabench.solvers.base import ACCURACY_PROFILES, SolverAdapter, SolveResult, rejected_option
 
-#: registry name -> adapter class (installed backends only)
-ADAPTERS: dict[str, type[SolverAdapter]] = {}
+if TYPE_CHECKING:
+    from voabench.solvers.base import SolverAdapter, SolveResult
+
+GENERIC_PREFIX = "qpsolvers:"
 
 
 @dataclass(frozen=True)
@@ -48,37 +55,97 @@ KNOWN: tuple[_Known, ...] = (
     _Known("daqp", "daqp_", "DAQPAdapter", "daqp", True, True, native=True),
     _Known("reference", "reference", "ReferenceAdapter", "cvxpy", False, False),
 )
-
-_IMPORT_ERRORS: dict[str, str] = {}
-#: adapters whose backend is an extra that is not installed: the error naming the extra
-_MISSING_EXTRAS: dict[str, MissingExtraError] = {}
-
-for _k in KNOWN:
-    try:
-        _mod = importlib.import_module(f"voabench.solvers.{_k.module}")
-    except ImportError as _exc:  # backend not installed: the adapter is simply absent
-        _IMPORT_ERRORS[_k.name] = str(_exc)
-        if isinstance(_exc, MissingExtraError):
-            _MISSING_EXTRAS[_k.name] = _exc
-        continue
-    ADAPTERS[_k.name] = getattr(_mod, _k.cls)
-
-try:
-    from voabench.solvers.generic import generic_adapter, qpsolvers_names
-except ImportError as _exc:
-    _IMPORT_ERRORS["qpsolvers:*"] = str(_exc)
-else:
-    for _solver in qpsolvers_names():
-        ADAPTERS[f"qpsolvers:{_solver}"] = generic_adapter(_solver)
+_BY_NAME = {k.name: k for k in KNOWN}
 
 
-#: the installed native adapters, in registry order
-NATIVE: tuple[str, ...] = tuple(k.name for k in KNOWN if k.native and k.name in ADAPTERS)
+class _Adapters(MutableMapping[str, "type[SolverAdapter]"]):
+    """Registry name -> adapter class, installed backends only; an adapter's module is imported
+    on its first lookup, and listing the registry imports them all."""
+
+    def __init__(self) -> None:
+        self._classes: dict[str, type[SolverAdapter]] = {}
+        #: why an adapter is absent: the import error's text (its backend is not installed)
+        self.errors: dict[str, str] = {}
+        #: adapters whose backend is an extra that is not installed: the error naming the extra
+        self.missing_extras: dict[str, MissingExtraError] = {}
+        self._added: dict[str, type[SolverAdapter]] = {}
+
+    def _load(self, name: str) -> type[SolverAdapter] | None:
+        if name in self._classes:
+            return self._classes[name]
+        if name in self.errors:
+            return None
+        known = _BY_NAME.get(name)
+        try:
+            if known is not None:
+                module = importlib.import_module(f"voabench.solvers.{known.module}")
+                cls = getattr(module, known.cls)
+            elif name.startswith(GENERIC_PREFIX):
+                solver = name.removeprefix(GENERIC_PREFIX)
+                lazy_qpsolvers.solve_function(solver)  # ImportError when not installed
+                from voabench.solvers.generic import generic_adapter
+
+                cls = generic_adapter(solver)
+            else:
+                return None
+        except ImportError as exc:  # backend not installed: the adapter is simply absent
+            self.errors[name] = str(exc)
+            if isinstance(exc, MissingExtraError):
+                self.missing_extras[name] = exc
+            return None
+        self._classes[name] = cls
+        return cls
+
+    def __getitem__(self, name: str) -> type[SolverAdapter]:
+        if name in self._added:
+            return self._added[name]
+        cls = self._load(name)
+        if cls is None:
+            raise KeyError(name)
+        return cls
+
+    def names(self) -> list[str]:
+        """Every registered name, native first, then qpsolvers' backends (each imported)."""
+        try:
+            generic = [f"{GENERIC_PREFIX}{s}" for s in lazy_qpsolvers.available_solvers()]
+        except ImportError as exc:
+            self.errors[f"{GENERIC_PREFIX}*"] = str(exc)
+            generic = []
+        listed = [k.name for k in KNOWN] + generic
+        return [n for n in listed if self._load(n) is not None] + list(self._added)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.names())
+
+    def __len__(self) -> int:
+        return len(self.names())
+
+    def __setitem__(self, name: str, cls: type[SolverAdapter]) -> None:
+        self._added[name] = cls
+
+    def __delitem__(self, name: str) -> None:
+        del self._added[name]
+
+
+#: registry name -> adapter class (installed backends only)
+ADAPTERS = _Adapters()
 
 
 def available_adapters() -> list[str]:
-    """Names of the adapters whose backend is installed, native first."""
+    """Names of the adapters whose backend is installed, native first (imports them all)."""
     return list(ADAPTERS)
+
+
+def adapter_class(name: str) -> type[SolverAdapter]:
+    """The adapter class ``name``, its module imported now; the errors of :func:`make_adapter`
+    for a name that is unknown or not installed."""
+    cls = ADAPTERS.get(name)
+    if cls is None and name in ADAPTERS.missing_extras:
+        raise MissingExtraError(str(ADAPTERS.missing_extras[name]))
+    if cls is None:
+        why = "not installed" if name in _BY_NAME or name.startswith(GENERIC_PREFIX) else "unknown"
+        raise ValueError(f"solver {name!r} is {why}; available: {', '.join(available_adapters())}")
+    return cls
 
 
 def make_adapter(name: str, accuracy: str = "default", **options: Any) -> SolverAdapter:
@@ -91,17 +158,42 @@ def make_adapter(name: str, accuracy: str = "default", **options: Any) -> Solver
     """
     if accuracy not in ACCURACY_PROFILES:
         raise ValueError(f"accuracy must be one of {sorted(ACCURACY_PROFILES)}, got {accuracy!r}")
-    cls = ADAPTERS.get(name)
-    if cls is None and name in _MISSING_EXTRAS:
-        raise MissingExtraError(str(_MISSING_EXTRAS[name]))
-    if cls is None:
-        known = {k.name for k in KNOWN}
-        why = "not installed" if name in known or name.startswith("qpsolvers:") else "unknown"
-        raise ValueError(f"solver {name!r} is {why}; available: {', '.join(available_adapters())}")
+    cls = adapter_class(name)
+    from voabench.solvers.base import rejected_option
+
     why = rejected_option(cls, accuracy, options)
     if why is not None:
         raise ValueError(why)
     return cls(accuracy=accuracy, **options)
+
+
+def is_installed(name: str) -> bool:
+    """Whether the backend of ``name`` is installed, without importing its adapter module (a
+    qpsolvers backend is imported: a config that names it runs it)."""
+    if name in ADAPTERS._added or name in ADAPTERS._classes:
+        return True
+    known = _BY_NAME.get(name)
+    if known is not None:
+        return importlib.util.find_spec(known.backend) is not None
+    if name.startswith(GENERIC_PREFIX):
+        try:
+            lazy_qpsolvers.solve_function(name.removeprefix(GENERIC_PREFIX))
+        except ImportError:
+            return False
+        return True
+    return False
+
+
+def check_adapter(name: str, accuracy: str = "default", **options: Any) -> None:
+    """Raise what :func:`make_adapter` would raise for these arguments, or nothing.
+
+    Without options an adapter whose backend is installed is accepted without importing its
+    module (the adapters import the compiled core, which checking a config does not need);
+    with options it is made, since only the backend can tell whether it takes them.
+    """
+    if not options and accuracy in ACCURACY_PROFILES and is_installed(name):
+        return
+    make_adapter(name, accuracy, **options)
 
 
 def _version(package: str) -> str | None:
@@ -112,7 +204,7 @@ def _version(package: str) -> str | None:
 
 
 def backend_table() -> list[dict[str, Any]]:
-    """One row per known adapter, installed or not.
+    """One row per known adapter, installed or not (every adapter is imported).
 
     Keys: ``name``, ``backend`` (the package), ``version`` (``None`` if not installed),
     ``supports_warm_start``, ``persistent``, ``installed``, ``note``.
@@ -128,11 +220,11 @@ def backend_table() -> list[dict[str, Any]]:
                 "supports_warm_start": cls.supports_warm_start if cls else k.supports_warm_start,
                 "persistent": cls.persistent if cls else k.persistent,
                 "installed": cls is not None,
-                "note": getattr(cls, "note", k.note) if cls else _IMPORT_ERRORS.get(k.name, ""),
+                "note": getattr(cls, "note", k.note) if cls else ADAPTERS.errors.get(k.name, ""),
             }
         )
     for name, cls in ADAPTERS.items():
-        if name.startswith("qpsolvers:"):
+        if name.startswith(GENERIC_PREFIX):
             rows.append(
                 {
                     "name": name,
@@ -147,13 +239,32 @@ def backend_table() -> list[dict[str, Any]]:
     return rows
 
 
+#: names loaded on first access: the adapter contract, and the installed native adapters
+_LAZY = {"SolverAdapter": "voabench.solvers.base", "SolveResult": "voabench.solvers.base"}
+
+
+def __getattr__(name: str) -> Any:
+    if name == "NATIVE":
+        # the installed native adapters, in registry order (each imported to know it)
+        return tuple(k.name for k in KNOWN if k.native and k.name in ADAPTERS)
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
 __all__ = [
     "ACCURACY_PROFILES",
     "ADAPTERS",
     "NATIVE",
     "SolveResult",
     "SolverAdapter",
+    "adapter_class",
     "available_adapters",
     "backend_table",
+    "check_adapter",
+    "is_installed",
     "make_adapter",
 ]

@@ -24,13 +24,13 @@ import os
 import sys
 import time
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
-import qpsolvers
-from qpsolvers import Problem
+from qpsolvers import Problem, Solution
 
+from voabench._support import lazy_qpsolvers
 from voabench.errors import describe
 from voabench.solvers._common import (
     ADAPTER_KEYS,
@@ -91,10 +91,18 @@ def _quiet_fd_stdout() -> Iterator[None]:
 
 def qpsolvers_names() -> list[str]:
     """``qpsolvers.available_solvers`` (the installed backends qpsolvers can call)."""
-    return list(qpsolvers.available_solvers)
+    return lazy_qpsolvers.available_solvers()
 
 
-def _status(sol: qpsolvers.Solution) -> tuple[str, int]:
+def solve_problem(problem: Problem, backend: Callable[..., Solution], **kwargs: Any) -> Solution:
+    """What ``qpsolvers.solve_problem(problem, solver=<name>, **kwargs)`` does, given that
+    backend's function (:func:`~voabench._support.lazy_qpsolvers.solve_function`: only its
+    module is imported, where qpsolvers' own call imports every installed backend)."""
+    problem.check_constraints()
+    return backend(problem, **kwargs)
+
+
+def _status(sol: Solution) -> tuple[str, int]:
     """Best-effort status text and iteration count from a backend's ``extras``."""
     info = sol.extras.get("info") if isinstance(sol.extras, dict) else None
     status = getattr(info, "status", None) if info is not None else None
@@ -110,7 +118,7 @@ def _status(sol: qpsolvers.Solution) -> tuple[str, int]:
     return text, iters
 
 
-def _checks(problem: Problem, sol: qpsolvers.Solution) -> tuple[float, float]:
+def _checks(problem: Problem, sol: Solution) -> tuple[float, float]:
     """``(primal violation, relative duality gap)`` of a backend's solution; the gap is 0 where
     the backend gave no duals (nothing to check)."""
     P = np.ascontiguousarray(dense(problem.P), dtype=float)
@@ -158,6 +166,7 @@ class GenericAdapter(SolverAdapter):
         self._sanity, self._gap_sanity = sanity_limits(accuracy, self.options)
         backend = {k: v for k, v in self.options.items() if k not in ADAPTER_KEYS}
         self.kwargs: dict[str, Any] = {**solver_options(self.solver, accuracy), **backend}
+        self._backend = lazy_qpsolvers.solve_function(self.solver)
 
     def check_backend(self) -> None:
         """One ``solve_problem`` call on the probe QP with the options: qpsolvers (or the
@@ -169,9 +178,7 @@ class GenericAdapter(SolverAdapter):
         with captured_c_output() as lines, warnings.catch_warnings():
             warnings.simplefilter("ignore")
             try:
-                qpsolvers.solve_problem(
-                    probe_problem(), solver=self.solver, verbose=False, **self.kwargs
-                )
+                solve_problem(probe_problem(), self._backend, verbose=False, **self.kwargs)
             except Exception as exc:
                 error = exc
         if error is not None:
@@ -185,9 +192,7 @@ class GenericAdapter(SolverAdapter):
             fd_quiet = _quiet_fd_stdout() if quiet else contextlib.nullcontext()
             with warnings.catch_warnings(), fd_quiet:
                 warnings.simplefilter("ignore")
-                sol = qpsolvers.solve_problem(
-                    problem, solver=self.solver, verbose=False, **self.kwargs
-                )
+                sol = solve_problem(problem, self._backend, verbose=False, **self.kwargs)
             _bannered.add(self.solver)
             solve_ns = time.perf_counter_ns() - t0
         except Exception as exc:
@@ -197,7 +202,7 @@ class GenericAdapter(SolverAdapter):
         except Exception as exc:  # a malformed solution is a failed tick too
             return error_result(problem, exc, solve_ns)
 
-    def _result(self, problem: Problem, sol: qpsolvers.Solution, solve_ns: int) -> SolveResult:
+    def _result(self, problem: Problem, sol: Solution, solve_ns: int) -> SolveResult:
         status, iters = _status(sol)
         extras = {"build_time": sol.build_time, "backend_solve_time": sol.solve_time}
         if not sol.found or sol.x is None:

@@ -21,7 +21,6 @@ from typing import Annotated, Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from pydantic import Field, ValidationInfo, field_validator, model_validator
-from scipy.interpolate import CubicSpline
 
 from voabench.errors import first_line, short
 from voabench.tasks.base import Path, PathParams
@@ -157,6 +156,8 @@ class Waypoints(Path):
         t, p = check_waypoints(self.times, self.points)
         object.__setattr__(self, "times", t)
         object.__setattr__(self, "points", p)
+        from scipy.interpolate import CubicSpline  # a quarter of a second to import: when used
+
         object.__setattr__(self, "_spline", CubicSpline(t, p, axis=0, bc_type=BOUNDARY))
 
     @classmethod
