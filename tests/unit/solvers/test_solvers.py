@@ -212,12 +212,13 @@ def test_native_backend_that_raises_is_a_failed_tick(name: str) -> None:
 
 
 def test_generic_backend_that_raises_is_a_failed_tick(monkeypatch: pytest.MonkeyPatch) -> None:
-    import qpsolvers
+    import qpsolvers.solvers.daqp_
 
     def boom(*args: object, **kwargs: object) -> None:
         raise ValueError("bad problem")
 
-    monkeypatch.setattr(qpsolvers, "solve_problem", boom)
+    # the backend's own function, which the adapter looks up when it is made
+    monkeypatch.setattr(qpsolvers.solvers.daqp_, "daqp_solve_problem", boom)
     res = make_adapter("qpsolvers:daqp").solve(box_projection()[0])
     assert not res.found and res.status == "error: ValueError: bad problem"
 
