@@ -24,7 +24,6 @@ from collections.abc import Sequence
 
 import numpy as np
 import pandas as pd
-from scipy.stats import binomtest, bootstrap, wilcoxon
 
 from voabench.results.summary import OUTCOMES
 
@@ -99,6 +98,8 @@ def mcnemar_p(only_a: int, only_b: int) -> float:
     m = only_a + only_b
     if m == 0:
         return 1.0
+    from scipy.stats import binomtest  # half a second to import: only where a study tests
+
     return float(binomtest(only_a, m, 0.5, alternative="two-sided").pvalue)
 
 
@@ -292,6 +293,8 @@ def metric_difference(a: np.ndarray, b: np.ndarray) -> dict[str, float]:
     included, e.g. two solvers with identical runs): the interval is that value twice (every
     resample has it) and the p-value NaN, there being no spread to test.
     """
+    from scipy.stats import bootstrap, wilcoxon  # half a second to import: only where used
+
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     keep = np.isfinite(a) & np.isfinite(b)
     a, b = a[keep], b[keep]
