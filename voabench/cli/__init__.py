@@ -3,7 +3,8 @@
     voabench run CONFIG [--out DIR] [--jobs N] [--resume] [--force] [--schemes ...]
                         [--solvers ...] [--duration S] [--repeat N] [--ticks-every N]
                         [--executor local|dask] [--scheduler tcp://HOST:PORT]
-                        [--worker-timeout S] [--chunk N] [--only RUN_ID ...] [--quiet]
+                        [--worker-timeout S] [--chunk N] [--only RUN_ID ...] [--no-figures]
+                        [--quiet]
     voabench report DIR
     voabench solvers
     voabench validate CONFIG [--schemes ...] [--solvers ...] [--duration S] [--dump]

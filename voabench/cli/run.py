@@ -83,6 +83,12 @@ def register(sub: Any) -> None:
         metavar="RUN_ID",
         help="run only these run ids (e.g. a study's worst case), every tick stored",
     )
+    p.add_argument(
+        "--no-figures",
+        action="store_true",
+        help="write the tables and report.md only: no figures/, no report.html, no rerun of a "
+        "study's worst runs (voabench report DIR draws the figures later)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bars, no summary lines")
     p.set_defaults(func=run)
 
@@ -125,6 +131,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         chunk=args.chunk,
         force=args.force,
         only=only,
+        figures=not args.no_figures,
         **({} if args.worker_timeout is None else {"worker_timeout": args.worker_timeout}),
     )
     failed = summary[summary["outcome"] == "failed"]

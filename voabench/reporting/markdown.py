@@ -545,13 +545,15 @@ def _figures(names: Sequence[str]) -> str:
     )
 
 
-def render(summary: pd.DataFrame, ticks: pd.DataFrame, manifest: dict[str, Any]) -> str:
-    """The report's text."""
+def render(
+    summary: pd.DataFrame, ticks: pd.DataFrame, manifest: dict[str, Any], figures: bool = True
+) -> str:
+    """The report's text (``figures``: with the section that shows the figures)."""
     parts = [_header(summary, manifest), _settings(manifest)]
     if len(summary):
         parts += [_by_scheme(summary), _by_solver(summary, ticks, manifest), _repetitions(summary)]
         parts += [_runs(summary)]
-    parts += [_versions(manifest), _figures(figure_files(summary, manifest))]
+    parts += [_versions(manifest), _figures(figure_files(summary, manifest) if figures else [])]
     return "\n".join(p for p in parts if p).rstrip("\n") + "\n"
 
 
@@ -571,10 +573,11 @@ def load_tables(out: Path) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]]:
     return summary, read_ticks(out), read_manifest(out)
 
 
-def write_report(out: Path) -> Path:
-    """(Re)write ``out/report.md`` from the stored tables and manifest."""
+def write_report(out: Path, figures: bool = True) -> Path:
+    """(Re)write ``out/report.md`` from the stored tables and manifest (``figures``: linking
+    the figures :func:`~voabench.reporting.figures.write_figures` draws)."""
     summary, ticks, manifest = load_tables(out)
-    text = render(summary, ticks, manifest)
+    text = render(summary, ticks, manifest, figures)
     path = out / "report.md"
     tmp = out / f".report.md.tmp-{os.getpid()}"
     tmp.write_text(text, encoding="utf-8")

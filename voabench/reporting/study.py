@@ -343,8 +343,9 @@ def _write_csv(df: pd.DataFrame, path: Path) -> None:
     os.replace(tmp, path)
 
 
-def write_study_outputs(out: Path) -> list[str]:
-    """Write the study's tables, report and figures into ``out``; return the names written."""
+def write_study_outputs(out: Path, figures: bool = True) -> list[str]:
+    """Write the study's tables, report and (with ``figures``) figures into ``out``; return the
+    names written."""
     import pyarrow.parquet as pq
 
     from voabench.reporting.manifest import read_manifest
@@ -379,9 +380,9 @@ def write_study_outputs(out: Path) -> list[str]:
     _write_csv(metrics, out / PAIRED_METRICS_FILE)
     _write_csv(worst, out / WORST_FILE)
     fig_dir = out / "figures"
-    fig_dir.mkdir(exist_ok=True)
-    figures = []
-    if len(summary):
+    drawn: list[str] = []
+    if len(summary) and figures:
+        fig_dir.mkdir(exist_ok=True)
         _success_figure(fig_dir / FIGURES[0], stats)
         d1 = float(summary["d1"].iloc[0])
         _ecdf_figure(
@@ -391,21 +392,21 @@ def write_study_outputs(out: Path) -> list[str]:
         _ecdf_figure(
             fig_dir / FIGURES[2], summary, "max_pos_err_m", "max position error [m]", True, [tol]
         )
-        figures = list(FIGURES[:3])
+        drawn = list(FIGURES[:3])
         if _obstacle_figure(fig_dir / FIGURES[3], summary):
-            figures.append(FIGURES[3])
+            drawn.append(FIGURES[3])
     parts = [header_section(summary, manifest), settings_section(manifest)]
     if len(summary):
         parts.append(study_section(summary, stats, pairs, worst, metrics))
         parts.append(worst_section(out / WORST_DIR))
     parts.append(versions_section(manifest))
-    if figures:
+    if drawn:
         parts.append(
-            "## Figures\n\n" + "".join(f"![{Path(n).stem}](figures/{n})\n\n" for n in figures)
+            "## Figures\n\n" + "".join(f"![{Path(n).stem}](figures/{n})\n\n" for n in drawn)
         )
     text = "\n".join(p for p in parts if p).rstrip("\n") + "\n"
     tmp = out / f".report.md.tmp-{os.getpid()}"
     tmp.write_text(text, encoding="utf-8")
     os.replace(tmp, out / "report.md")
     tables = [STATS_FILE, PAIRED_FILE, PAIRED_METRICS_FILE, WORST_FILE]
-    return [*tables, "report.md", *(f"figures/{f}" for f in figures)]
+    return [*tables, "report.md", *(f"figures/{f}" for f in drawn)]

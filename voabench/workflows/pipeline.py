@@ -90,17 +90,21 @@ def manifest_runs(experiment: Experiment) -> list[ManifestRun]:
     ]
 
 
-def write_outputs(out: Path) -> tuple[Path, list[Path]]:
+def write_outputs(out: Path, figures: bool = True) -> tuple[Path, list[Path]]:
     """(Re)write ``report.md``, ``figures/`` and ``report.html`` of ``out`` from its stored
     tables and manifest (a study: ``report.md``, its aggregate figures, ``stats.csv``,
     ``paired.csv``, ``paired_metrics.csv`` and ``worst_cases.csv``); return the report's path
-    and the figures'."""
+    and the figures'. Without ``figures``: the tables and ``report.md`` alone (no
+    ``figures/``, no ``report.html``, whose content is figures and the replay)."""
     if is_study(read_manifest(out)):
-        names = write_study_outputs(out)
+        names = write_study_outputs(out, figures=figures)
         return out / "report.md", [out / n for n in names if n.startswith("figures/")]
-    report, figures = write_report(out), write_figures(out, SCENE_MODELS)
+    report = write_report(out, figures=figures)
+    if not figures:
+        return report, []
+    drawn = write_figures(out, SCENE_MODELS)
     write_report_html(out, SCENE_MODELS)
-    return report, figures
+    return report, drawn
 
 
 def _written(out: Path, report: Path, figures: list[Path]) -> list[str]:
@@ -123,10 +127,13 @@ def run_and_report(
     force: bool = False,
     only: Sequence[str] | None = None,
     worker_timeout: float = WORKER_TIMEOUT_S,
+    figures: bool = True,
 ) -> pd.DataFrame:
     """Run ``experiment`` into ``out``, locked for the whole run (see
     :mod:`voabench.harness.outdir` for what happens to ``out``), then write ``manifest.json``,
-    ``report.md`` and ``figures/`` (and a study's tables); return the summary table."""
+    ``report.md`` and ``figures/`` (and a study's tables); return the summary table. Without
+    ``figures`` no figure is drawn: no ``figures/``, no ``report.html``, and a study's worst
+    runs, rerun for their figures, are not rerun."""
     if only:
         experiment = restrict(experiment, only)
     with output_lock(out):
@@ -146,8 +153,8 @@ def run_and_report(
             worker_timeout=worker_timeout,
         )
         write_manifest(work, experiment, command, manifest_runs(experiment))
-        if is_study(read_manifest(work)):
+        if figures and is_study(read_manifest(work)):
             written = [*written, *rerun_worst(experiment, work, command)]
-        report, figures = write_outputs(work)
-        finish(out, work, [*written, *_written(work, report, figures)], previous)
+        report, drawn = write_outputs(work, figures=figures)
+        finish(out, work, [*written, *_written(work, report, drawn)], previous)
         return read_summary_table(out)
