@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import pandas as pd
@@ -67,3 +68,36 @@ def test_bad_study_runs_exit_2_before_any_table(
     assert (
         main(["--duration", "0.01", "--study-runs", "0", "--skip", "study", "--out", str(out)]) == 0
     )
+
+
+def test_startup_table_times_each_command_in_real_processes(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import subprocess
+
+    from voabench.workflows.bench import startup
+
+    real = subprocess.run
+    launched: list[list[str]] = []
+
+    def spy(argv: list[str], **kwargs: object) -> subprocess.CompletedProcess:
+        done = real(argv, **kwargs)
+        launched.append(list(argv))
+        if "run" in argv:  # the process really ran: its output folder holds the summary
+            out = Path(argv[argv.index("--out") + 1])
+            assert (out / "summary.csv").is_file()
+        return done
+
+    monkeypatch.setattr(subprocess, "run", spy)
+    df = startup.startup_table(repeat=2)
+    assert list(df.columns) == ["command", "wall_s_median"]
+    assert list(df.command) == ["voabench --help", "voabench validate quick", "voabench run quick"]
+    walls = dict(zip(df.command, df.wall_s_median, strict=True))
+    assert all(isinstance(w, float) and 0 < w < 600 for w in walls.values()), walls
+    # running three closed loops and writing the report takes longer than printing the help
+    assert walls["voabench run quick"] > walls["voabench --help"]
+    # one untimed run fills the numba cache, then each command twice, interleaved
+    commands = [a[a.index("voabench") + 1 :] for a in launched]
+    assert [c[0] for c in commands] == ["run"] + ["--help", "validate", "run"] * 2
+    assert all(a[:3] == [sys.executable, "-m", "voabench"] for a in launched)
+    assert startup.REPEAT == 5 and TABLES["startup"] is startup.table

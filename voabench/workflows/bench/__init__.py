@@ -25,6 +25,7 @@ from voabench.workflows.bench.obstacle_scaling import (
     obstacle_scaling_table,
     scatter_around_path,
 )
+from voabench.workflows.bench.startup import startup_table
 from voabench.workflows.bench.study import study_table
 
 __all__ = [
@@ -47,5 +48,6 @@ __all__ = [
     "obstacle_scaling_table",
     "run_case",
     "scatter_around_path",
+    "startup_table",
     "study_table",
 ]

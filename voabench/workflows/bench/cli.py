@@ -16,7 +16,7 @@ from voabench._support.argtypes import whole_number_at_least
 from voabench._support.constants import ACCURACIES
 from voabench.errors import EXIT_USAGE, UsageError
 from voabench.solvers import NATIVE
-from voabench.workflows.bench import closed_loop, lvi_pdnn, native_vs_generic, study
+from voabench.workflows.bench import closed_loop, lvi_pdnn, native_vs_generic, startup, study
 from voabench.workflows.bench import compile as compile_time
 from voabench.workflows.bench.case import BenchCase, BenchSettings, case_from_config, default_case
 from voabench.workflows.bench.obstacle_scaling import (
@@ -29,7 +29,7 @@ from voabench.workflows.bench.obstacle_scaling import (
 DESCRIPTION = """\
 ``voabench bench``: what a control tick costs, measured on a closed-loop experiment.
 
-Five tables, each printed and written as CSV under ``--out``:
+Six tables, each printed and written as CSV under ``--out``:
 
 - ``closed_loop``: per (scheme, solver, loop), the median and p95 tick time, the median solve
   and build times, ticks per second and the wall time of the whole experiment (the simulation
@@ -52,6 +52,9 @@ Five tables, each printed and written as CSV under ``--out``:
   = (wall x workers - the runs' own loop time) / runs. A first row times the same runs in this
   process once it is warm, as in a pool worker after its first chunk (no start-up, no
   tables): the overhead there is what each run costs outside its simulation loop.
+- ``startup``: the wall time, launch to exit, of ``voabench --help``, ``voabench validate
+  quick`` and ``voabench run quick`` (into an empty folder), each the median of 5 fresh
+  processes with a warm numba cache (``wall_s_median``), the repetitions interleaved.
 
 ``--obstacles N [N ...]`` times instead how the tick grows with the number of obstacles
 (``obstacle_scaling``, written as ``obstacle_scaling.csv``): VOA with DAQP on the circle of each
@@ -74,6 +77,7 @@ TABLES: dict[str, TableFunction] = {
     "lvi_pdnn": lvi_pdnn.table,
     "compile": compile_time.table,
     "study": study.table,
+    "startup": startup.table,
 }
 
 _at_least_one = whole_number_at_least(1)
