@@ -106,3 +106,15 @@ def ensure_fresh(
     except OSError:
         pass
     return True
+
+
+def is_empty(package: Path = PACKAGE, roots: Iterable[Path] | None = None) -> bool:
+    """Whether numba's cache holds no compiled kernel of the package (a first run compiles)."""
+    name = package.name
+    for root in cache_roots(package) if roots is None else roots:
+        if not root.is_dir():
+            continue
+        for path in root.rglob("*.nbi"):
+            if root == package or name in path.parts:
+                return False
+    return True

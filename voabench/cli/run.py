@@ -132,6 +132,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         force=args.force,
         only=only,
         figures=not args.no_figures,
+        compile_note=not args.quiet,
         **({} if args.worker_timeout is None else {"worker_timeout": args.worker_timeout}),
     )
     failed = summary[summary["outcome"] == "failed"]

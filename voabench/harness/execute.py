@@ -59,7 +59,7 @@ def freeze_after_warm_up(on: bool = True) -> None:
     _freeze_after_warm_up = on
 
 
-def _warm_up(spec: RunSpec, scene: Scene) -> None:
+def warm_up(spec: RunSpec, scene: Scene) -> None:
     """Run a few untimed ticks so a run's wall time excludes compilation and first calls."""
     key = (spec.coords.scheme, spec.solver.solver, repr(sorted(spec.solver.options.items())))
     if key in _WARM:
@@ -93,7 +93,7 @@ def closed_loop(spec: RunSpec, progress: Progress | None = None) -> tuple[RunSum
         adapter = _adapter(spec)
     except Exception as exc:
         return failed_run(spec, f"solver setup: {describe(exc)}", time.perf_counter() - t0)
-    _warm_up(spec, scene)
+    warm_up(spec, scene)
     report = None if progress is None else (lambda done: progress(spec.index, done))
     if report is not None:
         report(0)

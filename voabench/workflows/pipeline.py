@@ -16,6 +16,7 @@ import pandas as pd
 
 from voabench.config import Experiment
 from voabench.harness import plan, run_experiment
+from voabench.harness.compile import compile_kernels
 from voabench.harness.executors import WORKER_TIMEOUT_S
 from voabench.harness.outdir import finish, output_lock, recover, work_dir
 from voabench.harness.runner import restrict
@@ -128,18 +129,22 @@ def run_and_report(
     only: Sequence[str] | None = None,
     worker_timeout: float = WORKER_TIMEOUT_S,
     figures: bool = True,
+    compile_note: bool = False,
 ) -> pd.DataFrame:
     """Run ``experiment`` into ``out``, locked for the whole run (see
     :mod:`voabench.harness.outdir` for what happens to ``out``), then write ``manifest.json``,
     ``report.md`` and ``figures/`` (and a study's tables); return the summary table. Without
     ``figures`` no figure is drawn: no ``figures/``, no ``report.html``, and a study's worst
-    runs, rerun for their figures, are not rerun."""
+    runs, rerun for their figures, are not rerun. With an empty numba cache the kernels are
+    compiled first, in this process (:func:`~voabench.harness.compile.compile_kernels`; said
+    on stderr with ``compile_note``)."""
     if only:
         experiment = restrict(experiment, only)
     with output_lock(out):
         recover(out)
         work = work_dir(out, resume, force)
         previous = manifest_outputs(out) if work == out else None
+        compile_kernels(experiment, show=compile_note, bar=progress)
         written = run_experiment(
             experiment,
             work,

@@ -1,0 +1,93 @@
+"""The first run's compilation of the kernels: said, shown and done once, before the runs.
+
+With an empty numba cache (a fresh install, or the cache dropped after an edit of compiled code,
+:mod:`voabench._support.numba_cache`) every kernel a run calls is compiled on its first call, a
+minute or more of silence. :func:`compile_kernels` does it up front instead, in this process:
+the untimed warm-up of each (scheme, solver) of the experiment's first scenario
+(:func:`~voabench.harness.execute.warm_up`), one bar step each. The kernels land in the cache,
+from which the runs (and a pool's workers, which would otherwise each compile them again)
+load them.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import TextIO
+
+from tqdm import tqdm
+
+from voabench._support import numba_cache
+from voabench.config import Experiment
+from voabench.harness.execute import warm_up
+from voabench.harness.plan import RunSpec, iter_jobs
+from voabench.harness.scene import build_scene
+
+#: seconds the kernels of ``voabench run quick`` took to compile on an empty cache (2-core
+#: x86_64 VM, Python 3.11, load average 1.5): the estimate until this install has compiled once
+FIRST_COMPILE_S = 65.0
+
+#: where the last compilation's duration is kept, beside the cache's stamp: the next estimate
+DURATION_FILE = "compile-seconds.txt"
+
+
+def estimate_s() -> float:
+    """How long compiling is likely to take: the last compilation's time, else the measured
+    :data:`FIRST_COMPILE_S`."""
+    try:
+        return float(
+            (numba_cache.PACKAGE / "__pycache__" / DURATION_FILE).read_text(encoding="ascii")
+        )
+    except (OSError, ValueError):
+        return FIRST_COMPILE_S
+
+
+def first_runs(experiment: Experiment) -> list[RunSpec]:
+    """One closed-loop run per (scheme, solver, options) of the experiment's first scenario."""
+    seen: dict[tuple[str, str, str], RunSpec] = {}
+    first = None
+    for job in iter_jobs(experiment):
+        spec = job.runs[0]
+        first = spec.coords.scenario if first is None else first
+        if spec.coords.scenario != first:
+            break
+        if spec.scenario.mode != "closed_loop" or spec.setup_error:
+            continue
+        options = repr(sorted(spec.solver.options.items()))
+        seen.setdefault((spec.coords.scheme, spec.solver.solver, options), spec)
+    return list(seen.values())
+
+
+def compile_kernels(
+    experiment: Experiment, show: bool = True, bar: bool = True, stream: TextIO | None = None
+) -> float | None:
+    """With an empty numba cache, compile the kernels the experiment's runs call, saying so on
+    ``stream`` (stderr) when ``show``, with a bar when ``bar``; the seconds it took, or None
+    when the cache is not empty (nothing done)."""
+    if not numba_cache.is_empty():
+        return None
+    stream = sys.stderr if stream is None else stream
+    specs = first_runs(experiment)
+    if not specs:
+        return None
+    if show:
+        print(f"compiling the kernels (once, about {estimate_s():.0f} s)", file=stream, flush=True)
+    t0 = time.perf_counter()
+    steps = tqdm(specs, file=stream, disable=not (show and bar), unit="scheme", leave=False)
+    for spec in steps:
+        steps.set_description(f"{spec.coords.scheme}/{spec.coords.solver}")
+        try:
+            scene = build_scene(spec.scenario, spec.coords.scheme, spec.coords.seed)
+        except Exception:  # the run records its own setup error
+            continue
+        warm_up(spec, scene)
+    took = time.perf_counter() - t0
+    if show:
+        print(f"compiled the kernels in {took:.0f} s", file=stream, flush=True)
+    try:
+        (numba_cache.PACKAGE / "__pycache__" / DURATION_FILE).write_text(
+            f"{took:.1f}\n", encoding="ascii"
+        )
+    except OSError:  # a read-only install keeps the measured estimate
+        pass
+    return took
