@@ -19,6 +19,7 @@ drops the run it is in and sends back the runs of its chunk it finished, which a
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import logging
 import multiprocessing as mp
@@ -209,12 +210,59 @@ def _wind_down(
     _stop(executor, [p for p in processes if p.is_alive()])
 
 
+class _Pool:
+    """A started pool of spawned workers, with its stop event and progress queue."""
+
+    def __init__(self, workers: int, progress: bool) -> None:
+        ctx = mp.get_context("spawn")
+        self.workers = workers
+        self.manager: SyncManager | None = None
+        if progress:
+            self.manager = SyncManager(ctx=ctx)
+            self.manager.start(worker_init, (os.getpid(),))
+        self.queue = self.manager.Queue() if self.manager is not None else None
+        self.stop = ctx.Event()
+        self.executor = ProcessPoolExecutor(
+            max_workers=workers,
+            mp_context=ctx,
+            initializer=worker_init,
+            initargs=(os.getpid(), self.stop),
+        )
+
+    def close(self) -> None:
+        self.executor.shutdown(wait=True, cancel_futures=True)
+        if self.manager is not None:
+            self.manager.shutdown()
+
+
+#: pools kept between runs inside :func:`keep_pools`, by their number of workers
+_kept: dict[int, _Pool] = {}
+_keeping = False
+
+
+@contextlib.contextmanager
+def keep_pools() -> Iterator[None]:
+    """Keep each local pool started for the runs inside, so that a later run reuses its
+    workers, started and with their kernels loaded (a study's worst runs, rerun after it, run
+    as chunks on the study's workers); the pools are shut down on the way out."""
+    global _keeping
+    outer, _keeping = _keeping, True
+    try:
+        yield
+    finally:
+        _keeping = outer
+        if not outer:
+            while _kept:
+                _kept.popitem()[1].close()
+
+
 class LocalExecutor:
     """A pool of ``workers`` spawned processes on this machine (today's ``--jobs N``).
 
     A worker that dies (a backend that segfaults) breaks the pool: the unfinished chunks'
     jobs are then run one at a time, each in a fresh single-worker pool, and a job that kills
-    its worker again is recorded as failed.
+    its worker again is recorded as failed. Inside :func:`keep_pools` a pool that finished its
+    chunks is kept for the next run with as many workers.
     """
 
     def __init__(self, workers: int, ticks: Callable[[int, int], None] | None = None) -> None:
@@ -236,19 +284,10 @@ class LocalExecutor:
     def _pool(self, source: Iterator[list[Job]], on_result: OnResult) -> list[list[Job]] | None:
         """Run chunks from ``source`` until it is empty (None) or the pool breaks (the
         chunks left unfinished)."""
-        ctx = mp.get_context("spawn")
-        manager = None
-        if self.ticks is not None:
-            manager = SyncManager(ctx=ctx)
-            manager.start(worker_init, (os.getpid(),))
-        progress_queue = manager.Queue() if manager is not None else None
-        stop = ctx.Event()
-        executor = ProcessPoolExecutor(
-            max_workers=self.workers,
-            mp_context=ctx,
-            initializer=worker_init,
-            initargs=(os.getpid(), stop),
-        )
+        pool = _kept.pop(self.workers, None) or _Pool(self.workers, self.ticks is not None)
+        progress_queue = pool.queue if self.ticks is not None else None
+        executor, stop = pool.executor, pool.stop
+        keep = False
         pending: dict[Future[ChunkResult], list[Job]] = {}
         broken: list[list[Job]] = []
         limit = IN_FLIGHT_PER_WORKER * self.workers
@@ -280,13 +319,15 @@ class LocalExecutor:
                     pending.clear()
                     return broken
                 fill()
+            keep = _keeping
         except BaseException:
             _wind_down(executor, pending, on_result, stop)
             raise
         finally:
-            executor.shutdown(wait=True, cancel_futures=True)
-            if manager is not None:
-                manager.shutdown()
+            if keep:
+                _kept[self.workers] = pool
+            else:
+                pool.close()
         return None
 
     @staticmethod

@@ -17,7 +17,7 @@ import pandas as pd
 from voabench.config import Experiment
 from voabench.harness import plan, run_experiment
 from voabench.harness.compile import compile_kernels
-from voabench.harness.executors import WORKER_TIMEOUT_S
+from voabench.harness.executors import WORKER_TIMEOUT_S, keep_pools
 from voabench.harness.outdir import finish, output_lock, recover, work_dir
 from voabench.harness.runner import restrict
 from voabench.harness.scene import build_path, build_robot
@@ -50,10 +50,19 @@ SCENE_MODELS = SceneModels(robot=build_robot, path=build_path)
 WORST_RERUNS = 1
 
 
-def rerun_worst(experiment: Experiment, work: Path, command: Sequence[str]) -> list[str]:
+def rerun_worst(
+    experiment: Experiment,
+    work: Path,
+    command: Sequence[str],
+    jobs: int = 1,
+    executor: str = "local",
+    scheduler: str | None = None,
+    worker_timeout: float = WORKER_TIMEOUT_S,
+) -> list[str]:
     """Rerun a study's :data:`WORST_RERUNS` worst runs per (scheme, solver) alone, every tick
     stored, into ``work/worst`` (a complete voabench output: report, per-run figures, ticks);
-    return its files, relative to ``work``."""
+    return its files, relative to ``work``. The reruns are chunks on the study's executor (a
+    local pool kept from the study, :func:`~voabench.harness.executors.keep_pools`)."""
     summary = pd.read_parquet(work / "summary.parquet", columns=list(WORST_COLUMNS))
     ids = list(worst_cases(summary, WORST_RERUNS)["run_id"])
     if not ids:
@@ -64,8 +73,9 @@ def rerun_worst(experiment: Experiment, work: Path, command: Sequence[str]) -> l
     )
     out = work / WORST_DIR
     run_and_report(
-        stored, out, progress=False, command=[*command, f"(worst cases: --only {' '.join(ids)})"],
-        force=True, only=ids,
+        stored, out, jobs=jobs, progress=False,
+        command=[*command, f"(worst cases: --only {' '.join(ids)})"], executor=executor,
+        scheduler=scheduler, force=True, only=ids, worker_timeout=worker_timeout,
     )  # fmt: skip
     return [f"{WORST_DIR}/{name}" for name in manifest_outputs(out) or []]
 
@@ -145,21 +155,25 @@ def run_and_report(
         work = work_dir(out, resume, force)
         previous = manifest_outputs(out) if work == out else None
         compile_kernels(experiment, show=compile_note, bar=progress)
-        written = run_experiment(
-            experiment,
-            work,
-            jobs=jobs,
-            resume=resume,
-            progress=progress,
-            executor=executor,
-            scheduler=scheduler,
-            chunk=chunk,
-            only=only,
-            worker_timeout=worker_timeout,
-        )
-        write_manifest(work, experiment, command, manifest_runs(experiment))
-        if figures and is_study(read_manifest(work)):
-            written = [*written, *rerun_worst(experiment, work, command)]
+        with keep_pools():  # a study's worst runs are rerun on its workers
+            written = run_experiment(
+                experiment,
+                work,
+                jobs=jobs,
+                resume=resume,
+                progress=progress,
+                executor=executor,
+                scheduler=scheduler,
+                chunk=chunk,
+                only=only,
+                worker_timeout=worker_timeout,
+            )
+            write_manifest(work, experiment, command, manifest_runs(experiment))
+            if figures and is_study(read_manifest(work)):
+                worst = rerun_worst(
+                    experiment, work, command, jobs, executor, scheduler, worker_timeout
+                )
+                written = [*written, *worst]
         report, drawn = write_outputs(work, figures=figures)
         finish(out, work, [*written, *_written(work, report, drawn)], previous)
         return read_summary_table(out)
