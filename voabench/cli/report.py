@@ -17,7 +17,7 @@ def register(sub: Any) -> None:
         "report",
         help="rewrite report.md, report.html and figures/ from a run directory",
         description=(
-            "Regenerate DIR/report.md, DIR/report.html (interactive figures and the replay of "
+            "Regenerate DIR/report.md, DIR/report.html (the tables, the figures and the replay of "
             "the default runs) and DIR/figures/ from DIR's stored tables and manifest."
         ),
     )
@@ -56,6 +56,10 @@ def _report(args: argparse.Namespace, out: Path) -> tuple[Path, list[Path]]:
         manifest = read_manifest(out)
     except (OSError, UnicodeDecodeError, ValueError) as exc:
         raise UsageError(f"report: {out / 'manifest.json'}: not valid JSON ({exc})") from None
+    if isinstance(manifest, dict) and manifest.get("plugins"):
+        from voabench.config.plugins import load_recorded
+
+        load_recorded(manifest["plugins"])  # a plugin path's stored task is read with it
     if isinstance(manifest, dict) and is_study(manifest):
         if not (out / "summary.parquet").is_file():
             raise UsageError(f"report: {args.dir}: no summary.parquet")

@@ -29,13 +29,15 @@ from pydantic import ValidationError
 from voabench._support.constants import BUILTIN_SCHEMES
 from voabench.config.errors import ConfigError, KeyedError, format_validation_error, short
 from voabench.config.memory import TICK_BYTES, memory_limit_bytes
+from voabench.config.plugins import Plugin, load_config_plugins
 from voabench.config.sample import Sample
 from voabench.config.schema import UNION_TAGS, Scenario, SolverSpec, known_keys, solver_entries
 from voabench.config.schema.files import folder_context
+from voabench.config.schema.schemes import select_schemes
 from voabench.errors import UnknownName
 from voabench.obstacles.shapes import cloud_file
 
-FILE_KEYS = ("name", "description", "scenarios", "sweep", "sample")
+FILE_KEYS = ("name", "description", "scenarios", "sweep", "sample", "plugins")
 
 #: a config name (the default output directory's name): letters, digits, ``_ . + -``, not
 #: starting with a dot, so that it can never name a parent, the current directory or a path
@@ -129,6 +131,8 @@ class Experiment:
     raw: dict[str, Any]
     scenarios: Sequence[Scenario]
     overrides: dict[str, Any] = field(default_factory=dict)
+    #: the plugins loaded for it (entry points and its ``plugins:``), for the workers
+    plugins: tuple[Plugin, ...] = ()
 
     @property
     def sample(self) -> Sample | None:
@@ -154,11 +158,18 @@ class Experiment:
         inputs = self.inputs()
         if inputs:
             out["inputs"] = inputs
+        if self.plugins:
+            out["plugins"] = [p.origin for p in self.plugins]
         return out
+
+    def plugin_inputs(self) -> dict[str, str]:
+        """SHA-256 of every plugin file, by its absolute path."""
+        return {p.target: p.sha256 for p in self.plugins if p.sha256}
 
     def inputs(self) -> dict[str, str]:
         """SHA-256 of every file the runs read, by path as the config gives it: the files of
-        the scenarios, and with ``sample:`` every point-cloud file a scene can draw."""
+        the scenarios, with ``sample:`` every point-cloud file a scene can draw, and every
+        plugin file."""
         out: dict[str, str] = {}
         for s in self.templates:
             out.update(s.input_files())
@@ -174,6 +185,7 @@ class Experiment:
                     out[f] = cloud_file(f).sha256
                 except (TypeError, ValueError):  # a scene drawing it fails, naming the file
                     pass
+        out.update(self.plugin_inputs())
         return dict(sorted(out.items()))
 
     @property
@@ -317,20 +329,60 @@ def _validate(raw: dict[str, Any], name: str, where: str, folder: str | None = N
         raise ConfigError(f"{where}: {exc}" if where else str(exc)) from None
 
 
+def check_schemes(scenario: Scenario, where: str = "") -> None:
+    """Every scheme must be known and take its parameters; a Python scheme's rows must pass a
+    probe pair with them (:func:`~voabench.schemes.plugin.probe_rows`), and it runs in the
+    Python loop only. The registry imports the compiled core, the schema does not."""
+    if all(s.scheme in BUILTIN_SCHEMES and not s.params for s in scenario.schemes):
+        return  # nothing to check: the built-in schemes, without the compiled core they import
+    from voabench.schemes import SCHEMES
+    from voabench.schemes.plugin import is_python_scheme, probe_rows, scheme_params
+
+    prefix = f"{where}: " if where else ""
+    n = scenario.robot.n_arm() + scenario.robot.n_base()
+    for spec in scenario.schemes:
+        cls = SCHEMES.get(spec.scheme)
+        if cls is None:
+            key = "schemes" if spec.scheme == spec.name else f"schemes.{spec.name}.scheme"
+            raise UnknownName("scheme", spec.scheme, SCHEMES, where=f"{prefix}{key}")
+        key = f"{prefix}schemes.{spec.name}"
+        if not is_python_scheme(cls):
+            if spec.params:
+                raise ConfigError(
+                    f"{key}: unknown parameter {short(next(iter(spec.params)))} (the built-in "
+                    f"scheme {spec.scheme!r} takes none)"
+                )
+            continue
+        if scenario.control.loop == "compiled":
+            raise ConfigError(
+                f"{prefix}control.loop: compiled cannot run the Python scheme {spec.name!r} "
+                "(its rows are Python calls); use auto or python"
+            )
+        if scenario.avoidance.nu_mode == "latched":
+            raise ConfigError(
+                f"{prefix}avoidance.nu_mode: 'latched' is not available with the Python scheme "
+                f"{spec.name!r}"
+            )
+        params = scheme_params(cls, spec.params, where=key)
+        probe = (cls, repr(sorted(params.items())), n)
+        if probe not in _PROBED:
+            probe_rows(cls, params, n)
+            _PROBED.add(probe)
+
+
+#: (scheme class, parameters' hash, decision variables) already probed in this process
+_PROBED: set[tuple[type, str, int]] = set()
+
+
 def check_registries(scenario: Scenario, where: str = "") -> None:
-    """Every scheme must be known; every solver (and the replay reference) must be installed and
-    accept its options. The schemes' registry imports the compiled core, which a config of
-    built-in schemes does not need; the solvers' registry imports an adapter only to try the
-    options it is given."""
+    """Every scheme must be known (:func:`check_schemes`); every solver (and the replay
+    reference) must be installed and accept its options. The registries import the compiled
+    core, the schema does not; a config of built-in schemes and of solvers without options is
+    checked without it."""
     from voabench import solvers as registry
 
     prefix = f"{where}: " if where else ""
-    if not set(scenario.schemes) <= set(BUILTIN_SCHEMES):
-        from voabench.schemes import SCHEMES
-
-        for s in scenario.schemes:
-            if s not in SCHEMES:
-                raise UnknownName("scheme", s, SCHEMES, where=f"{prefix}schemes")
+    check_schemes(scenario, where)
     specs: list[tuple[str, SolverSpec]] = [("solvers", s) for s in scenario.solvers]
     if scenario.mode == "replay":
         specs.append(("reference", scenario.reference))
@@ -386,11 +438,15 @@ def expand(
 ) -> Experiment:
     """Validate ``raw`` (a config file's mapping) into an :class:`Experiment`.
 
-    ``overrides`` maps dotted keys to values, applied to every scenario; the key ``solvers``
-    takes a list of names (see :func:`select_solvers`). Raises :class:`ConfigError`.
+    ``overrides`` maps dotted keys to values, applied to every scenario; the keys ``solvers``
+    and ``schemes`` take a list of names (see :func:`select_solvers`, :func:`select_schemes`).
+    Raises :class:`ConfigError`.
     """
     raw = dict(raw)
     name = check_name(raw.get("name", default_name))
+    folder = config_folder(source)
+    # first: a plugin's solvers, schemes and paths are names the rest may use
+    plugins = load_config_plugins(raw.get("plugins"), folder)
     description = raw.get("description", "")
     if not isinstance(description, str):
         raise ConfigError("description: must be a string")
@@ -422,7 +478,6 @@ def expand(
     if sample is not None:
         sample.check_keys(sweep if isinstance(sweep, dict) else ())
 
-    folder = config_folder(source)
     scenarios: list[Scenario] = []
     template_data: list[dict[str, Any]] = []
     checked: set[tuple[Any, ...]] = set()
@@ -452,12 +507,16 @@ def expand(
             )
             scenario = _validate(data, full_name, where, folder)
             solver_key = (
+                tuple(repr(x) for x in scenario.schemes),
+                scenario.control.loop,
+                scenario.avoidance.nu_mode,
+                scenario.robot.n_arm() + scenario.robot.n_base(),
                 tuple(repr(x) for x in scenario.solvers),
                 scenario.accuracy,
                 scenario.mode,
                 repr(scenario.reference),
             )
-            if solver_key not in checked:  # adapters are built once per distinct solver set
+            if solver_key not in checked:  # adapters are built once per distinct matrix
                 check_registries(scenario, where)
                 checked.add(solver_key)
             scenarios.append(scenario)
@@ -487,6 +546,7 @@ def expand(
         raw=dict(raw),
         scenarios=result,
         overrides=dict(overrides or {}),
+        plugins=plugins,
     )
 
 
@@ -504,5 +564,7 @@ def _apply_overrides(data: dict[str, Any], overrides: Mapping[str, Any]) -> None
     for key, value in overrides.items():
         if key == "solvers":
             data["solvers"] = select_solvers(data.get("solvers"), list(value))
+        elif key == "schemes":
+            data["schemes"] = select_schemes(data.get("schemes"), list(value))
         else:
             set_dotted(data, key, copy.deepcopy(value))

@@ -36,6 +36,7 @@ from itertools import islice
 from multiprocessing.managers import SyncManager
 from typing import Any, Protocol
 
+from voabench.config.plugins import Plugins, PluginUnavailable, load_in_worker, received, shipped
 from voabench.errors import ClusterLost
 from voabench.harness.execute import (
     ChunkStopped,
@@ -114,17 +115,23 @@ def _watch_parent(parent: int) -> None:
 
 #: set in a pool worker: the parent's request that the chunks stop (see :data:`STOP_GRACE_S`)
 _stop_requested: Any = None
+#: set in a pool worker whose plugins failed to load: every chunk fails with it
+_plugin_error: PluginUnavailable | None = None
 
 
-def worker_init(parent: int | None = None, stop: Any = None) -> None:
-    """Initializer of a pool process: Ctrl-C and SIGTERM are the parent's to handle (it asks
+def worker_init(parent: int | None = None, stop: Any = None, plugins: Plugins = ()) -> None:
+    """Initializer of a pool process: the client's ``plugins`` are loaded (a spawned process
+    has none of its registrations), Ctrl-C and SIGTERM are the parent's to handle (it asks
     through ``stop``, a multiprocessing Event, and the worker stops at its next check), and the
-    process exits when its parent dies (a ``kill -9`` of ``voabench run`` leaves no orphan
-    computing)."""
-    global _stop_requested
+    process exits when its parent dies (``kill -9`` of ``voabench run`` leaves no orphan)."""
+    global _stop_requested, _plugin_error
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     _stop_requested = stop
+    try:
+        load_in_worker(plugins)
+    except PluginUnavailable as exc:  # told to the client with each chunk
+        _plugin_error = exc
     # the modules imported so far (and the kernels each warm-up loads) live as long as the
     # process: keep them out of the garbage collector's full passes, which took ~0.2 s every
     # ~100 runs of the circle
@@ -134,7 +141,11 @@ def worker_init(parent: int | None = None, stop: Any = None) -> None:
     threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
 
 
-def _pool_chunk(chunk: list[Job], progress_queue: Any) -> ChunkResult:
+def _pool_chunk(work: list[Job] | bytes, progress_queue: Any, plugins: Plugins = ()) -> ChunkResult:
+    if _plugin_error is not None:
+        raise _plugin_error
+    chunk: list[Job] = received(work, plugins)
+
     def report(index: int, done: int) -> None:
         if _stop_requested is not None and _stop_requested.is_set():
             raise KeyboardInterrupt
@@ -213,9 +224,9 @@ def _wind_down(
 class _Pool:
     """A started pool of spawned workers, with its stop event and progress queue."""
 
-    def __init__(self, workers: int, progress: bool) -> None:
+    def __init__(self, workers: int, progress: bool, plugins: Plugins = ()) -> None:
         ctx = mp.get_context("spawn")
-        self.workers = workers
+        self.workers, self.plugins = workers, plugins
         self.manager: SyncManager | None = None
         if progress:
             self.manager = SyncManager(ctx=ctx)
@@ -226,7 +237,7 @@ class _Pool:
             max_workers=workers,
             mp_context=ctx,
             initializer=worker_init,
-            initargs=(os.getpid(), self.stop),
+            initargs=(os.getpid(), self.stop, plugins),
         )
 
     def close(self) -> None:
@@ -262,12 +273,19 @@ class LocalExecutor:
     A worker that dies (a backend that segfaults) breaks the pool: the unfinished chunks'
     jobs are then run one at a time, each in a fresh single-worker pool, and a job that kills
     its worker again is recorded as failed. Inside :func:`keep_pools` a pool that finished its
-    chunks is kept for the next run with as many workers.
+    chunks is kept for the next run with as many workers and the same plugins.
     """
+
+    #: what each worker loads first (set by :func:`make_executor`)
+    plugins: Plugins = ()
 
     def __init__(self, workers: int, ticks: Callable[[int, int], None] | None = None) -> None:
         self.workers = workers
         self.ticks = ticks
+
+    def _submit(self, pool: ProcessPoolExecutor, chunk: list[Job], queue: Any) -> Future[Any]:
+        payload, *plugins = shipped(chunk, self.plugins)
+        return pool.submit(_pool_chunk, payload, queue, *plugins)
 
     def run(self, chunks: Iterable[list[Job]], on_result: OnResult) -> None:
         source = iter(chunks)
@@ -284,7 +302,11 @@ class LocalExecutor:
     def _pool(self, source: Iterator[list[Job]], on_result: OnResult) -> list[list[Job]] | None:
         """Run chunks from ``source`` until it is empty (None) or the pool breaks (the
         chunks left unfinished)."""
-        pool = _kept.pop(self.workers, None) or _Pool(self.workers, self.ticks is not None)
+        pool = _kept.pop(self.workers, None)
+        if pool is not None and pool.plugins != self.plugins:  # its workers loaded others
+            pool.close()
+            pool = None
+        pool = pool or _Pool(self.workers, self.ticks is not None, self.plugins)
         progress_queue = pool.queue if self.ticks is not None else None
         executor, stop = pool.executor, pool.stop
         keep = False
@@ -294,7 +316,7 @@ class LocalExecutor:
 
         def fill() -> None:
             for chunk in islice(source, max(0, limit - len(pending))):
-                pending[executor.submit(_pool_chunk, chunk, progress_queue)] = chunk
+                pending[self._submit(executor, chunk, progress_queue)] = chunk
 
         try:
             fill()
@@ -313,6 +335,8 @@ class LocalExecutor:
                     except BrokenProcessPool:
                         broken.append(chunk)
                         continue
+                    except PluginUnavailable as exc:
+                        result = failed_chunk(chunk, str(exc))
                     on_result(chunk, result)
                 if broken:
                     broken.extend(pending.values())
@@ -330,18 +354,20 @@ class LocalExecutor:
                 pool.close()
         return None
 
-    @staticmethod
-    def _isolated(job: Job, on_result: OnResult) -> None:
+    def _isolated(self, job: Job, on_result: OnResult) -> None:
         ctx = mp.get_context("spawn")
         stop = ctx.Event()
+        init = (os.getpid(), stop, self.plugins)
         executor = ProcessPoolExecutor(
-            max_workers=1, mp_context=ctx, initializer=worker_init, initargs=(os.getpid(), stop)
+            max_workers=1, mp_context=ctx, initializer=worker_init, initargs=init
         )
-        fut = executor.submit(_pool_chunk, [job], None)
+        fut = self._submit(executor, [job], None)
         try:
             result = fut.result()
         except BrokenProcessPool:
             result = failed_chunk([job], "worker process died (the solver crashed the interpreter)")
+        except PluginUnavailable as exc:
+            result = failed_chunk([job], str(exc))
         except BaseException:
             _wind_down(executor, {fut: [job]}, on_result, stop)
             raise
@@ -365,8 +391,8 @@ WORKER_TIMEOUT_S = 60.0
 DASK_POLL_S = 1.0
 
 
-def _dask_chunk(chunk: list[Job]) -> ChunkResult:
-    return run_chunk(chunk)
+def _dask_chunk(chunk: list[Job] | bytes, plugins: Plugins = ()) -> ChunkResult:
+    return run_chunk(received(chunk, plugins))
 
 
 def _lost(fut: Any, exc: BaseException) -> str | None:
@@ -393,10 +419,15 @@ class DaskExecutor:
 
     ``scheduler``: the address of an existing cluster (``tcp://HOST:PORT``); without it a
     ``LocalCluster`` of ``workers`` single-threaded worker processes is started and stopped.
-    The workers need voabench installed (the same version as the client). A cluster without
+    The workers need voabench installed (the same version as the client); the client's plugin
+    files travel with each chunk, its modules and entry points must be installed on the workers
+    (a worker that lacks one fails the chunk, naming it). A cluster without
     workers for ``worker_timeout`` seconds stops the study (:class:`ClusterLost`), and so does
     a lost scheduler; chunks lost to the cluster are not stored (see :class:`ClusterLost`).
     """
+
+    #: what each task loads first (set by :func:`make_executor`)
+    plugins: Plugins = ()
 
     def __init__(
         self, workers: int, scheduler: str | None = None, worker_timeout: float = WORKER_TIMEOUT_S
@@ -490,7 +521,8 @@ class DaskExecutor:
 
         def fill() -> None:
             for chunk in islice(source, max(0, IN_FLIGHT_PER_WORKER * n - len(pending))):
-                fut = client.submit(_dask_chunk, chunk, pure=False, retries=DASK_RETRIES)
+                args = shipped(chunk, self.plugins)
+                fut = client.submit(_dask_chunk, *args, pure=False, retries=DASK_RETRIES)
                 pending[fut] = chunk
 
         try:
@@ -552,15 +584,20 @@ def make_executor(
     scheduler: str | None = None,
     ticks: Callable[[int, int], None] | None = None,
     worker_timeout: float = WORKER_TIMEOUT_S,
+    plugins: Plugins = (),
 ) -> Executor:
-    """The executor ``name`` (``local`` or ``dask``) with ``jobs`` workers."""
-    if name == "dask":
-        return DaskExecutor(jobs, scheduler, worker_timeout)
-    if name != "local":
+    """The executor ``name`` (``local`` or ``dask``) with ``jobs`` workers, which load
+    ``plugins`` (this process has loaded them already)."""
+    if name not in EXECUTORS:
         raise ValueError(f"--executor: unknown executor {name!r} ({', '.join(EXECUTORS)})")
-    if jobs <= 1:
+    if name == "local" and jobs <= 1:
         return SerialExecutor(ticks)
-    return LocalExecutor(jobs, ticks)
+    if name == "dask":
+        pool: DaskExecutor | LocalExecutor = DaskExecutor(jobs, scheduler, worker_timeout)
+    else:
+        pool = LocalExecutor(jobs, ticks)
+    pool.plugins = plugins
+    return pool
 
 
 def chunked(jobs: Iterable[Job], size: int | Callable[[int], int]) -> Iterator[list[Job]]:

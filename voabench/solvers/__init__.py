@@ -9,6 +9,7 @@ command pays only for the solvers it uses, and a backend that is not installed i
 - the paper's solver: ``lvi_pdnn`` (discrete by default, ``mode="continuous"`` for the network)
 - ``reference``: CVXPY + Clarabel at high accuracy, the ground truth for agreement
 - ``qpsolvers:<name>`` for every entry of ``qpsolvers.available_solvers`` (cold call per tick)
+- the solvers plugins register (:mod:`voabench.solvers.plugins`)
 
 Use :func:`make_adapter` to build one and :func:`backend_table` to list them.
 """
@@ -18,7 +19,8 @@ from __future__ import annotations
 import importlib
 import importlib.metadata
 import importlib.util
-from collections.abc import Iterator, MutableMapping
+import sys
+from collections.abc import Collection, Iterator, MutableMapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -132,14 +134,19 @@ ADAPTERS = _Adapters()
 
 
 def available_adapters() -> list[str]:
-    """Names of the adapters whose backend is installed, native first (imports them all)."""
-    return list(ADAPTERS)
+    """Names of the adapters whose backend is installed, native first, plugins last (imports
+    them all)."""
+    from voabench.solvers.plugins import PLUGIN_ADAPTERS
+
+    return [*ADAPTERS, *PLUGIN_ADAPTERS]
 
 
 def adapter_class(name: str) -> type[SolverAdapter]:
     """The adapter class ``name``, its module imported now; the errors of :func:`make_adapter`
     for a name that is unknown or not installed."""
-    cls = ADAPTERS.get(name)
+    from voabench.solvers.plugins import PLUGIN_ADAPTERS
+
+    cls = ADAPTERS.get(name) or PLUGIN_ADAPTERS.get(name)
     if cls is None and name in ADAPTERS.missing_extras:
         raise MissingExtraError(str(ADAPTERS.missing_extras[name]))
     if cls is None:
@@ -181,7 +188,9 @@ def is_installed(name: str) -> bool:
         except ImportError:
             return False
         return True
-    return False
+    # a plugin solver is registered by importing its plugin, which imports this module
+    plugins = sys.modules.get("voabench.solvers.plugins")
+    return plugins is not None and name in plugins.PLUGIN_ADAPTERS
 
 
 def check_adapter(name: str, accuracy: str = "default", **options: Any) -> None:
@@ -203,14 +212,20 @@ def _version(package: str) -> str | None:
         return None
 
 
-def backend_table() -> list[dict[str, Any]]:
-    """One row per known adapter, installed or not (every adapter is imported).
+def backend_table(names: Collection[str] | None = None) -> list[dict[str, Any]]:
+    """One row per known adapter, installed or not (every adapter is imported), or per adapter
+    of ``names`` (only those imported).
 
     Keys: ``name``, ``backend`` (the package), ``version`` (``None`` if not installed),
-    ``supports_warm_start``, ``persistent``, ``installed``, ``note``.
+    ``supports_warm_start``, ``persistent``, ``installed``, ``note``, ``origin`` (``built-in``,
+    or the plugin file, module or ``entry point DIST`` that registered it).
     """
+    from voabench.solvers.plugins import plugin_rows
+
     rows: list[dict[str, Any]] = []
     for k in KNOWN:
+        if names is not None and k.name not in names:
+            continue
         cls = ADAPTERS.get(k.name)
         rows.append(
             {
@@ -221,9 +236,14 @@ def backend_table() -> list[dict[str, Any]]:
                 "persistent": cls.persistent if cls else k.persistent,
                 "installed": cls is not None,
                 "note": getattr(cls, "note", k.note) if cls else ADAPTERS.errors.get(k.name, ""),
+                "origin": "built-in",
             }
         )
-    for name, cls in ADAPTERS.items():
+    if names is None:
+        generic = list(ADAPTERS.items())
+    else:  # in qpsolvers' order, which is by name
+        generic = [(n, ADAPTERS[n]) for n in sorted(names) if n in ADAPTERS]
+    for name, cls in generic:
         if name.startswith(GENERIC_PREFIX):
             rows.append(
                 {
@@ -234,9 +254,10 @@ def backend_table() -> list[dict[str, Any]]:
                     "persistent": cls.persistent,
                     "installed": True,
                     "note": getattr(cls, "note", ""),
+                    "origin": "built-in",
                 }
             )
-    return rows
+    return rows + [r for r in plugin_rows() if names is None or r["name"] in names]
 
 
 #: names loaded on first access: the adapter contract, and the installed native adapters

@@ -27,7 +27,7 @@ from voabench.harness.store import (
     manifest_outputs,
     read_summary_table,
 )
-from voabench.reporting.figures import SceneModels, write_figures
+from voabench.reporting.figures import SceneModels, figure_jobs, start_drawing
 from voabench.reporting.html import write_report_html
 from voabench.reporting.manifest import ManifestRun, read_manifest, write_manifest
 from voabench.reporting.markdown import write_report
@@ -109,17 +109,21 @@ def write_outputs(out: Path, figures: bool = True) -> tuple[Path, list[Path]]:
     ``figures/``, no ``report.html``, whose content is figures and the replay)."""
     if is_study(read_manifest(out)):
         names = write_study_outputs(out, figures=figures)
-        return out / "report.md", [out / n for n in names if n.startswith("figures/")]
-    report = write_report(out, figures=figures)
+        return out / "report.md", [out / n for n in names if n.endswith(".png")]
     if not figures:
-        return report, []
-    drawn = write_figures(out, SCENE_MODELS)
-    write_report_html(out, SCENE_MODELS)
+        return write_report(out, figures=False), []
+    drawing = start_drawing(figure_jobs(out, SCENE_MODELS))  # drawn while report.md is written
+    report = write_report(out)
+    drawn = drawing.wait()
+    write_report_html(out, SCENE_MODELS)  # embeds the figures' SVG
     return report, drawn
 
 
 def _written(out: Path, report: Path, figures: list[Path]) -> list[str]:
-    names = [MANIFEST_FILE, report.name, *(f"figures/{p.name}" for p in figures)]
+    """The files the report step wrote: each figure's PNG and the SVG beside it."""
+    svgs = [p.with_suffix(".svg") for p in figures]
+    names = [MANIFEST_FILE, report.name]
+    names += [f"figures/{p.name}" for p in [*figures, *svgs] if p.is_file()]
     extra = (STATS_FILE, PAIRED_FILE, PAIRED_METRICS_FILE, WORST_FILE, REPORT_HTML_FILE)
     names += [n for n in extra if (out / n).is_file()]
     return names

@@ -16,7 +16,14 @@ from voabench._support.argtypes import whole_number_at_least
 from voabench._support.constants import ACCURACIES
 from voabench.errors import EXIT_USAGE, UsageError
 from voabench.solvers import NATIVE
-from voabench.workflows.bench import closed_loop, lvi_pdnn, native_vs_generic, startup, study
+from voabench.workflows.bench import (
+    closed_loop,
+    lvi_pdnn,
+    native_vs_generic,
+    python_scheme,
+    startup,
+    study,
+)
 from voabench.workflows.bench import compile as compile_time
 from voabench.workflows.bench.case import BenchCase, BenchSettings, case_from_config, default_case
 from voabench.workflows.bench.obstacle_scaling import (
@@ -37,6 +44,10 @@ Six tables, each printed and written as CSV under ``--out``:
   is ``python`` and, where the run allows it (DAQP, the discrete LVI-PDNN), ``compiled``: both
   loops on the same scene, their runs interleaved; ``tick_vs_python`` is the compiled tick over
   the Python one, also printed.
+- ``python_scheme``: VOA written as a Python scheme (``voa_twin``, the rows of
+  ``examples/plugins/voa_scheme.py``) beside the compiled ``voa``, DAQP: median and p95 tick,
+  the median tick and build on the ticks with rows (where the Python scheme is called), and how
+  far its trajectory is from the compiled VOA's.
 - ``native_vs_generic``: each native adapter beside its ``qpsolvers:<name>`` generic call on
   the same recorded QP sequence, warm and cold, with the speed-up; for a backend that reports
   its own time (PIQP), that time and the speed-up it bounds (generic call over backend time:
@@ -73,6 +84,7 @@ TableFunction = Callable[[BenchCase, BenchSettings], pd.DataFrame]
 #: the tables of a plain ``voabench bench``, in the order they run and print (``--skip`` names)
 TABLES: dict[str, TableFunction] = {
     "closed_loop": closed_loop.table,
+    "python_scheme": python_scheme.table,
     "native_vs_generic": native_vs_generic.table,
     "lvi_pdnn": lvi_pdnn.table,
     "compile": compile_time.table,
