@@ -19,7 +19,6 @@ import importlib.util
 import sys
 from collections.abc import Callable
 from importlib.machinery import ModuleSpec
-from pathlib import Path
 from types import ModuleType
 from typing import Any
 
@@ -47,7 +46,6 @@ LIGHT = {
 
 def _deferred(module: ModuleType, spec: ModuleSpec, light: dict[str, str]) -> Callable[[str], Any]:
     """The ``__getattr__`` of a package whose ``__init__`` has not run yet."""
-    folder = Path(spec.origin or "").parent
 
     def __getattr__(name: str) -> Any:
         sub = light.get(name)
@@ -55,9 +53,8 @@ def _deferred(module: ModuleType, spec: ModuleSpec, light: dict[str, str]) -> Ca
             value = getattr(importlib.import_module(f"{spec.name}.{sub}"), name)
             setattr(module, name, value)
             return value
-        if (folder / f"{name}.py").is_file() or (folder / name / "__init__.py").is_file():
-            # a submodule not imported yet: the import system imports it after this refusal
-            raise AttributeError(name)
+        # any other name, a submodule's too (``solve_problem`` is both: the ``__init__`` binds
+        # the function over the module), is what the real package has
         _complete(module, spec)
         try:
             return module.__dict__[name]

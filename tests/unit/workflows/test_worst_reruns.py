@@ -33,9 +33,9 @@ def test_worst_runs_rerun_on_the_study_pool(
     pools: list[int] = []
     real_pool = executors._Pool.__init__
 
-    def counted(self: executors._Pool, workers: int, progress: bool) -> None:
+    def counted(self: executors._Pool, workers: int, *args: object) -> None:
         pools.append(workers)
-        real_pool(self, workers, progress)
+        real_pool(self, workers, *args)
 
     monkeypatch.setattr(executors._Pool, "__init__", counted)
     out = tmp_path / "out"
