@@ -7,10 +7,10 @@ from voabench.schemes.builder import (
     PairInfo,
     ProblemBuilder,
     copy_problem,
-    eta_bounds,
     relaxed_problem,
 )
 from voabench.schemes.registry import SCHEMES, get_scheme
+from voabench.schemes.tick_kernel import eta_bounds
 
 __all__ = [
     "AvoidanceSettings",

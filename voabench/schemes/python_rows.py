@@ -92,7 +92,9 @@ class PythonRows:
         for i in range(m):
             v = values[i]
             index = int(v[PairRec.INDEX])
-            cloud = v[PairRec.SOURCE] != 0.0
+            source = v[PairRec.SOURCE]
+            cloud = source == 1.0
+            own = source == 2.0  # a link-link pair: INDEX and LINK are segment numbers
             pair = Pair(
                 v[PairRec.D],
                 d1,
@@ -105,10 +107,11 @@ class PythonRows:
                 ref,
                 vels[i],
                 params,
-                link_numbers[int(v[PairRec.LINK])],
-                -1 if cloud else index,
+                int(v[PairRec.LINK]) if own else link_numbers[int(v[PairRec.LINK])],
+                -1 if cloud or own else index,
                 int(cloud_index[index]) if cloud else -1,
                 v[PairRec.S],
+                index if own else -1,
             )
             try:
                 out = rows(pair)
@@ -138,7 +141,14 @@ class PythonRows:
                     break
             raise SchemeRowsError(
                 f"scheme {scheme.name!r}, rows for the kept pair {i + 1} of {m} "
-                f"(link {link_numbers[int(rec[i, PairRec.LINK])]}, "
+                f"(link {_link_of(rec[i], link_numbers)}, "
                 f"d = {rec[i, PairRec.D]:.4g} m): G or h is not finite (NaN or inf)"
             )
         return total
+
+
+def _link_of(rec: np.ndarray, link_numbers: list[int]) -> int:
+    """The 1-based link of a recorded pair (a link-link pair records its segment number)."""
+    if rec[PairRec.SOURCE] == 2.0:
+        return int(rec[PairRec.LINK])
+    return link_numbers[int(rec[PairRec.LINK])]

@@ -1,7 +1,7 @@
 """The recording pass of the Python schemes: a compiled scheme whose rows are each pair's J_c.
 
 A Python scheme (:class:`~voabench.schemes.plugin.PairScheme`) gets its pairs from the very
-tick the compiled schemes run: :func:`~voabench.schemes.builder.build_tick` with this code
+tick the compiled schemes run: :func:`~voabench.schemes.tick_kernel.build_tick` with this code
 selects the pairs (the ``d2`` rule, the per-link cap, moving obstacles, the point cloud) and
 computes their kinematics as for any compiled scheme, writes each kept pair's ``J_c`` as its
 three rows of ``G`` and records the pair's geometry in ``TickF.PAIR_REC``

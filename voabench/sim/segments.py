@@ -2,7 +2,7 @@
 
 Each segment function runs ticks ``k0 .. k1 - 1`` of a closed-loop run as
 :func:`~voabench.sim.closed_loop.run_closed_loop` runs them: build
-(:func:`~voabench.schemes.builder.build_tick_from`), the safety builder's distances, the solve,
+(:func:`~voabench.schemes.tick_kernel.build_tick_from`), the safety builder's distances, the solve,
 the infeasibility policy, :func:`~voabench.sim.step.finish_tick`, timing each tick with the
 monotonic clock at the Python loop's points. :mod:`voabench.sim.compiled` drives them.
 """
@@ -14,7 +14,8 @@ from numba import njit
 
 from voabench.kernel import view1
 from voabench.kernel.tick import TickF
-from voabench.schemes.builder import build_tick_from
+from voabench.schemes.pose import relaxed_cost_summed
+from voabench.schemes.tick_kernel import build_tick_from
 from voabench.sim.record import FAILED, HOLD, RELAXED, SOLVED
 from voabench.sim.step import finish_tick
 from voabench.solvers._clock import now_ns
@@ -36,7 +37,10 @@ def relaxed_qp(
 ) -> tuple[np.ndarray, np.ndarray]:
     """``P + w A^T A`` and ``q - w A^T b`` of :func:`~voabench.schemes.builder.relaxed_problem`,
     evaluated as numpy evaluates that function's expressions (``(w A^T) @ A`` by BLAS, ``(w
-    A^T) @ b`` summed in row order), so that both give the same bits."""
+    A^T) @ b`` summed in row order), so that both give the same bits; a 6-row task's by
+    :func:`~voabench.schemes.pose.relaxed_cost_summed`, as there."""
+    if A.shape[0] > 3:
+        return relaxed_cost_summed(P, q, A, b, weight)
     wAt = (weight * A).T
     Pr = P + wAt @ A
     qr = np.empty(q.shape[0])
