@@ -24,8 +24,8 @@ from voabench.harness.plan import RunSpec, iter_jobs
 from voabench.harness.scene import build_scene
 
 #: seconds the kernels of ``voabench run quick`` took to compile on an empty cache (2-core
-#: x86_64 VM, Python 3.11, load average 1.5): the estimate until this install has compiled once
-FIRST_COMPILE_S = 65.0
+#: x86_64 VM, Python 3.11, load average 1): the estimate until this install has compiled once
+FIRST_COMPILE_S = 76.0
 
 #: where the last compilation's duration is kept, beside the cache's stamp: the next estimate
 DURATION_FILE = "compile-seconds.txt"
