@@ -26,6 +26,7 @@ from typing import Any, overload
 
 from pydantic import ValidationError
 
+from voabench._support.constants import BUILTIN_SCHEMES
 from voabench.config.errors import ConfigError, KeyedError, format_validation_error, short
 from voabench.config.memory import TICK_BYTES, memory_limit_bytes
 from voabench.config.plugins import Plugin, load_config_plugins
@@ -332,6 +333,8 @@ def check_schemes(scenario: Scenario, where: str = "") -> None:
     """Every scheme must be known and take its parameters; a Python scheme's rows must pass a
     probe pair with them (:func:`~voabench.schemes.plugin.probe_rows`), and it runs in the
     Python loop only. The registry imports the compiled core, the schema does not."""
+    if all(s.scheme in BUILTIN_SCHEMES and not s.params for s in scenario.schemes):
+        return  # nothing to check: the built-in schemes, without the compiled core they import
     from voabench.schemes import SCHEMES
     from voabench.schemes.plugin import is_python_scheme, probe_rows, scheme_params
 
@@ -374,7 +377,8 @@ _PROBED: set[tuple[type, str, int]] = set()
 def check_registries(scenario: Scenario, where: str = "") -> None:
     """Every scheme must be known (:func:`check_schemes`); every solver (and the replay
     reference) must be installed and accept its options. The registries import the compiled
-    core, the schema does not."""
+    core, the schema does not; a config of built-in schemes and of solvers without options is
+    checked without it."""
     from voabench import solvers as registry
 
     prefix = f"{where}: " if where else ""
@@ -383,13 +387,13 @@ def check_registries(scenario: Scenario, where: str = "") -> None:
     if scenario.mode == "replay":
         specs.append(("reference", scenario.reference))
     for key, spec in specs:
-        if spec.solver not in registry.available_adapters():
+        if not registry.is_installed(spec.solver):
             try:
-                registry.make_adapter(spec.solver)
+                registry.adapter_class(spec.solver)
             except ValueError as exc:
                 raise ConfigError(f"{prefix}{key}: {exc}") from None
         try:
-            registry.make_adapter(spec.solver, scenario.solver_accuracy(spec), **spec.options)
+            registry.check_adapter(spec.solver, scenario.solver_accuracy(spec), **spec.options)
         except (TypeError, ValueError) as exc:
             label = f"{key}.{spec.name}" if key == "solvers" else key
             raise ConfigError(f"{prefix}{label}: {exc}") from None

@@ -77,8 +77,7 @@ def solver_rows(adapters: set[str]) -> list[dict[str, Any]]:
 
     return [
         {k: row.get(k) for k in ("name", "backend", "version", "supports_warm_start", "persistent")}
-        for row in backend_table()
-        if row["name"] in adapters
+        for row in backend_table(adapters)
     ]
 
 

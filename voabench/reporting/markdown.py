@@ -534,20 +534,23 @@ def figures_section(names: Sequence[str]) -> list[Block]:
 
 
 def report_blocks(
-    summary: pd.DataFrame, ticks: pd.DataFrame, manifest: dict[str, Any]
+    summary: pd.DataFrame, ticks: pd.DataFrame, manifest: dict[str, Any], figures: bool = True
 ) -> list[Block]:
-    """The report's content; ``Html`` blocks stand for the page's replay."""
+    """The report's content; ``Html`` blocks stand for the page's replay (``figures``: with
+    the section that shows the figures)."""
     out = [*_header(summary, manifest), *outcomes_section(summary), *_settings(manifest)]
     if len(summary):
         out += [*_by_scheme(summary), *_by_solver(summary, ticks, manifest)]
         out += [*_repetitions(summary), *_runs(summary)]
-    figures = [f"figures/{n}" for n in figure_files(summary, manifest)]
-    return [*out, *_versions(manifest), *figures_section(figures)]
+    shown = [f"figures/{n}" for n in figure_files(summary, manifest)] if figures else []
+    return [*out, *_versions(manifest), *figures_section(shown)]
 
 
-def render(summary: pd.DataFrame, ticks: pd.DataFrame, manifest: dict[str, Any]) -> str:
-    """The report's text."""
-    return to_markdown(report_blocks(summary, ticks, manifest))
+def render(
+    summary: pd.DataFrame, ticks: pd.DataFrame, manifest: dict[str, Any], figures: bool = True
+) -> str:
+    """The report's text (``figures``: with the section that shows the figures)."""
+    return to_markdown(report_blocks(summary, ticks, manifest, figures))
 
 
 def read_ticks(out: Path) -> pd.DataFrame:
@@ -566,10 +569,11 @@ def load_tables(out: Path) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]]:
     return summary, read_ticks(out), read_manifest(out)
 
 
-def write_report(out: Path) -> Path:
-    """(Re)write ``out/report.md`` from the stored tables and manifest."""
+def write_report(out: Path, figures: bool = True) -> Path:
+    """(Re)write ``out/report.md`` from the stored tables and manifest (``figures``: linking
+    the figures the figure step draws)."""
     summary, ticks, manifest = load_tables(out)
-    text = render(summary, ticks, manifest)
+    text = render(summary, ticks, manifest, figures)
     path = out / "report.md"
     tmp = out / f".report.md.tmp-{os.getpid()}"
     tmp.write_text(text, encoding="utf-8")

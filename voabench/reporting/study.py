@@ -410,8 +410,9 @@ def _write_csv(df: pd.DataFrame, path: Path) -> None:
     os.replace(tmp, path)
 
 
-def write_study_outputs(out: Path) -> list[str]:
-    """Write the study's tables, report and figures into ``out``; return the names written."""
+def write_study_outputs(out: Path, figures: bool = True) -> list[str]:
+    """Write the study's tables, report and (with ``figures``) figures into ``out``; return the
+    names written."""
     import pyarrow.parquet as pq
 
     from voabench.reporting.document import to_markdown
@@ -446,8 +447,9 @@ def write_study_outputs(out: Path) -> list[str]:
     manifest = read_manifest(out)
     stats = outcome_rates(summary)
     fig_dir = out / "figures"
-    fig_dir.mkdir(exist_ok=True)
-    jobs = figure_jobs(fig_dir, summary, stats) if len(summary) else []
+    if figures:
+        fig_dir.mkdir(exist_ok=True)
+    jobs = figure_jobs(fig_dir, summary, stats) if len(summary) and figures else []
     drawing = start_drawing(jobs)  # drawn while the other tables and report.md are written
     pairs = paired(summary)
     metrics = paired_metrics(summary)
@@ -456,21 +458,23 @@ def write_study_outputs(out: Path) -> list[str]:
     _write_csv(pairs, out / PAIRED_FILE)
     _write_csv(metrics, out / PAIRED_METRICS_FILE)
     _write_csv(worst, out / WORST_FILE)
-    figures = [j.path.name for j in jobs]
+    names = [j.path.name for j in jobs]
     blocks = [*header_section(summary, manifest), *outcomes_section(summary)]
     blocks += settings_section(manifest)
     if len(summary):
         blocks += study_section(summary, stats, pairs, worst, metrics)
         blocks += worst_section(out / WORST_DIR)
     blocks += versions_section(manifest)
-    blocks += figures_section([f"figures/{n}" for n in figures])
+    blocks += figures_section([f"figures/{n}" for n in names])
     _write_text(out / "report.md", to_markdown(blocks))
-    drawn = {p.name for p in drawing.wait()}
-    figures = [n for n in figures if n in drawn]
-    _write_text(out / "report.html", study_page(out, manifest, blocks))
     tables = [STATS_FILE, PAIRED_FILE, PAIRED_METRICS_FILE, WORST_FILE]
-    svgs = [f"figures/{Path(n).with_suffix('.svg').name}" for n in figures]
-    return [*tables, "report.md", "report.html", *(f"figures/{f}" for f in figures), *svgs]
+    if not figures:  # report.html is the report with its figures embedded
+        return [*tables, "report.md"]
+    drawn = {p.name for p in drawing.wait()}
+    names = [n for n in names if n in drawn]
+    _write_text(out / "report.html", study_page(out, manifest, blocks))
+    svgs = [f"figures/{Path(n).with_suffix('.svg').name}" for n in names]
+    return [*tables, "report.md", "report.html", *(f"figures/{f}" for f in names), *svgs]
 
 
 def figure_jobs(fig_dir: Path, summary: pd.DataFrame, stats: pd.DataFrame) -> list[FigureJob]:

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from voabench._support.constants import BUILTIN_SCHEMES
 from voabench.errors import UnknownName
 from voabench.schemes import damper, record, toa, toa1, voa, woa
 from voabench.schemes.base import Scheme
@@ -31,6 +32,7 @@ SCHEMES: dict[str, type[Scheme]] = dict(BUILTIN)
 assert len({cls.code for cls in _CLASSES} | {record.CODE}) == len(_CLASSES) + 1, (
     "scheme codes must be unique"
 )
+assert tuple(BUILTIN) == BUILTIN_SCHEMES, "constants.BUILTIN_SCHEMES must name _CLASSES"
 
 
 def get_scheme(name: str) -> type[Scheme]:

@@ -90,7 +90,9 @@ def builtin_names() -> set[str]:
     """Every name the package's own adapters hold, installed or not."""
     # the package this module belongs to is loaded before it, and imports it: read, not import
     registry = sys.modules["voabench.solvers"]
-    return {k.name for k in registry.KNOWN} | set(registry.ADAPTERS)
+    # the known names hold every built-in adapter but the generic ones, whose prefix is refused
+    # apart: listing ADAPTERS would import every backend
+    return {k.name for k in registry.KNOWN}
 
 
 def _check_name(name: object, what: str) -> str:

@@ -27,8 +27,6 @@ from typing import Annotated, Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from pydantic import Field, ValidationInfo, field_validator, model_validator
-from scipy.interpolate import CubicSpline
-from scipy.spatial.transform import Rotation, Slerp
 
 from voabench.errors import first_line, short
 from voabench.tasks.base import Path, PathParams
@@ -210,6 +208,10 @@ class Waypoints(Path):
         t, p = check_waypoints(self.times, self.points)
         object.__setattr__(self, "times", t)
         object.__setattr__(self, "points", p)
+        # a quarter of a second to import scipy's interpolate and spatial: only where used
+        from scipy.interpolate import CubicSpline
+        from scipy.spatial.transform import Rotation, Slerp
+
         object.__setattr__(self, "_spline", CubicSpline(t, p, axis=0, bc_type=BOUNDARY))
         if self.rotations is not None:
             rv = np.asarray(self.rotations, dtype=float)

@@ -16,7 +16,8 @@ import pandas as pd
 
 from voabench.config import Experiment
 from voabench.harness import plan, run_experiment
-from voabench.harness.executors import WORKER_TIMEOUT_S
+from voabench.harness.compile import compile_kernels
+from voabench.harness.executors import WORKER_TIMEOUT_S, keep_pools
 from voabench.harness.outdir import finish, output_lock, recover, work_dir
 from voabench.harness.runner import restrict
 from voabench.harness.scene import build_path, build_robot
@@ -49,10 +50,19 @@ SCENE_MODELS = SceneModels(robot=build_robot, path=build_path)
 WORST_RERUNS = 1
 
 
-def rerun_worst(experiment: Experiment, work: Path, command: Sequence[str]) -> list[str]:
+def rerun_worst(
+    experiment: Experiment,
+    work: Path,
+    command: Sequence[str],
+    jobs: int = 1,
+    executor: str = "local",
+    scheduler: str | None = None,
+    worker_timeout: float = WORKER_TIMEOUT_S,
+) -> list[str]:
     """Rerun a study's :data:`WORST_RERUNS` worst runs per (scheme, solver) alone, every tick
     stored, into ``work/worst`` (a complete voabench output: report, per-run figures, ticks);
-    return its files, relative to ``work``."""
+    return its files, relative to ``work``. The reruns are chunks on the study's executor (a
+    local pool kept from the study, :func:`~voabench.harness.executors.keep_pools`)."""
     summary = pd.read_parquet(work / "summary.parquet", columns=list(WORST_COLUMNS))
     ids = list(worst_cases(summary, WORST_RERUNS)["run_id"])
     if not ids:
@@ -63,8 +73,9 @@ def rerun_worst(experiment: Experiment, work: Path, command: Sequence[str]) -> l
     )
     out = work / WORST_DIR
     run_and_report(
-        stored, out, progress=False, command=[*command, f"(worst cases: --only {' '.join(ids)})"],
-        force=True, only=ids,
+        stored, out, jobs=jobs, progress=False,
+        command=[*command, f"(worst cases: --only {' '.join(ids)})"], executor=executor,
+        scheduler=scheduler, force=True, only=ids, worker_timeout=worker_timeout,
     )  # fmt: skip
     return [f"{WORST_DIR}/{name}" for name in manifest_outputs(out) or []]
 
@@ -90,19 +101,22 @@ def manifest_runs(experiment: Experiment) -> list[ManifestRun]:
     ]
 
 
-def write_outputs(out: Path) -> tuple[Path, list[Path]]:
+def write_outputs(out: Path, figures: bool = True) -> tuple[Path, list[Path]]:
     """(Re)write ``report.md``, ``figures/`` and ``report.html`` of ``out`` from its stored
     tables and manifest (a study: ``report.md``, its aggregate figures, ``stats.csv``,
     ``paired.csv``, ``paired_metrics.csv`` and ``worst_cases.csv``); return the report's path
-    and the figures'."""
+    and the figures'. Without ``figures``: the tables and ``report.md`` alone (no
+    ``figures/``, no ``report.html``, whose content is figures and the replay)."""
     if is_study(read_manifest(out)):
-        names = write_study_outputs(out)
+        names = write_study_outputs(out, figures=figures)
         return out / "report.md", [out / n for n in names if n.endswith(".png")]
+    if not figures:
+        return write_report(out, figures=False), []
     drawing = start_drawing(figure_jobs(out, SCENE_MODELS))  # drawn while report.md is written
     report = write_report(out)
-    figures = drawing.wait()
+    drawn = drawing.wait()
     write_report_html(out, SCENE_MODELS)  # embeds the figures' SVG
-    return report, figures
+    return report, drawn
 
 
 def _written(out: Path, report: Path, figures: list[Path]) -> list[str]:
@@ -128,31 +142,42 @@ def run_and_report(
     force: bool = False,
     only: Sequence[str] | None = None,
     worker_timeout: float = WORKER_TIMEOUT_S,
+    figures: bool = True,
+    compile_note: bool = False,
 ) -> pd.DataFrame:
     """Run ``experiment`` into ``out``, locked for the whole run (see
     :mod:`voabench.harness.outdir` for what happens to ``out``), then write ``manifest.json``,
-    ``report.md`` and ``figures/`` (and a study's tables); return the summary table."""
+    ``report.md`` and ``figures/`` (and a study's tables); return the summary table. Without
+    ``figures`` no figure is drawn: no ``figures/``, no ``report.html``, and a study's worst
+    runs, rerun for their figures, are not rerun. With an empty numba cache the kernels are
+    compiled first, in this process (:func:`~voabench.harness.compile.compile_kernels`; said
+    on stderr with ``compile_note``)."""
     if only:
         experiment = restrict(experiment, only)
     with output_lock(out):
         recover(out)
         work = work_dir(out, resume, force)
         previous = manifest_outputs(out) if work == out else None
-        written = run_experiment(
-            experiment,
-            work,
-            jobs=jobs,
-            resume=resume,
-            progress=progress,
-            executor=executor,
-            scheduler=scheduler,
-            chunk=chunk,
-            only=only,
-            worker_timeout=worker_timeout,
-        )
-        write_manifest(work, experiment, command, manifest_runs(experiment))
-        if is_study(read_manifest(work)):
-            written = [*written, *rerun_worst(experiment, work, command)]
-        report, figures = write_outputs(work)
-        finish(out, work, [*written, *_written(work, report, figures)], previous)
+        compile_kernels(experiment, show=compile_note, bar=progress)
+        with keep_pools():  # a study's worst runs are rerun on its workers
+            written = run_experiment(
+                experiment,
+                work,
+                jobs=jobs,
+                resume=resume,
+                progress=progress,
+                executor=executor,
+                scheduler=scheduler,
+                chunk=chunk,
+                only=only,
+                worker_timeout=worker_timeout,
+            )
+            write_manifest(work, experiment, command, manifest_runs(experiment))
+            if figures and is_study(read_manifest(work)):
+                worst = rerun_worst(
+                    experiment, work, command, jobs, executor, scheduler, worker_timeout
+                )
+                written = [*written, *worst]
+        report, drawn = write_outputs(work, figures=figures)
+        finish(out, work, [*written, *_written(work, report, drawn)], previous)
         return read_summary_table(out)

@@ -21,6 +21,7 @@ from voabench.workflows.bench import (
     lvi_pdnn,
     native_vs_generic,
     python_scheme,
+    startup,
     study,
 )
 from voabench.workflows.bench import compile as compile_time
@@ -62,6 +63,9 @@ Six tables, each printed and written as CSV under ``--out``:
   = (wall x workers - the runs' own loop time) / runs. A first row times the same runs in this
   process once it is warm, as in a pool worker after its first chunk (no start-up, no
   tables): the overhead there is what each run costs outside its simulation loop.
+- ``startup``: the wall time, launch to exit, of ``voabench --help``, ``voabench validate
+  quick`` and ``voabench run quick`` (into an empty folder), each the median of 5 fresh
+  processes with a warm numba cache (``wall_s_median``), the repetitions interleaved.
 
 ``--obstacles N [N ...]`` times instead how the tick grows with the number of obstacles
 (``obstacle_scaling``, written as ``obstacle_scaling.csv``): VOA with DAQP on the circle of each
@@ -85,6 +89,7 @@ TABLES: dict[str, TableFunction] = {
     "lvi_pdnn": lvi_pdnn.table,
     "compile": compile_time.table,
     "study": study.table,
+    "startup": startup.table,
 }
 
 _at_least_one = whole_number_at_least(1)
