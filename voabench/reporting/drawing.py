@@ -216,7 +216,7 @@ def profile_figure(
 
     fig, axes = new_figure(1, 1, (5.0, 3.0), legend_in=2.0)
     ax = axes[0, 0]
-    rho = performance_profile(times)
+    rho = performance_profile(times, max_taus=MAX_POINTS)
     top = float(rho.index.max()) if len(rho) else 1.0
     tau_max = max(2.0, top * 1.5)
     for k, solver in enumerate(rho.columns):

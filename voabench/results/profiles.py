@@ -31,20 +31,30 @@ def performance_ratios(times: pd.DataFrame) -> pd.DataFrame:
 
 
 def performance_profile(
-    times: pd.DataFrame, taus: Sequence[float] | np.ndarray | None = None
+    times: pd.DataFrame,
+    taus: Sequence[float] | np.ndarray | None = None,
+    max_taus: int | None = None,
 ) -> pd.DataFrame:
     """``rho_s(tau)``: one column per solver of ``times`` (rows: problems), one row per tau.
 
-    Without ``taus``, the rows are 1 and every finite ratio (the profile's steps), sorted.
+    Without ``taus``, the rows are 1 and every finite ratio (the profile's steps), sorted; with
+    ``max_taus``, at most that many of them, evenly spaced in rank (a figure's worth: the
+    largest step is always kept, so the curves end at their solved fraction). Each solver's
+    ratios are sorted once and every tau looked up in them, so the cost is ``O(P log P)`` in
+    the number of problems, not ``O(P^2)``.
     """
     ratios = performance_ratios(times)
     r = ratios.to_numpy()
     if taus is None:
         finite = r[np.isfinite(r)]
         taus = np.unique(np.concatenate([[1.0], finite]))
+        if max_taus is not None and taus.size > max_taus:
+            taus = taus[np.unique(np.linspace(0, taus.size - 1, max_taus).round().astype(int))]
     tau = np.asarray(taus, dtype=float)
     n = max(len(ratios), 1)
-    rho = (r[None, :, :] <= tau[:, None, None]).sum(axis=1) / n
+    rho = np.empty((tau.size, r.shape[1]))
+    for j in range(r.shape[1]):
+        rho[:, j] = np.searchsorted(np.sort(r[:, j]), tau, side="right") / n
     return pd.DataFrame(rho, index=pd.Index(tau, name="tau"), columns=ratios.columns)
 
 

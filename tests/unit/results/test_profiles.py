@@ -51,3 +51,23 @@ def test_ecdf_band_is_the_binomial_interval_without_censoring() -> None:
     assert high == pytest.approx(np.clip(f + half, 0, 1), abs=1e-12)
     assert low[-1] == high[-1] == 1.0  # F = 1: no spread
     assert ecdf_band([np.nan])[0].size == 0
+
+
+def test_a_large_profile_is_the_direct_count_and_its_thinned_grid_keeps_the_last_step() -> None:
+    """20,000 problems (a run's ticks): each rho is the direct count of ratios <= tau, and a
+    grid thinned to 50 taus keeps tau = 1 and the largest ratio, where each curve reaches its
+    solved fraction."""
+    rng = np.random.default_rng(3)
+    times = pd.DataFrame(rng.lognormal(0.0, 0.5, size=(20_000, 3)), columns=["a", "b", "c"])
+    times.iloc[rng.choice(20_000, 700, replace=False), 1] = np.nan  # b fails some
+    ratios = performance_ratios(times).to_numpy()
+    taus = np.array([1.0, 1.3, 2.0, 5.0])
+    rho = performance_profile(times, taus)
+    for j, name in enumerate(times.columns):
+        direct = [(ratios[:, j] <= t).mean() for t in taus]
+        assert rho[name].tolist() == pytest.approx(direct, abs=0)
+    thin = performance_profile(times, max_taus=50)
+    assert len(thin) <= 50 and thin.index[0] == 1.0
+    assert thin.index[-1] == np.nanmax(np.where(np.isfinite(ratios), ratios, np.nan))
+    assert thin["b"].iloc[-1] == pytest.approx(1 - 700 / 20_000)
+    assert thin["a"].iloc[-1] == 1.0
