@@ -214,7 +214,7 @@ def profile_figure(
     """The Dolan-Moré performance profile of ``times`` (rows problems, columns solvers)."""
     from voabench.results.profiles import performance_profile
 
-    fig, axes = new_figure(1, 1, (5.0, 3.0), legend_in=2.0)
+    fig, axes = new_figure(1, 1, (5.0, 3.0), legend_in=2.8)
     ax = axes[0, 0]
     rho = performance_profile(times, max_taus=MAX_POINTS)
     top = float(rho.index.max()) if len(rho) else 1.0
