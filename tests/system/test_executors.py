@@ -10,6 +10,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections import Counter
 from pathlib import Path
 
 import pandas as pd
@@ -212,17 +213,17 @@ def test_a_dask_chunk_that_fails_after_its_retries_is_recorded_failed(
     distributed = pytest.importorskip("distributed")
     import voabench.harness.executors as executors
 
-    calls: dict[int, int] = {}
-    here: list[str] = []
+    ran: list[str] = []  # every run of every chunk a worker started, retries included
+    here: list[str] = []  # runs the client ran itself
     real = executors.run_chunk
 
     def chunk_or_raise(chunk: list, progress: object = None) -> object:
+        ids = [r.run_id for j in chunk for r in j.runs]
         if threading.current_thread() is threading.main_thread():
-            # in this process: the study's worst runs, rerun alone after its tables
-            here.extend(r.run_id for j in chunk for r in j.runs)
+            here.extend(ids)
             return real(chunk, progress)
+        ran.extend(ids)
         first = chunk[0].runs[0].index
-        calls[first] = calls.get(first, 0) + 1
         if first == 2:
             raise RuntimeError("disk full on the worker")
         return real(chunk, progress)
@@ -236,12 +237,17 @@ def test_a_dask_chunk_that_fails_after_its_retries_is_recorded_failed(
     ) as cluster:
         args = ["run", cfg, "--out", str(out), "--quiet", "--executor", "dask"]
         assert main([*args, "--scheduler", cluster.scheduler_address, "--chunk", "2"]) == 0
-    assert calls == {0: 1, 2: 1 + executors.DASK_RETRIES, 4: 1}
-    assert len(here) == 2 and sorted(here) == sorted(
-        pd.read_csv(out / "worst" / "summary.csv").run_id
-    )
     summary = pd.read_parquet(out / "summary.parquet")
     assert len(summary) == 6 and summary["run_id"].is_unique
+    # each chunk of two once, the failing one with its retries, then the study's worst runs
+    # rerun on the cluster like any chunk (none in the client)
+    ids = summary["run_id"].tolist()
+    worst = pd.read_csv(out / "worst" / "summary.csv").run_id.tolist()
+    expected = Counter(ids) + Counter(worst)
+    for _ in range(executors.DASK_RETRIES):
+        expected.update(ids[2:4])
+    assert here == [] and len(worst) == 2
+    assert Counter(ran) == expected
     bad = summary.iloc[2:4]
     assert (bad["status"] == "failed").all()
     assert (bad["reason"] == "dask worker failed: RuntimeError: disk full on the worker").all()
