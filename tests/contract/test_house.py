@@ -78,15 +78,26 @@ def test_importing_the_root_loads_no_layer() -> None:
     code = (
         "import sys, voabench\n"
         "heavy = ('numpy', 'numba', 'pandas', 'pydantic', 'scipy', 'qpsolvers')\n"
+        "def loaded(m):  # a deferred qpsolvers package has run no code of its own yet\n"
+        "    return '__getattr__' not in vars(sys.modules[m])\n"
         "print(sorted(m for m in sys.modules if m.startswith('voabench')))\n"
-        "print(sorted(m for m in sys.modules if m.split('.')[0] in heavy))\n"
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in heavy and loaded(m)))\n"
     )
     done = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO_ROOT, timeout=120
     )
     assert done.returncode == 0, done.stderr
     loaded, heavy = done.stdout.splitlines()
-    assert loaded == str(["voabench", "voabench._support", "voabench._support.numba_cache"])
+    # qpsolvers is put in sys.modules as a deferred package (no __init__ run, no backend):
+    # voabench._support.lazy_qpsolvers
+    assert loaded == str(
+        [
+            "voabench",
+            "voabench._support",
+            "voabench._support.lazy_qpsolvers",
+            "voabench._support.numba_cache",
+        ]
+    )
     assert heavy == "[]"
 
 
@@ -230,7 +241,9 @@ def test_help_loads_no_config_numba_or_solver() -> None:
         "with contextlib.redirect_stdout(io.StringIO()):\n"
         "    assert main(['--help']) == 0 and main(['run', '--help']) == 0\n"
         "heavy = ('numpy', 'numba', 'pydantic', 'qpsolvers', 'daqp', 'osqp')\n"
-        "print(sorted(m for m in sys.modules if m.split('.')[0] in heavy\n"
+        "def loaded(m):  # a deferred qpsolvers package has run no code of its own yet\n"
+        "    return '__getattr__' not in vars(sys.modules[m])\n"
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in heavy and loaded(m)\n"
         "             or m.startswith(('voabench.config.', 'voabench.solvers'))\n"
         "             or m == 'voabench.config'))\n"
     )

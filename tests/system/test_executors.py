@@ -20,7 +20,7 @@ from repo_paths import REPO_ROOT
 
 from voabench.cli import main
 from voabench.config import load_experiment
-from voabench.harness.executors import chunk_size, chunked, guided
+from voabench.harness.chunks import chunk_size, chunked, guided
 from voabench.harness.plan import iter_jobs
 from voabench.results.summary import DETERMINISTIC_COLUMNS
 

@@ -49,13 +49,8 @@ from voabench.config import ConfigError, Experiment, Scenario
 from voabench.config.expand import SampledScenarios
 from voabench.config.sample import NAME_PREFIX
 from voabench.errors import Interrupted
-from voabench.harness.executors import (
-    WORKER_TIMEOUT_S,
-    ClusterLost,
-    chunked,
-    guided,
-    make_executor,
-)
+from voabench.harness.chunks import chunked, guided
+from voabench.harness.executors import WORKER_TIMEOUT_S, ClusterLost, make_executor
 
 # what the commands use of the output directory, beside running into it
 from voabench.harness.outdir import check_folders as check_folders
