@@ -34,6 +34,13 @@ def check() -> None:
         raise KeyboardInterrupt
 
 
+def requested() -> bool:
+    """Whether a stop was asked for since :func:`install`: an error raised meanwhile may be a
+    library's wrapping of the KeyboardInterrupt (pydantic's serializers turn one into a
+    ``PydanticSerializationError``)."""
+    return _requested
+
+
 @contextmanager
 def deferred() -> Iterator[None]:
     """A block that a signal does not break into; a stop asked for meanwhile is raised at its

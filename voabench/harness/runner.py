@@ -271,6 +271,10 @@ def execute_runs(
         raise Interrupted(interrupt_message(work, n_runs)) from None
     except ClusterLost as exc:
         raise Interrupted(f"{exc}: {kept_message(work, n_runs)}") from None
+    except Exception:
+        if interrupt.requested():  # the KeyboardInterrupt, wrapped by a library on its way
+            raise Interrupted(interrupt_message(work, n_runs)) from None
+        raise
     finally:
         bars.close()
     mark(work)

@@ -54,7 +54,9 @@ def test_defaults_are_the_papers_circle_experiment() -> None:
 
 
 def test_every_field_has_a_description() -> None:
-    for model in section_models():
+    own = [m for m in section_models() if m.__module__.startswith("voabench.")]
+    assert len(own) > 10  # a plugin's path model (another test may register one) is its own
+    for model in own:
         assert issubclass(model, BaseModel)
         for name, field in model.model_fields.items():
             if name == "path":

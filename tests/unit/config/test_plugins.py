@@ -78,7 +78,9 @@ def test_a_module_plugin_registers_a_solver_the_config_names(
     assert "tp_fn" in available_adapters()
     row = next(r for r in backend_table() if r["name"] == "tp_fn")
     assert row["origin"] == "tp_mod_solvers" and row["installed"]
-    assert all(r["origin"] == "built-in" for r in backend_table() if r["name"] != "tp_fn")
+    # the plugin's origin marks its own solver alone; the package's keep theirs
+    assert [r["name"] for r in backend_table() if r["origin"] == "tp_mod_solvers"] == ["tp_fn"]
+    assert next(r for r in backend_table() if r["name"] == "daqp")["origin"] == "built-in"
     # a module plugin has no file of the config's to hash
     assert exp.inputs() == {}
 
