@@ -21,7 +21,9 @@ from voabench.config import (
     set_dotted,
 )
 from voabench.config.schema import PAPER_OBSTACLE, PAPER_THETA0_PI, section_models
+from voabench.config.schema.task import task_section
 from voabench.solvers import available_adapters
+from voabench.tasks.base import PATHS
 
 DAQP = "daqp" if "daqp" in available_adapters() else "qpsolvers:daqp"
 OSQP = "osqp" if "osqp" in available_adapters() else "qpsolvers:osqp"
@@ -54,8 +56,12 @@ def test_defaults_are_the_papers_circle_experiment() -> None:
 
 
 def test_every_field_has_a_description() -> None:
-    own = [m for m in section_models() if m.__module__.startswith("voabench.")]
-    assert len(own) > 10  # a plugin's path model (another test may register one) is its own
+    # a plugin's path (another test may have registered one) documents its own parameters
+    plugin = {
+        task_section(cls) for cls in PATHS.values() if not cls.__module__.startswith("voabench.")
+    }
+    own = [m for m in section_models() if m not in plugin]
+    assert len(own) > 10
     for model in own:
         assert issubclass(model, BaseModel)
         for name, field in model.model_fields.items():
