@@ -44,6 +44,23 @@ def assert_newer_column(col: str, values: pd.Series) -> None:
     assert same.all(), col
 
 
+def assert_same_study_rows(committed: pd.DataFrame, new: pd.DataFrame) -> None:
+    """Every deterministic column of the rerun rows ``new`` equals the committed study's row
+    (floats to 1e-6 relative); a column the committed study predates has its known value."""
+    for col in DETERMINISTIC_COLUMNS:
+        if col == "run_id":
+            continue
+        if col in NEWER_COLUMNS and col not in committed.columns:
+            assert_newer_column(col, new[col])
+            continue
+        a, b = committed.loc[new.index, col], new[col]
+        if pd.api.types.is_float_dtype(a) and pd.api.types.is_float_dtype(b):
+            same = np.isclose(a, b, rtol=1e-6, atol=1e-12) | (a.isna() & b.isna())
+        else:
+            same = (a.astype(str) == b.astype(str)).to_numpy()
+        assert same.all(), (col, list(a[~same]), list(b[~same]))
+
+
 def assert_same_outcomes(committed: Path, out: Path, expected_runs: int) -> None:
     """Every deterministic summary column of the runs in ``out`` equals the committed one."""
     new = read_summary(str(out / "summary.csv")).set_index("run_id")
@@ -133,18 +150,7 @@ def test_study_scenes_match_the_committed_study(tmp_path: Path) -> None:
     assert main(["run", str(cfg), "--only", *ids, "--out", str(out), "--quiet"]) == 0
     new = pd.read_parquet(out / "summary.parquet").set_index("run_id")
     assert sorted(new.index) == sorted(ids)
-    for col in DETERMINISTIC_COLUMNS:
-        if col == "run_id":
-            continue
-        if col in NEWER_COLUMNS and col not in committed.columns:
-            assert_newer_column(col, new[col])
-            continue
-        a, b = committed.loc[new.index, col], new[col]
-        if pd.api.types.is_float_dtype(a) and pd.api.types.is_float_dtype(b):
-            same = np.isclose(a, b, rtol=1e-6, atol=1e-12) | (a.isna() & b.isna())
-        else:
-            same = (a.astype(str) == b.astype(str)).to_numpy()
-        assert same.all(), (col, list(a[~same]), list(b[~same]))
+    assert_same_study_rows(committed, new)
 
 
 def test_study_tables_are_what_its_stored_summary_gives(tmp_path: Path) -> None:
@@ -192,18 +198,7 @@ def test_wheelchair_rider_study_scenes_match_the_committed_study(tmp_path: Path)
     assert main(["run", str(cfg), "--only", *ids, "--out", str(out), "--quiet"]) == 0
     new = pd.read_parquet(out / "summary.parquet").set_index("run_id")
     assert sorted(new.index) == sorted(ids)
-    for col in DETERMINISTIC_COLUMNS:
-        if col == "run_id":
-            continue
-        if col in NEWER_COLUMNS and col not in committed.columns:
-            assert_newer_column(col, new[col])
-            continue
-        a, b = committed.loc[new.index, col], new[col]
-        if pd.api.types.is_float_dtype(a) and pd.api.types.is_float_dtype(b):
-            same = np.isclose(a, b, rtol=1e-6, atol=1e-12) | (a.isna() & b.isna())
-        else:
-            same = (a.astype(str) == b.astype(str)).to_numpy()
-        assert same.all(), (col, list(a[~same]), list(b[~same]))
+    assert_same_study_rows(committed, new)
     assert new.loc[f"{collided}/woa/daqp", "min_distance_m"] < 0.05
 
 
