@@ -46,7 +46,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
 def _report(args: argparse.Namespace, out: Path) -> tuple[Path, list[Path]]:
     from voabench.reporting.manifest import read_manifest
     from voabench.reporting.study import is_study
-    from voabench.workflows.pipeline import write_outputs
+    from voabench.workflows.pipeline import rewrite_outputs
 
     if not (out / "summary.csv").is_file() and not (out / "summary.parquet").is_file():
         raise UsageError(f"report: {args.dir}: no summary.csv (not a voabench run directory)")
@@ -68,7 +68,7 @@ def _report(args: argparse.Namespace, out: Path) -> tuple[Path, list[Path]]:
             raise UsageError(f"report: {args.dir}: no ticks.parquet (not a voabench run directory)")
         check_stored_tables(out)
     try:
-        return write_outputs(out)
+        return rewrite_outputs(out)
     except KeyError as exc:
         raise UsageError(
             f"report: {out}: a stored table lacks {exc} (written by another voabench?)"

@@ -23,6 +23,8 @@ from voabench.harness.execute import warm_up
 from voabench.harness.plan import RunSpec, iter_jobs
 from voabench.harness.scene import build_scene
 
+tqdm.monitor_interval = 0  # no monitor thread, as in :mod:`voabench.harness.runner`
+
 #: seconds the kernels of ``voabench run quick`` took to compile on an empty cache (2-core
 #: x86_64 VM, Python 3.11, load average 1): the estimate until this install has compiled once
 FIRST_COMPILE_S = 76.0

@@ -71,6 +71,10 @@ from voabench.harness.store import (
     write_chunk,
 )
 
+#: no tqdm monitor thread: a second thread rules out forking, and the figures are drawn in
+#: forked processes (:mod:`voabench.reporting.drawing`)
+tqdm.monitor_interval = 0
+
 
 class _Bars:
     """The overall bar (runs) and one bar per running run (ticks)."""

@@ -19,7 +19,7 @@ from __future__ import annotations
 import json
 import os
 import re
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, fields
 from pathlib import Path
 
@@ -218,6 +218,11 @@ def _schema(paths: Iterable[Path]) -> pa.Schema:
     return pa.unify_schemas(schemas, promote_options="permissive")
 
 
+#: summary rows written per batch by :func:`compact`: parts are read and written together up to
+#: this many rows (one Parquet row group, one CSV append), which bounds the memory of a large study
+COMPACT_BATCH_ROWS = 50_000
+
+
 def compact(out: Path, n_runs: int, ticks: bool = True) -> list[str]:
     """Write ``summary.parquet`` (and ``summary.csv``, ``ticks.parquet``) from the parts, in
     plan order; return the names written. Raises if the parts do not hold ``n_runs`` runs."""
@@ -225,11 +230,16 @@ def compact(out: Path, n_runs: int, ticks: bool = True) -> list[str]:
     for (_, last, _), (first, _, path) in zip(parts, parts[1:], strict=False):
         if first <= last:
             raise RuntimeError(f"overlapping result parts in {out / RUNS_DIR} ({path.name})")
-    count = sum(pq.read_metadata(p).num_rows for _, _, p in parts)
+    # each footer read once here, each file once more for its rows (no file is kept open: a
+    # large study has more parts than a process may open)
+    metas = [(p, pq.read_metadata(p)) for _, _, p in parts]
+    count = sum(m.num_rows for _, m in metas)
     if count != n_runs:
         raise RuntimeError(f"{out / RUNS_DIR} holds {count} of the {n_runs} runs")
     written = [SUMMARY_PARQUET]
-    schema = _schema(p for _, _, p in parts)
+    schema = pa.unify_schemas(
+        [m.schema.to_arrow_schema() for _, m in metas], promote_options="permissive"
+    )
     drop = [INDEX_COLUMN, FINGERPRINT_COLUMN]
     out_schema = pa.schema([f for f in schema if f.name not in drop])
     csv = n_runs <= CSV_ROW_LIMIT
@@ -237,9 +247,9 @@ def compact(out: Path, n_runs: int, ticks: bool = True) -> list[str]:
     tmp_csv = out / f".{SUMMARY_FILE}.tmp-{os.getpid()}"
     with pq.ParquetWriter(tmp, out_schema, compression="zstd") as writer:
         header = True
-        for _, _, path in parts:
-            table = pq.read_table(path).drop_columns(drop)
-            table = _conform(table, out_schema)
+        for batch in _batches(metas, COMPACT_BATCH_ROWS):
+            tables = [_conform(pq.read_table(p).drop_columns(drop), out_schema) for p in batch]
+            table = pa.concat_tables(tables)
             writer.write_table(table)
             if csv:
                 table.to_pandas().to_csv(tmp_csv, index=False, header=header, mode="a")
@@ -254,6 +264,22 @@ def compact(out: Path, n_runs: int, ticks: bool = True) -> list[str]:
         _compact_ticks(out, [ticks_part(p) for _, _, p in parts])
         written.append(TICKS_FILE)
     return written
+
+
+def _batches(metas: Sequence[tuple[Path, pq.FileMetaData]], rows: int) -> Iterator[list[Path]]:
+    """Consecutive groups of the files of ``metas`` of at most ``rows`` rows (a larger file
+    alone)."""
+    batch: list[Path] = []
+    size = 0
+    for path, meta in metas:
+        n = meta.num_rows
+        if batch and size + n > rows:
+            yield batch
+            batch, size = [], 0
+        batch.append(path)
+        size += n
+    if batch:
+        yield batch
 
 
 def _conform(table: pa.Table, schema: pa.Schema) -> pa.Table:

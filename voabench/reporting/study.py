@@ -15,9 +15,10 @@
 
 The cost does not grow with the run count beyond reading the summary's columns (about 100 bytes
 per run for the ones used here: 100 MB at a million runs) and sorting them for the ECDFs.
-Per-run figures are drawn only for the worst runs, which ``voabench run`` reruns alone with every
-tick stored into ``worst/`` (its own report, figures and ticks; a fixed number of runs, see
-:data:`voabench.workflows.pipeline.WORST_RERUNS`); the report links them when ``worst/`` is there.
+The worst runs are rerun alone with every tick stored into ``worst/`` (its own tables, ticks,
+report and replay; a fixed number of runs, see :data:`voabench.workflows.pipeline.WORST_RERUNS`);
+the report links them when ``worst/`` is there, with their figures once ``voabench report
+DIR/worst`` has drawn them.
 """
 
 from __future__ import annotations
@@ -272,11 +273,13 @@ def worst_section(worst_dir: Path) -> list[Block]:
         *listed,
         ") rerun alone with every tick stored: ",
         Link(f"{WORST_DIR}/report.md", f"{WORST_DIR}/report.md", page),
-        ", its tables and figures",
+        ", their tables",
     ]
     if (worst_dir / "ticks.parquet").is_file():
         parts += ["; ", code("voabench view STUDY"), " replays them"]
     figures = sorted((worst_dir / "figures").glob("*.png"))
+    if not figures:
+        parts += ["; ", code(f"voabench report DIR/{WORST_DIR}"), " draws their figures"]
     return [
         Heading(2, "Worst runs, every tick"),
         Para((*parts, ".")),

@@ -23,7 +23,11 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import hashlib
+import json
+import os
 import struct
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -306,9 +310,49 @@ def _same(a: tuple, b: tuple) -> bool:
     )
 
 
+#: where the verdict of :func:`check_binding` is kept, beside numba's cache stamp
+VERDICT_FILE = Path(__file__).resolve().parents[1] / "__pycache__" / "daqp-binding.json"
+
+
+def _verdict_key() -> str:
+    """What the verdict depends on: the library file (path, size, modification time), daqp's
+    version and this module's source (the struct layouts and the checks)."""
+    assert LIBRARY is not None
+    st = os.stat(LIBRARY)
+    source = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
+    return json.dumps([LIBRARY, st.st_size, st.st_mtime_ns, daqp_version(), source])
+
+
 @functools.cache
 def binding_problem() -> str | None:
-    """Why the binding cannot be used with the installed daqp (None: it can)."""
+    """Why the binding cannot be used with the installed daqp (None: it can): the verdict of
+    :func:`check_binding`, kept in :data:`VERDICT_FILE` for the library file and source it was
+    reached on. Loading the probe's kernel and solving the probes costs a third of a second,
+    which every command that runs would pay again."""
+    if daqp is None:
+        return "daqp is not installed"
+    key = _verdict_key()
+    try:
+        kept = json.loads(VERDICT_FILE.read_text(encoding="utf-8"))
+        if isinstance(kept, dict) and kept.get("key") == key:
+            problem = kept.get("problem")
+            if problem is None or isinstance(problem, str):
+                return problem
+    except (OSError, ValueError):
+        pass
+    problem = check_binding()
+    try:
+        VERDICT_FILE.parent.mkdir(exist_ok=True)
+        tmp = VERDICT_FILE.with_name(f".{VERDICT_FILE.name}.tmp-{os.getpid()}")
+        tmp.write_text(json.dumps({"key": key, "problem": problem}), encoding="utf-8")
+        os.replace(tmp, VERDICT_FILE)
+    except OSError:  # a read-only install checks again in each process
+        pass
+    return problem
+
+
+def check_binding() -> str | None:
+    """Check the binding against the installed daqp; why it cannot be used (None: it can)."""
     if daqp is None:
         return "daqp is not installed"
     try:
@@ -354,6 +398,7 @@ def daqp_version() -> str:
 __all__ = [
     "CWorkspace",
     "binding_problem",
+    "check_binding",
     "model_setup",
     "model_solve",
     "model_update",

@@ -45,8 +45,8 @@ from voabench.results.stats import WORST_COLUMNS, worst_cases
 #: how figures rebuild a scenario's robot and path: exactly as the runs built them
 SCENE_MODELS = SceneModels(robot=build_robot, path=build_path)
 
-#: runs of a study rerun with every tick stored, per (scheme, solver), for per-run figures:
-#: the worst one (smallest min distance), so the figures' cost does not grow with the study
+#: runs of a study rerun with every tick stored, per (scheme, solver), to be watched: the worst
+#: one (smallest min distance), so the reruns' cost does not grow with the study
 WORST_RERUNS = 1
 
 
@@ -60,9 +60,12 @@ def rerun_worst(
     worker_timeout: float = WORKER_TIMEOUT_S,
 ) -> list[str]:
     """Rerun a study's :data:`WORST_RERUNS` worst runs per (scheme, solver) alone, every tick
-    stored, into ``work/worst`` (a complete voabench output: report, per-run figures, ticks);
-    return its files, relative to ``work``. The reruns are chunks on the study's executor (a
-    local pool kept from the study, :func:`~voabench.harness.executors.keep_pools`)."""
+    stored, into ``work/worst`` (a voabench output: tables, ticks, report.md and a report.html
+    with their replay); return its files, relative to ``work``. The reruns are chunks on the
+    study's executor (a local pool kept from the study,
+    :func:`~voabench.harness.executors.keep_pools`). Their per-run figures are not drawn: a
+    figure set per worst run cost several times the study's own report (seconds per scheme and
+    solver); ``voabench report DIR/worst`` draws them."""
     summary = pd.read_parquet(work / "summary.parquet", columns=list(WORST_COLUMNS))
     ids = list(worst_cases(summary, WORST_RERUNS)["run_id"])
     if not ids:
@@ -76,6 +79,7 @@ def rerun_worst(
         stored, out, jobs=jobs, progress=False,
         command=[*command, f"(worst cases: --only {' '.join(ids)})"], executor=executor,
         scheduler=scheduler, force=True, only=ids, worker_timeout=worker_timeout,
+        figures=False, page=True,
     )  # fmt: skip
     return [f"{WORST_DIR}/{name}" for name in manifest_outputs(out) or []]
 
@@ -101,21 +105,45 @@ def manifest_runs(experiment: Experiment) -> list[ManifestRun]:
     ]
 
 
-def write_outputs(out: Path, figures: bool = True) -> tuple[Path, list[Path]]:
+def write_outputs(
+    out: Path, figures: bool = True, page: bool | None = None
+) -> tuple[Path, list[Path]]:
     """(Re)write ``report.md``, ``figures/`` and ``report.html`` of ``out`` from its stored
     tables and manifest (a study: ``report.md``, its aggregate figures, ``stats.csv``,
     ``paired.csv``, ``paired_metrics.csv`` and ``worst_cases.csv``); return the report's path
-    and the figures'. Without ``figures``: the tables and ``report.md`` alone (no
-    ``figures/``, no ``report.html``, whose content is figures and the replay)."""
+    and the figures'. Without ``figures``: the tables and ``report.md``, and ``report.html``
+    (tables and replay) only with ``page`` (by default, ``page`` is ``figures``)."""
     if is_study(read_manifest(out)):
         names = write_study_outputs(out, figures=figures)
         return out / "report.md", [out / n for n in names if n.endswith(".png")]
     if not figures:
-        return write_report(out, figures=False), []
+        report = write_report(out, figures=False)
+        if page:
+            write_report_html(out, SCENE_MODELS, figures=False)
+        return report, []
     drawing = start_drawing(figure_jobs(out, SCENE_MODELS))  # drawn while report.md is written
     report = write_report(out)
     drawn = drawing.wait()
     write_report_html(out, SCENE_MODELS)  # embeds the figures' SVG
+    return report, drawn
+
+
+def rewrite_outputs(out: Path) -> tuple[Path, list[Path]]:
+    """``voabench report``: rewrite the outputs of ``out`` (:func:`write_outputs`) and add the
+    files written to its manifest's list (a figure drawn now, for a run made without figures,
+    and what ``worst/`` lists, for a study), so that a later run into ``out`` removes them
+    with the rest."""
+    from voabench.harness.outdir import record_outputs
+
+    report, drawn = write_outputs(out)
+    worst = out / WORST_DIR
+    nested = manifest_outputs(worst) if is_study(read_manifest(out)) and worst.is_dir() else None
+    listed = [
+        *(manifest_outputs(out) or []),
+        *_written(out, report, drawn),
+        *(f"{WORST_DIR}/{name}" for name in nested or []),
+    ]
+    record_outputs(out, listed)
     return report, drawn
 
 
@@ -144,12 +172,13 @@ def run_and_report(
     worker_timeout: float = WORKER_TIMEOUT_S,
     figures: bool = True,
     compile_note: bool = False,
+    page: bool | None = None,
 ) -> pd.DataFrame:
     """Run ``experiment`` into ``out``, locked for the whole run (see
     :mod:`voabench.harness.outdir` for what happens to ``out``), then write ``manifest.json``,
     ``report.md`` and ``figures/`` (and a study's tables); return the summary table. Without
-    ``figures`` no figure is drawn: no ``figures/``, no ``report.html``, and a study's worst
-    runs, rerun for their figures, are not rerun. With an empty numba cache the kernels are
+    ``figures`` no figure is drawn: no ``figures/``, no ``report.html`` (but with ``page``,
+    see :func:`write_outputs`), and a study's worst runs are not rerun. With an empty numba cache the kernels are
     compiled first, in this process (:func:`~voabench.harness.compile.compile_kernels`; said
     on stderr with ``compile_note``)."""
     if only:
@@ -178,6 +207,6 @@ def run_and_report(
                     experiment, work, command, jobs, executor, scheduler, worker_timeout
                 )
                 written = [*written, *worst]
-        report, drawn = write_outputs(work, figures=figures)
+        report, drawn = write_outputs(work, figures=figures, page=page)
         finish(out, work, [*written, *_written(work, report, drawn)], previous)
         return read_summary_table(out)

@@ -174,7 +174,7 @@ def test_a_run_of_a_study_writes_the_study_tables(tmp_path: Path) -> None:
     for f in ("study_success", "study_ecdf_min_distance", "study_ecdf_max_error"):
         assert (out / "figures" / f"{f}.png").is_file()
     assert not any(p.name.startswith("path3d") for p in (out / "figures").iterdir())
-    # per-run figures only for the worst run of each scheme: rerun alone, every tick, in worst/
+    # the worst run of each scheme rerun alone, every tick, in worst/ (no per-run figures)
     worst = pd.read_csv(out / "worst_cases.csv")
     first = sorted(worst[worst["rank"] == 1]["run_id"])
     by_hand = sorted(
@@ -190,16 +190,23 @@ def test_a_run_of_a_study_writes_the_study_tables(tmp_path: Path) -> None:
     worst_ticks = pd.read_parquet(out / "worst" / "ticks.parquet")
     assert sorted(set(worst_ticks["run_id"])) == first
     assert len(worst_ticks) == int(again["ticks"].sum())
-    worst_figures = sorted(p.name for p in (out / "worst" / "figures").glob("*.png"))
-    assert worst_figures and all(f"worst/figures/{n}" in report for n in worst_figures)
-    assert "## Worst runs, every tick" in report
+    assert not (out / "worst" / "figures").exists()
+    assert "## Worst runs, every tick" in report and "`voabench report DIR/worst`" in report
     manifest = json.loads((out / "manifest.json").read_text())
-    assert {f"worst/figures/{n}" for n in worst_figures} <= set(manifest["outputs"])
-    assert "worst/ticks.parquet" in manifest["outputs"]
+    assert {"worst/ticks.parquet", "worst/report.html"} <= set(manifest["outputs"])
+    page = (out / "worst" / "report.html").read_text()
+    assert "<h2>Replay</h2>" in page and 'id="fig-' not in page
     assert manifest["n_runs"] == 8 and "sample" in manifest["config"]["resolved"]
     # report regenerates from the stored tables
     (out / "report.md").unlink()
     assert main(["report", str(out)]) == 0 and (out / "report.md").read_text() == report
+    # the worst runs' figures on request, then linked from the study's report
+    assert main(["report", str(out / "worst")]) == 0
+    worst_figures = sorted(p.name for p in (out / "worst" / "figures").glob("*.png"))
+    assert any(n.startswith("path3d_") for n in worst_figures)
+    assert main(["report", str(out)]) == 0
+    report = (out / "report.md").read_text()
+    assert all(f"worst/figures/{n}" in report for n in worst_figures)
     # a rerun of another config into the same folder removes every file of worst/ with it
     other = write(tmp_path, "name: plain\ntask: {duration: 0.1}\nschemes: [voa]\n", "p.yaml")
     assert main(["run", other, "--out", str(out), "--quiet"]) == 0

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import json
 import signal
 from dataclasses import replace
+from pathlib import Path
 
 import daqp
 import numpy as np
@@ -104,11 +106,32 @@ def test_a_settings_layout_that_does_not_fit_is_refused(monkeypatch: pytest.Monk
     apart, and a binding that had them swapped would be refused."""
     swapped = dict(daqp_c.SETTINGS, primal_tol=(72, "d"), rho_soft=(0, "d"))
     monkeypatch.setattr(daqp_c, "SETTINGS", swapped)
-    assert daqp_c.binding_problem.__wrapped__() == (
-        "DAQPSettings.primal_tol does not act as in daqp.Model"
-    )
+    assert daqp_c.check_binding() == ("DAQPSettings.primal_tol does not act as in daqp.Model")
     monkeypatch.setattr(daqp_c, "WORKSPACE_SETTINGS", 27)
-    assert "DAQPWorkspace.settings" in daqp_c.binding_problem.__wrapped__()
+    assert "DAQPWorkspace.settings" in daqp_c.check_binding()
+
+
+def test_the_verdict_is_kept_for_its_library_and_checked_again_for_another(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    """The checks run once per library file: a kept verdict is reused (even a wrong one, to
+    show that it is read), and one kept for another library is not."""
+    monkeypatch.setattr(daqp_c, "VERDICT_FILE", tmp_path / "verdict.json")
+    calls: list[int] = []
+    real = daqp_c.check_binding
+    monkeypatch.setattr(daqp_c, "check_binding", lambda: calls.append(1) or real())
+    assert daqp_c.binding_problem.__wrapped__() is None
+    assert calls == [1]
+    kept = json.loads((tmp_path / "verdict.json").read_text())
+    assert kept["problem"] is None
+    (tmp_path / "verdict.json").write_text(json.dumps({"key": kept["key"], "problem": "kept"}))
+    assert daqp_c.binding_problem.__wrapped__() == "kept"
+    assert calls == [1]
+    other = json.loads(kept["key"])
+    other[2] += 1  # the library's modification time
+    (tmp_path / "verdict.json").write_text(json.dumps({"key": json.dumps(other), "problem": "x"}))
+    assert daqp_c.binding_problem.__wrapped__() is None
+    assert calls == [1, 1]
 
 
 def test_a_setting_without_a_verified_place_keeps_the_python_loop() -> None:

@@ -33,6 +33,15 @@ def test_no_figures_writes_tables_and_report_and_removes_earlier_figures(tmp_pat
     report = (out / "report.md").read_text(encoding="utf-8")
     assert "## Figures" not in report and "figures/" not in report and "voa" in report
     assert not any(n.startswith("figures/") or n == "report.html" for n in _outputs(out))
+    # `voabench report` draws them later, and lists them in the manifest, so that a later
+    # run into DIR removes them with the rest
+    assert main(["report", str(out)]) == 0
+    drawn = sorted(f"figures/{p.name}" for p in (out / "figures").iterdir())
+    assert drawn and set(drawn) | {"report.html", "report.md"} <= set(_outputs(out))
+    assert (
+        main(["run", "quick", "--out", str(out), "--schemes", "voa", "--no-figures", *SHORT]) == 0
+    )
+    assert not (out / "figures").exists() and not (out / "report.html").exists()
 
 
 def test_no_figures_study_writes_its_tables_and_reruns_no_worst_run(tmp_path: Path) -> None:

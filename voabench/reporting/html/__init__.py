@@ -96,11 +96,12 @@ def write_view(
     return dest
 
 
-def write_report_html(out: Path, models: SceneModels) -> Path:
-    """(Re)write ``out/report.html`` from the stored tables and manifest."""
+def write_report_html(out: Path, models: SceneModels, figures: bool = True) -> Path:
+    """(Re)write ``out/report.html`` from the stored tables and manifest (``figures``: with
+    the figures already drawn under ``out/figures``)."""
     from voabench.reporting.html.report_html import render_report_html
 
     summary, manifest = read_output(out)
     path = out / "report.html"
-    atomic_write_text(path, render_report_html(out, summary, manifest, models))
+    atomic_write_text(path, render_report_html(out, summary, manifest, models, figures))
     return path

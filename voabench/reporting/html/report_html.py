@@ -40,9 +40,14 @@ def _replay_html(
 
 
 def render_report_html(
-    out: Path, summary: pd.DataFrame, manifest: dict[str, Any], models: SceneModels
+    out: Path,
+    summary: pd.DataFrame,
+    manifest: dict[str, Any],
+    models: SceneModels,
+    figures: bool = True,
 ) -> str:
-    """The text of ``report.html`` (the figures under ``out/figures`` already drawn)."""
+    """The text of ``report.html`` (``figures``: with the figures under ``out/figures``, already
+    drawn; without, the tables and the replay)."""
     from voabench.reporting.document import to_html
     from voabench.reporting.html.page import html_page
     from voabench.reporting.markdown import read_ticks, report_blocks
@@ -51,7 +56,7 @@ def render_report_html(
     ticks = read_ticks(out) if path.is_file() else pd.DataFrame({"run_id": [], "t": []})
     if "run_id" in ticks.columns:
         ticks["run_id"] = ticks["run_id"].astype(str)
-    blocks = report_blocks(summary, ticks, manifest)
+    blocks = report_blocks(summary, ticks, manifest, figures)
     if len(summary):
         # the replay after the header and the outcome table, before the settings
         at = next(
