@@ -178,9 +178,9 @@ def run_and_report(
     :mod:`voabench.harness.outdir` for what happens to ``out``), then write ``manifest.json``,
     ``report.md`` and ``figures/`` (and a study's tables); return the summary table. Without
     ``figures`` no figure is drawn: no ``figures/``, no ``report.html`` (but with ``page``,
-    see :func:`write_outputs`), and a study's worst runs are not rerun. With an empty numba cache the kernels are
-    compiled first, in this process (:func:`~voabench.harness.compile.compile_kernels`; said
-    on stderr with ``compile_note``)."""
+    see :func:`write_outputs`), and a study's worst runs are not rerun. With an empty numba
+    cache the kernels are compiled first, in this process
+    (:func:`~voabench.harness.compile.compile_kernels`; said on stderr with ``compile_note``)."""
     if only:
         experiment = restrict(experiment, only)
     with output_lock(out):
