@@ -31,3 +31,21 @@ def critical_point(
             s = min(1.0, max(0.0, s))
     c = p0 + s * seg
     return c, s, float(np.linalg.norm(c - o))
+
+
+def critical_points(
+    start: ArrayLike, end: ArrayLike, obstacle: ArrayLike, extended_line: bool = False
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """:func:`critical_point` of many segments and obstacles at once (``(F, 3)`` each):
+    ``(C (F, 3), d (F,))``."""
+    p0 = np.asarray(start, dtype=float)
+    seg = np.asarray(end, dtype=float) - p0
+    o = np.asarray(obstacle, dtype=float)
+    ll = np.einsum("fi,fi->f", seg, seg)
+    short = ll < MIN_SEGMENT_LENGTH**2
+    s = np.einsum("fi,fi->f", o - p0, seg) / np.where(short, 1.0, ll)
+    if not extended_line:
+        s = np.clip(s, 0.0, 1.0)
+    s = np.where(short, 0.0, s)
+    c = p0 + s[:, None] * seg
+    return c, np.linalg.norm(c - o, axis=1)

@@ -166,6 +166,32 @@ class Chain:
         tool[:3, :] = self.tool
         return out, t @ tool
 
+    def origins(self, q: ArrayLike, point: ArrayLike) -> NDArray[np.float64]:
+        """Joint frame origins after their motion, then ``point`` (given in the last joint
+        frame, :meth:`tool_point`), for many configurations at once: ``q`` ``(F, n)`` gives
+        ``(F, n + 1, 3)``, as :meth:`frames` gives them one configuration at a time (the
+        replay's frames, in one pass per joint)."""
+        q = np.asarray(q, dtype=float)
+        if q.ndim != 2 or q.shape[1] != self.n or not np.isfinite(q).all():
+            raise ValueError(f"q: expected finite ({len(q)}, {self.n}) configurations")
+        f = q.shape[0]
+        out = np.empty((f, self.n + 1, 3))
+        rot = np.broadcast_to(np.eye(3), (f, 3, 3))
+        pos = np.zeros((f, 3))
+        for i in range(self.n):
+            pos = pos + rot @ self.translations[i]
+            rot = rot @ self.rotations[i]
+            a = self.axes[i]
+            if int(self.kinds[i]) == PRISMATIC:
+                pos = pos + (rot @ a) * q[:, i, None]
+            else:
+                c, s = np.cos(q[:, i])[:, None, None], np.sin(q[:, i])[:, None, None]
+                k = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+                rot = rot @ (c * np.eye(3) + s * k + (1.0 - c) * np.outer(a, a))
+            out[:, i] = pos
+        out[:, self.n] = pos + rot @ finite_vector("point", point, 3)
+        return out
+
 
 def joint_motion(axis: ArrayLike, kind: int, q: float) -> NDArray[np.float64]:
     """The 4x4 motion of one joint: rotation about ``axis`` by q, or translation q along it."""

@@ -226,6 +226,20 @@ class WMRRM:
         pts, _ = self.arm_points(theta)
         return self.mount_position(pose) + pts @ platform.rot_z(pose[2]).T
 
+    def link_points_many(self, theta: ArrayLike, pose: ArrayLike) -> NDArray[np.float64]:
+        """:meth:`link_points` of ``F`` states at once: ``theta`` ``(F, n)`` and ``pose``
+        ``(F, 3)`` give ``(F, n + 1, 3)``."""
+        pose = np.asarray(pose, dtype=float)
+        pts = self.chain.origins(theta, self.tool_point)
+        if pts[:, -1].shape != pose.shape or not np.isfinite(pose).all():
+            raise ValueError(f"pose: expected finite ({len(pts)}, 3) poses")
+        c, s = np.cos(pose[:, 2]), np.sin(pose[:, 2])
+        rz = np.zeros((len(pose), 3, 3))
+        rz[:, 0, 0], rz[:, 0, 1], rz[:, 1, 0], rz[:, 1, 1], rz[:, 2, 2] = c, -s, s, c, 1.0
+        base = np.column_stack([pose[:, 0], pose[:, 1], np.zeros(len(pose))])
+        mount = base + rz @ self.mount
+        return mount[:, None, :] + pts @ rz.transpose(0, 2, 1)
+
     def link_jacobians(self, theta: ArrayLike, pose: ArrayLike) -> NDArray[np.float64]:
         """``(n+1, 3, n_joints)`` world Jacobians of the frame origins w.r.t. ``theta_dot``."""
         pose = self.check_pose(pose)

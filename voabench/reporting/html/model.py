@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from voabench.errors import ViewError
 from voabench.obstacles.distance import link_obstacle
-from voabench.obstacles.reference import critical_point
+from voabench.obstacles.reference import critical_points
 from voabench.reporting.figures import SceneModels
 from voabench.reporting.html.geometry import (
     cloud_nearest,
@@ -194,7 +194,7 @@ def build_replay(
     rows, bins = frame_rows(t)
     theta = ticks[[f"theta_{i}" for i in range(1, n + 1)]].to_numpy(dtype=float)[rows]
     pose = ticks[["x_o", "y_o", "heading"]].to_numpy(dtype=float)[rows]
-    links = np.stack([robot.link_points(th, p) for th, p in zip(theta, pose, strict=True)])
+    links = robot.link_points_many(theta, pose)
     track = obstacle_track(scenario, t[rows], pose)
     obstacles, obstacle_radii = track.centres, track.radii
     segments = vulnerable_links(scenario, n)
@@ -207,8 +207,21 @@ def build_replay(
     nearest = np.zeros((len(rows), len(pairs), 3))
     computed = np.zeros((len(rows), len(pairs)))
     out = np.zeros(7)
+    looped = []
+    for j, pair in enumerate(pairs):
+        point = pair.obstacle != CLOUD and track.kinds[pair.obstacle] in ("point", "sphere")
+        if point and not (track.attached and track.attached[pair.obstacle]):
+            # a point or a sphere: every frame at once
+            a, b = links[:, pair.link - 1], links[:, pair.link]
+            o = obstacles[:, pair.obstacle]
+            critical[:, j], core_all = critical_points(a, b, o, extended)
+            nearest[:, j] = o
+            computed[:, j] = core_all - obstacle_radii[pair.obstacle] - radii[pair.link - 1]
+        else:
+            looped.append(j)
     for f in range(len(rows)):
-        for j, pair in enumerate(pairs):
+        for j in looped:
+            pair = pairs[j]
             a, b = links[f, pair.link - 1], links[f, pair.link]
             if pair.obstacle == CLOUD:
                 # only what can come within d2 matters to the drawing
@@ -219,9 +232,6 @@ def build_replay(
                 continue
             if track.attached and track.attached[pair.obstacle]:
                 c, o, core = track.attached_nearest(pair.obstacle, pose[f], a, b, extended)
-            elif track.kinds[pair.obstacle] in ("point", "sphere"):
-                c, _, core = critical_point(a, b, obstacles[f, pair.obstacle], extended)
-                o = obstacles[f, pair.obstacle]
             else:
                 core = link_obstacle(
                     a,
