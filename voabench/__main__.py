@@ -1,7 +1,5 @@
 """``python -m voabench``: the ``voabench`` command line."""
 
-import sys
+from voabench.cli import console
 
-from voabench.cli import main
-
-sys.exit(main())
+console()

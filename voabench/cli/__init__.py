@@ -22,6 +22,7 @@ traceback, nothing written), 1 for anything else; each error of the
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Callable, Sequence
 
@@ -55,6 +56,24 @@ def build_parser() -> argparse.ArgumentParser:
     for command in COMMANDS:
         command.register(sub)
     return parser
+
+
+def console() -> None:
+    """The ``voabench`` program: :func:`main`, then the exit without the interpreter's
+    teardown. Freeing every module of a run (numba's and LLVM's among them) took over half a
+    second after the last file was written; the exit handlers still run and the standard
+    streams are flushed, and every file the command writes is closed before :func:`main`
+    returns."""
+    import atexit
+
+    code = main()
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe (``voabench ... | head``)
+            code = code or EXIT_ERROR
+    os._exit(code)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

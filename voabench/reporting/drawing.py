@@ -34,7 +34,7 @@ DPI = 110
 #: processes that draw the figures of one output at most (beside the caller); 1 draws in the
 #: calling process. Forking is cheap (the drawing modules are already imported), a spawned
 #: interpreter is not, so the figures are drawn serially where fork is unsafe (see
-#: :func:`_can_fork`).
+#: :func:`can_fork`).
 MAX_FIGURE_WORKERS = 4
 #: colour per scheme (the report.html replay's), then a cycle for other schemes and solvers
 SCHEME_COLOURS = {
@@ -45,6 +45,11 @@ SCHEME_COLOURS = {
     "damper": "#2ca02c",
 }
 CYCLE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf")
+#: matplotlib settings of every figure drawn: a title at a fixed height above its panel (the
+#: automatic one measures every tick label of the panel at each save, a sixth of the drawing)
+DRAW_RC = {"axes.titley": 1.0}
+#: superscript digits of the tick labels of a log axis (mathtext would parse each label)
+_SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
 #: line styles and markers of the k-th curve of a panel: curves that coincide stay apart
 LINESTYLES = ("-", "--", "-.", ":", (0, (5, 1, 1, 1, 1, 1)), (0, (8, 2)))
 MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
@@ -118,6 +123,27 @@ def new_figure(
         for ax in axes.flat:
             ax.label_outer()  # shared axes: tick labels on the outer panels only
     return fig, axes
+
+
+def log_scale(ax: Any, axis: str = "x", base: int = 10) -> None:
+    """A log ``axis`` (``"x"`` or ``"y"``) of ``ax`` labelled in plain text: ``10⁻³`` at each
+    power of ten (``1, 2, 4, ...`` in base 2), no labels between them."""
+    from matplotlib.ticker import FuncFormatter, NullFormatter
+
+    def label(v: float, _: Any) -> str:
+        if not np.isfinite(v) or v <= 0:
+            return ""
+        k = round(float(np.log(v) / np.log(base)))
+        if not np.isclose(v, float(base) ** k, rtol=1e-9):
+            return ""
+        if base == 2:
+            return f"{v:g}"
+        return f"{base}{str(k).translate(_SUPERSCRIPT)}"
+
+    getattr(ax, f"set_{axis}scale")("log", base=base)
+    target = ax.xaxis if axis == "x" else ax.yaxis
+    target.set_major_formatter(FuncFormatter(label))
+    target.set_minor_formatter(NullFormatter())
 
 
 def tag(artist: Any, label: str) -> Any:
@@ -226,7 +252,7 @@ def profile_figure(
             x, y, where="post", lw=1.3, color=CYCLE[k % len(CYCLE)], **style(k, len(rho.columns))
         )
         tag(line, f"{solver} ({100 * y[-1]:.0f} % solved)")
-    ax.set_xscale("log", base=2)
+    log_scale(ax, "x", base=2)
     ax.set_xlim(1.0, tau_max)
     ax.set_ylim(0.0, 1.02)
     ax.set_xlabel("τ: within this factor of the best solver's time [ratio]")
@@ -261,8 +287,11 @@ def _run_job(index: int) -> tuple[bool, str]:
 def _draw(job: FigureJob) -> tuple[bool, str]:
     """Draw one figure; data it cannot show (coordinates near the float range overflow a 3-D
     projection, say) leaves that figure out with a warning instead of failing the report."""
+    import matplotlib
+
     try:
-        job.draw(job.path, *job.args)
+        with matplotlib.rc_context(DRAW_RC):
+            job.draw(job.path, *job.args)
         return True, ""
     except (ValueError, ArithmeticError, RuntimeError, KeyError, IndexError) as exc:
         job.path.unlink(missing_ok=True)
@@ -279,7 +308,7 @@ def _ignore_signals() -> None:
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
 
 
-def _can_fork() -> bool:
+def can_fork() -> bool:
     """Whether drawing may fork: on Linux, from a process with no other Python thread (a
     fork copies only the calling thread, and a lock another one held would stay locked)."""
     return sys.platform.startswith("linux") and threading.active_count() == 1
@@ -295,7 +324,7 @@ class Drawing:
         self._pool: ProcessPoolExecutor | None = None
         self._futures: list[Future[tuple[bool, str]]] = []
         self._done: list[tuple[bool, str]] | None = None
-        if n > 1 and _can_fork():
+        if n > 1 and can_fork():
             _JOBS[:] = self.jobs
             self._pool = ProcessPoolExecutor(
                 n, mp_context=multiprocessing.get_context("fork"), initializer=_ignore_signals

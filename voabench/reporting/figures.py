@@ -52,6 +52,7 @@ from voabench.reporting.drawing import (
     FigureJob,
     colour,
     legend,
+    log_scale,
     new_figure,
     profile_figure,
     save_figure,
@@ -301,7 +302,7 @@ def _per_solver(
         for value, ls, label in lines:
             tag(ax.axhline(value, ls=ls, color="0.3", lw=0.8), label)
         if log:
-            ax.set_yscale("log")
+            log_scale(ax, "y")
             floor = _log_floor(ticks[ticks["run_id"].isin(set(runs["run_id"]))][column])
             if floor is not None:
                 ax.set_ylim(bottom=floor)
@@ -435,7 +436,7 @@ def _solve_times(path: Path, summary: pd.DataFrame, ticks: pd.DataFrame) -> None
                 ls=LINESTYLES[k % len(LINESTYLES)],
             )
             tag(patches[0], f"{solver} (median {np.median(v):.1f} µs)")
-        ax.set_xscale("log")
+        log_scale(ax, "x")
     ax.set_xlabel("solve time per tick [µs]")
     ax.set_ylabel("ticks [count]")
     ax.grid(alpha=0.3)

@@ -31,7 +31,7 @@ import numpy as np
 import pandas as pd
 
 from voabench.reporting.document import Block, Figures, Heading, Link, Para, Table
-from voabench.reporting.drawing import FigureJob, save_figure, start_drawing
+from voabench.reporting.drawing import FigureJob, log_scale, save_figure, start_drawing
 from voabench.reporting.figures import OUTCOME_COLOURS
 from voabench.reporting.manifest import is_study as is_study
 from voabench.results.stats import (
@@ -359,7 +359,7 @@ def _ecdf_figure(
     for v, name in lines:
         tag(ax.axvline(v, color="gray", ls="--", lw=0.8), name)
     if log:
-        ax.set_xscale("log")
+        log_scale(ax, "x")
     ax.set_xlabel(label)
     ax.set_ylabel("fraction of scenes [-]")
     ax.set_ylim(0, 1)

@@ -41,6 +41,7 @@ from voabench.reporting.study import (
     write_study_outputs,
 )
 from voabench.results.stats import WORST_COLUMNS, worst_cases
+from voabench.workflows.report_host import report_host
 
 #: how figures rebuild a scenario's robot and path: exactly as the runs built them
 SCENE_MODELS = SceneModels(robot=build_robot, path=build_path)
@@ -188,7 +189,12 @@ def run_and_report(
         work = work_dir(out, resume, force)
         previous = manifest_outputs(out) if work == out else None
         compile_kernels(experiment, show=compile_note, bar=progress)
-        with keep_pools():  # a study's worst runs are rerun on its workers
+        # the report step made ready beside the runs (a study's statistics need it too)
+        is_sampled = experiment.sample is not None
+        with (
+            report_host(figures or is_sampled, study=is_sampled) as host,
+            keep_pools(),  # a study's worst runs are rerun on its workers
+        ):
             written = run_experiment(
                 experiment,
                 work,
@@ -207,6 +213,9 @@ def run_and_report(
                     experiment, work, command, jobs, executor, scheduler, worker_timeout
                 )
                 written = [*written, *worst]
-        report, drawn = write_outputs(work, figures=figures, page=page)
+            if host is None:
+                report, drawn = write_outputs(work, figures=figures, page=page)
+            else:
+                report, drawn = host.write_outputs(work, figures=figures, page=page)
         finish(out, work, [*written, *_written(work, report, drawn)], previous)
         return read_summary_table(out)

@@ -1,0 +1,176 @@
+"""A process that gets the report step ready while the runs go, then writes the outputs.
+
+The report step of a run imports matplotlib, scipy.stats and the reporting modules and loads
+matplotlib's fonts (together about a second and a half), and then draws. None of that depends on
+the runs, so :func:`report_host` forks a process before them that does it at once, beside the
+runs, and then waits. When the runs are stored, :meth:`ReportHost.write_outputs` hands it the
+output directory; it writes the reports and figures (drawing them in processes it forks,
+which inherit what it loaded) and answers with what it wrote.
+
+The host is a fork of the command taken before any run (so it has the command's plugins and
+modules, and no thread). It ignores Ctrl-C and SIGTERM, which the command handles; it ends when
+the command closes it or when the command is gone (its end of the pipe closes). Where fork is
+not available or not safe (see :func:`voabench.reporting.drawing.can_fork`), or the host fails
+for any reason, the command writes the outputs itself, as it would without a host: the files
+written are the same either way.
+"""
+
+from __future__ import annotations
+
+import builtins
+import contextlib
+import multiprocessing
+import warnings
+from collections.abc import Iterator
+from multiprocessing.connection import Connection
+from pathlib import Path
+from typing import Any
+
+#: seconds a closing command waits for its host to end before it kills it
+CLOSE_TIMEOUT_S = 5.0
+
+_current: ReportHost | None = None
+
+
+def _prepare(study: bool) -> None:
+    """Import the reporting stack (with scipy.stats for a ``study``'s statistics) and draw a
+    small figure with text (font lookup and glyph caches), so that the figures drawn later,
+    and the processes forked to draw them, start warm."""
+    import io
+
+    from matplotlib.figure import Figure
+
+    if study:
+        import scipy.stats  # noqa: F401
+
+    import voabench.reporting.html.report_html  # noqa: F401
+    import voabench.reporting.study  # noqa: F401
+    from voabench.reporting.drawing import DPI
+
+    fig = Figure(figsize=(2.0, 1.5), dpi=DPI)
+    ax = fig.add_subplot()
+    ax.plot([0.0, 1.0], [0.0, 1.0], marker="o", label="warm-up")
+    ax.set_xlabel("t [s]")
+    ax.set_title("warm-up")
+    fig.legend()
+    fig.savefig(io.BytesIO(), format="png")
+    fig.savefig(io.BytesIO(), format="svg")
+
+
+def _serve(conn: Connection, study: bool) -> None:
+    """The host's life: prepare, then write the outputs of each directory asked for."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    with contextlib.suppress(Exception):  # a failed warm-up only costs its time later
+        _prepare(study)
+    from voabench.workflows.pipeline import write_outputs
+
+    while True:
+        try:
+            message = conn.recv()
+        except (EOFError, OSError):  # the command is gone
+            return
+        if message is None:
+            return
+        out, figures, page = message
+        try:
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                report, drawn = write_outputs(Path(out), figures=figures, page=page)
+            reply: tuple[Any, ...] = (
+                "ok",
+                str(report),
+                [str(p) for p in drawn],
+                [(str(w.message), w.category.__name__) for w in caught],
+            )
+        except BaseException as exc:  # noqa: BLE001 - said to the command, which writes again
+            reply = ("failed", f"{type(exc).__name__}: {exc}")
+        try:
+            conn.send(reply)
+        except (OSError, ValueError):
+            return
+
+
+class ReportHost:
+    """The forked report process of one command (see the module's docstring)."""
+
+    def __init__(self, study: bool = False) -> None:
+        from voabench.reporting.drawing import can_fork
+
+        self._conn: Connection | None = None
+        self._proc: Any = None
+        if not can_fork():
+            return
+        ours, theirs = multiprocessing.Pipe()
+        proc = multiprocessing.get_context("fork").Process(
+            target=_serve, args=(theirs, study), name="voabench-report"
+        )  # not a daemon: it forks the processes that draw
+        try:
+            proc.start()
+        except OSError:  # no process to spare: the command writes its outputs itself
+            ours.close()
+            return
+        finally:
+            theirs.close()
+        self._conn, self._proc = ours, proc
+
+    def write_outputs(
+        self, out: Path, figures: bool = True, page: bool | None = None
+    ) -> tuple[Path, list[Path]]:
+        """:func:`voabench.workflows.pipeline.write_outputs` of ``out``, by the host where it
+        is there and answers, else in this process."""
+        from voabench.workflows.pipeline import write_outputs
+
+        if self._conn is not None:
+            try:
+                self._conn.send((str(out), figures, page))
+                reply = self._conn.recv()
+            except (EOFError, OSError):
+                reply = ("failed", "the report process ended")
+            if reply[0] == "ok":
+                _, report, drawn, caught = reply
+                for text, category in caught:
+                    kind = getattr(builtins, category, None)
+                    if not (isinstance(kind, type) and issubclass(kind, Warning)):
+                        kind = RuntimeWarning
+                    warnings.warn(text, kind, stacklevel=2)
+                return Path(report), [Path(p) for p in drawn]
+            self.close()  # written again here, where the error (if any) is raised as itself
+        return write_outputs(out, figures=figures, page=page)
+
+    def close(self) -> None:
+        """End the host (it finishes what it writes first)."""
+        conn, proc = self._conn, self._proc
+        self._conn = self._proc = None
+        if conn is not None:
+            with contextlib.suppress(OSError, ValueError):
+                conn.send(None)
+            conn.close()
+        if proc is not None:
+            proc.join(CLOSE_TIMEOUT_S)
+            if proc.is_alive():
+                proc.kill()
+                proc.join()
+
+
+@contextlib.contextmanager
+def report_host(enabled: bool = True, study: bool = False) -> Iterator[ReportHost | None]:
+    """The command's report host for the ``with`` block (made ready for a ``study``'s
+    statistics too): started here, or the one an enclosing block started (a study's worst
+    runs write through the study's host); None when not ``enabled``."""
+    global _current
+    if not enabled:
+        yield None
+        return
+    if _current is not None:
+        yield _current
+        return
+    host = ReportHost(study)
+    _current = host
+    try:
+        yield host
+    finally:
+        _current = None
+        host.close()
