@@ -13,7 +13,8 @@ from __future__ import annotations
 
 import sys
 import time
-from typing import TextIO
+from collections.abc import Iterable, Iterator
+from typing import Any, TextIO
 
 from tqdm import tqdm
 
@@ -60,6 +61,17 @@ def first_runs(experiment: Experiment) -> list[RunSpec]:
     return list(seen.values())
 
 
+def warm_first_runs(experiment: Experiment, steps: Iterable[RunSpec] | None = None) -> None:
+    """The untimed warm-up of each of :func:`first_runs` (or of ``steps``), in this process:
+    the kernels are loaded (compiled, with an empty cache) and each (scheme, solver) is warm."""
+    for spec in first_runs(experiment) if steps is None else steps:
+        try:
+            scene = build_scene(spec.scenario, spec.coords.scheme, spec.coords.seed)
+        except Exception:  # the run records its own setup error
+            continue
+        warm_up(spec, scene)
+
+
 def compile_kernels(
     experiment: Experiment, show: bool = True, bar: bool = True, stream: TextIO | None = None
 ) -> float | None:
@@ -76,13 +88,7 @@ def compile_kernels(
         print(f"compiling the kernels (once, about {estimate_s():.0f} s)", file=stream, flush=True)
     t0 = time.perf_counter()
     steps = tqdm(specs, file=stream, disable=not (show and bar), unit="scheme", leave=False)
-    for spec in steps:
-        steps.set_description(f"{spec.coords.scheme}/{spec.coords.solver}")
-        try:
-            scene = build_scene(spec.scenario, spec.coords.scheme, spec.coords.seed)
-        except Exception:  # the run records its own setup error
-            continue
-        warm_up(spec, scene)
+    warm_first_runs(experiment, _described(steps))
     took = time.perf_counter() - t0
     if show:
         print(f"compiled the kernels in {took:.0f} s", file=stream, flush=True)
@@ -93,3 +99,10 @@ def compile_kernels(
     except OSError:  # a read-only install keeps the measured estimate
         pass
     return took
+
+
+def _described(steps: Any) -> Iterator[RunSpec]:
+    """The specs of the bar ``steps``, each named on the bar as it starts."""
+    for spec in steps:
+        steps.set_description(f"{spec.coords.scheme}/{spec.coords.solver}")
+        yield spec

@@ -221,11 +221,20 @@ def _wind_down(
     _stop(executor, [p for p in processes if p.is_alive()])
 
 
+def forks() -> bool:
+    """Whether a local pool forks its workers: on Linux, from a process with no other thread
+    (a fork copies only the calling thread). A forked worker starts with this process's
+    modules, plugins and loaded kernels, where a spawned one spends a second and a half
+    importing and loading them; elsewhere the workers are spawned."""
+    return sys.platform.startswith("linux") and threading.active_count() == 1
+
+
 class _Pool:
-    """A started pool of spawned workers, with its stop event and progress queue."""
+    """A started pool of workers (forked where :func:`forks`, else spawned), with its stop
+    event and progress queue."""
 
     def __init__(self, workers: int, progress: bool, plugins: Plugins = ()) -> None:
-        ctx = mp.get_context("spawn")
+        ctx = mp.get_context("fork" if forks() else "spawn")
         self.workers, self.plugins = workers, plugins
         self.manager: SyncManager | None = None
         if progress:
@@ -268,7 +277,9 @@ def keep_pools() -> Iterator[None]:
 
 
 class LocalExecutor:
-    """A pool of ``workers`` spawned processes on this machine (today's ``--jobs N``).
+    """A pool of ``workers`` processes on this machine (today's ``--jobs N``), forked from
+    this one where :func:`forks` (warm them first with
+    :func:`~voabench.harness.compile.warm_first_runs`), else spawned.
 
     A worker that dies (a backend that segfaults) breaks the pool: the unfinished chunks'
     jobs are then run one at a time, each in a fresh single-worker pool, and a job that kills

@@ -50,7 +50,8 @@ from voabench.config.expand import SampledScenarios
 from voabench.config.sample import NAME_PREFIX
 from voabench.errors import Interrupted
 from voabench.harness.chunks import chunked, guided
-from voabench.harness.executors import WORKER_TIMEOUT_S, ClusterLost, make_executor
+from voabench.harness.compile import warm_first_runs
+from voabench.harness.executors import WORKER_TIMEOUT_S, ClusterLost, forks, make_executor
 
 # what the commands use of the output directory, beside running into it
 from voabench.harness.outdir import check_folders as check_folders
@@ -268,6 +269,8 @@ def execute_runs(
             yield c
 
     ticks = bars.ticks if progress else None
+    if executor == "local" and jobs > 1 and n_todo and forks():
+        warm_first_runs(experiment)  # once here, for every forked worker
     runner = make_executor(executor, jobs, scheduler, ticks, worker_timeout, experiment.plugins)
     try:
         runner.run(chunks(), on_result)

@@ -20,6 +20,7 @@ from __future__ import annotations
 import builtins
 import contextlib
 import multiprocessing
+import os
 import warnings
 from collections.abc import Iterator
 from multiprocessing.connection import Connection
@@ -57,13 +58,32 @@ def _prepare(study: bool) -> None:
     fig.savefig(io.BytesIO(), format="svg")
 
 
+@contextlib.contextmanager
+def _idle_priority() -> Iterator[None]:
+    """Run the block only on CPU time nothing else wants (Linux's ``SCHED_IDLE``; elsewhere
+    as usual): the preparation must not slow the runs beside it, which may keep every core
+    busy. The normal policy is back for what follows (the drawing the command waits on)."""
+    policy = getattr(os, "SCHED_IDLE", None)
+    try:
+        before = os.sched_getscheduler(0)
+        os.sched_setscheduler(0, policy, os.sched_param(0))
+    except (AttributeError, TypeError, OSError):
+        yield
+        return
+    try:
+        yield
+    finally:
+        with contextlib.suppress(OSError):
+            os.sched_setscheduler(0, before, os.sched_param(0))
+
+
 def _serve(conn: Connection, study: bool) -> None:
     """The host's life: prepare, then write the outputs of each directory asked for."""
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    with contextlib.suppress(Exception):  # a failed warm-up only costs its time later
+    with _idle_priority(), contextlib.suppress(Exception):  # a failed warm-up costs its time
         _prepare(study)
     from voabench.workflows.pipeline import write_outputs
 
