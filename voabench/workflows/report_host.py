@@ -63,11 +63,15 @@ def _idle_priority() -> Iterator[None]:
     """Run the block only on CPU time nothing else wants (Linux's ``SCHED_IDLE``; elsewhere
     as usual): the preparation must not slow the runs beside it, which may keep every core
     busy. The normal policy is back for what follows (the drawing the command waits on)."""
-    policy = getattr(os, "SCHED_IDLE", None)
     try:
+        import resource
+
+        soft, _ = resource.getrlimit(resource.RLIMIT_NICE)
+        if os.geteuid() != 0 and soft != resource.RLIM_INFINITY and soft < 20:
+            raise PermissionError("without the privilege to take the normal policy back")
         before = os.sched_getscheduler(0)
-        os.sched_setscheduler(0, policy, os.sched_param(0))
-    except (AttributeError, TypeError, OSError):
+        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+    except (AttributeError, TypeError, OSError, ImportError):
         yield
         return
     try:
