@@ -62,7 +62,9 @@ def _prepare(study: bool) -> None:
 def _idle_priority() -> Iterator[None]:
     """Run the block only on CPU time nothing else wants (Linux's ``SCHED_IDLE``; elsewhere
     as usual): the preparation must not slow the runs beside it, which may keep every core
-    busy. The normal policy is back for what follows (the drawing the command waits on)."""
+    busy. The normal policy is back for what follows (the drawing the command waits on);
+    a process without the privilege to take it back (``RLIMIT_NICE``) runs the block as
+    usual."""
     try:
         import resource
 
