@@ -24,6 +24,7 @@ DIR/worst`` has drawn them.
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -413,20 +414,29 @@ def _write_csv(df: pd.DataFrame, path: Path) -> None:
     os.replace(tmp, path)
 
 
-def write_study_outputs(out: Path, figures: bool = True) -> list[str]:
-    """Write the study's tables, report and (with ``figures``) figures into ``out``; return the
-    names written."""
+@dataclass
+class StudyTables:
+    """What :func:`study_tables` computed and wrote, for :func:`write_study_outputs`."""
+
+    summary: pd.DataFrame
+    manifest: dict[str, Any]
+    stats: pd.DataFrame
+    pairs: pd.DataFrame
+    metrics: pd.DataFrame
+    worst: pd.DataFrame
+    figures: bool
+    names: list[str]
+    drawing: Any
+
+
+def study_tables(out: Path, figures: bool = True) -> StudyTables:
+    """Compute the study's statistics from ``summary.parquet`` and write ``stats.csv``,
+    ``paired.csv``, ``paired_metrics.csv`` and ``worst_cases.csv``, with ``figures`` drawing
+    its figures (on their way when this returns). Nothing of it reads ``worst/``, so it can go
+    beside the worst runs' reruns."""
     import pyarrow.parquet as pq
 
-    from voabench.reporting.document import to_markdown
     from voabench.reporting.manifest import read_manifest
-    from voabench.reporting.markdown import (
-        figures_section,
-        header_section,
-        settings_section,
-        versions_section,
-    )
-    from voabench.reporting.outcomes import outcomes_section
 
     names = pq.read_schema(out / "summary.parquet").names
     wanted = [
@@ -461,23 +471,48 @@ def write_study_outputs(out: Path, figures: bool = True) -> list[str]:
     _write_csv(pairs, out / PAIRED_FILE)
     _write_csv(metrics, out / PAIRED_METRICS_FILE)
     _write_csv(worst, out / WORST_FILE)
-    names = [j.path.name for j in jobs]
+    return StudyTables(
+        summary, manifest, stats, pairs, metrics, worst, figures, [j.path.name for j in jobs],
+        drawing,
+    )  # fmt: skip
+
+
+def write_study_outputs(
+    out: Path, figures: bool = True, tables: StudyTables | None = None
+) -> list[str]:
+    """Write the study's tables, report and (with ``figures``) figures into ``out``; return the
+    names written. ``tables``: what :func:`study_tables` already did for ``out``."""
+    from voabench.reporting.document import to_markdown
+    from voabench.reporting.markdown import (
+        figures_section,
+        header_section,
+        settings_section,
+        versions_section,
+    )
+    from voabench.reporting.outcomes import outcomes_section
+
+    t = tables if tables is not None and tables.figures == figures else None
+    if t is None:
+        if tables is not None:
+            tables.drawing.wait()
+        t = study_tables(out, figures)
+    summary, manifest, names = t.summary, t.manifest, t.names
     blocks = [*header_section(summary, manifest), *outcomes_section(summary)]
     blocks += settings_section(manifest)
     if len(summary):
-        blocks += study_section(summary, stats, pairs, worst, metrics)
+        blocks += study_section(summary, t.stats, t.pairs, t.worst, t.metrics)
         blocks += worst_section(out / WORST_DIR)
     blocks += versions_section(manifest)
     blocks += figures_section([f"figures/{n}" for n in names])
     _write_text(out / "report.md", to_markdown(blocks))
-    tables = [STATS_FILE, PAIRED_FILE, PAIRED_METRICS_FILE, WORST_FILE]
+    written = [STATS_FILE, PAIRED_FILE, PAIRED_METRICS_FILE, WORST_FILE]
     if not figures:  # report.html is the report with its figures embedded
-        return [*tables, "report.md"]
-    drawn = {p.name for p in drawing.wait()}
+        return [*written, "report.md"]
+    drawn = {p.name for p in t.drawing.wait()}
     names = [n for n in names if n in drawn]
     _write_text(out / "report.html", study_page(out, manifest, blocks))
     svgs = [f"figures/{Path(n).with_suffix('.svg').name}" for n in names]
-    return [*tables, "report.md", "report.html", *(f"figures/{f}" for f in names), *svgs]
+    return [*written, "report.md", "report.html", *(f"figures/{f}" for f in names), *svgs]
 
 
 def figure_jobs(fig_dir: Path, summary: pd.DataFrame, stats: pd.DataFrame) -> list[FigureJob]:

@@ -37,6 +37,7 @@ from voabench.reporting.study import (
     STATS_FILE,
     WORST_DIR,
     WORST_FILE,
+    StudyTables,
     is_study,
     write_study_outputs,
 )
@@ -107,15 +108,16 @@ def manifest_runs(experiment: Experiment) -> list[ManifestRun]:
 
 
 def write_outputs(
-    out: Path, figures: bool = True, page: bool | None = None
+    out: Path, figures: bool = True, page: bool | None = None, study: StudyTables | None = None
 ) -> tuple[Path, list[Path]]:
     """(Re)write ``report.md``, ``figures/`` and ``report.html`` of ``out`` from its stored
     tables and manifest (a study: ``report.md``, its aggregate figures, ``stats.csv``,
     ``paired.csv``, ``paired_metrics.csv`` and ``worst_cases.csv``); return the report's path
     and the figures'. Without ``figures``: the tables and ``report.md``, and ``report.html``
-    (tables and replay) only with ``page`` (by default, ``page`` is ``figures``)."""
+    (tables and replay) only with ``page`` (by default, ``page`` is ``figures``). ``study``:
+    a study's statistics already computed (:func:`~voabench.reporting.study.study_tables`)."""
     if is_study(read_manifest(out)):
-        names = write_study_outputs(out, figures=figures)
+        names = write_study_outputs(out, figures=figures, tables=study)
         return out / "report.md", [out / n for n in names if n.endswith(".png")]
     if not figures:
         report = write_report(out, figures=False)
@@ -208,6 +210,8 @@ def run_and_report(
                 worker_timeout=worker_timeout,
             )
             write_manifest(work, experiment, command, manifest_runs(experiment))
+            if host is not None and is_study(read_manifest(work)):
+                host.start_study(work, figures)  # its statistics beside the worst runs
             if figures and is_study(read_manifest(work)):
                 worst = rerun_worst(
                     experiment, work, command, jobs, executor, scheduler, worker_timeout

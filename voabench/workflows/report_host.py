@@ -91,8 +91,10 @@ def _serve(conn: Connection, study: bool) -> None:
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     with _idle_priority(), contextlib.suppress(Exception):  # a failed warm-up costs its time
         _prepare(study)
+    from voabench.reporting.study import study_tables
     from voabench.workflows.pipeline import write_outputs
 
+    studies: dict[str, Any] = {}
     while True:
         try:
             message = conn.recv()
@@ -100,11 +102,19 @@ def _serve(conn: Connection, study: bool) -> None:
             return
         if message is None:
             return
-        out, figures, page = message
+        if message[0] == "study":  # no answer: what it made waits for the write
+            _, out, figures = message
+            try:
+                studies[out] = study_tables(Path(out), figures)
+            except Exception:  # noqa: BLE001 - the write computes them again, and says why
+                studies.pop(out, None)
+            continue
+        _, out, figures, page = message
         try:
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
-                report, drawn = write_outputs(Path(out), figures=figures, page=page)
+                study = studies.pop(out, None)
+                report, drawn = write_outputs(Path(out), figures, page, study)
             reply: tuple[Any, ...] = (
                 "ok",
                 str(report),
@@ -142,6 +152,16 @@ class ReportHost:
             theirs.close()
         self._conn, self._proc = ours, proc
 
+    def start_study(self, out: Path, figures: bool = True) -> None:
+        """Have the host compute the statistics of the study in ``out`` (and start drawing its
+        figures) now, while this process goes on; :meth:`write_outputs` of ``out`` then uses
+        them."""
+        if self._conn is not None:
+            try:
+                self._conn.send(("study", str(out), figures))
+            except (OSError, ValueError):
+                self.close()
+
     def write_outputs(
         self, out: Path, figures: bool = True, page: bool | None = None
     ) -> tuple[Path, list[Path]]:
@@ -151,7 +171,7 @@ class ReportHost:
 
         if self._conn is not None:
             try:
-                self._conn.send((str(out), figures, page))
+                self._conn.send(("write", str(out), figures, page))
                 reply = self._conn.recv()
             except (EOFError, OSError):
                 reply = ("failed", "the report process ended")
