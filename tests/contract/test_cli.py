@@ -248,11 +248,15 @@ def test_bench_study_table_counts_every_run_with_each_executor() -> None:
     from voabench.workflows.bench import study_table
 
     df = study_table(8, duration=0.05)
-    assert list(df["workers"]) == [1, 1, 2, 2] and (df["runs"] == 8).all()
+    assert list(df["workers"]) == [1, 1, 2, 2, 1, 2] and (df["runs"] == 8).all()
     assert df.loc[0, "executor"] == "this process, warm"
     assert np.isnan(df.loc[0, "parallel_efficiency"])
     assert df.loc[1, "parallel_efficiency"] == pytest.approx(1.0)
-    assert (df["runs_per_s"] > 0).all() and (df["overhead_ms_per_run"] > 0).all()
+    assert df.loc[4, "parallel_efficiency"] == pytest.approx(1.0)
+    assert (df["runs_per_s"] > 0).all() and (df["overhead_ms_per_run"][:4] > 0).all()
+    # the whole processes: launch to exit, longer than the same runs inside this process
+    assert df["executor"][4:].str.contains("launch to exit").all()
+    assert (df["fixed_s"][4:] > 0).all() and df["fixed_s"][:4].isna().all()
     assert gc.get_freeze_count() == 0  # the warm row leaves this process's collector as it was
     rate = df["runs"] / df["wall_s"]
     assert list(rate) == pytest.approx(list(df["runs_per_s"]))

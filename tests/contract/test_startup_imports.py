@@ -39,12 +39,13 @@ HEAVY = (
     "scs",
 )
 
-#: the command as ``python -m voabench`` runs it, then the names of every module it imported
+#: the command as the ``voabench`` program runs it (``voabench.cli.console`` calls ``main``,
+#: then exits without the interpreter's teardown), then the names of every module it imported
 PROBE = """
-import json, runpy, sys
-sys.argv = ["voabench", *sys.argv[1:]]
+import json, sys
+from voabench.cli import main
 try:
-    runpy.run_module("voabench", run_name="__main__")
+    code = main(sys.argv[1:])
 except SystemExit as exc:
     code = exc.code
 print("\\n" + json.dumps({"code": code, "modules": sorted(sys.modules)}))

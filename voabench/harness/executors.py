@@ -1,7 +1,7 @@
 """Executors: where the chunks of a plan run. One interface, chosen per run.
 
 - :class:`SerialExecutor`: in this process (``--jobs 1``);
-- :class:`LocalExecutor`: a pool of ``--jobs`` spawned worker processes on this machine;
+- :class:`LocalExecutor`: a pool of ``--jobs`` worker processes on this machine (forked);
 - :class:`DaskExecutor`: a Dask distributed cluster, an existing one (``--scheduler
   tcp://HOST:PORT``: ``dask scheduler`` / ``dask worker``, dask-jobqueue, Kubernetes ...) or a
   ``LocalCluster`` of ``--jobs`` worker processes.
@@ -12,9 +12,9 @@ keeps a bounded number of chunks in flight, and hands every finished chunk's
 no shared filesystem is assumed) to ``on_result`` in this process, which writes it. A chunk
 whose worker died is retried (the pool: each job alone in a fresh process; Dask: its own
 retries), and a chunk that still cannot finish is returned as failed runs with the reason.
-Ctrl-C (KeyboardInterrupt) cancels the outstanding chunks and propagates; every chunk already
-handed to ``on_result`` stays written. The local pool first asks its workers to stop: each
-drops the run it is in and sends back the runs of its chunk it finished, which are written too.
+Ctrl-C (KeyboardInterrupt) cancels the outstanding chunks and propagates; every chunk handed
+to ``on_result`` stays written. The local pool first asks its workers to stop: each drops its
+run and sends back the runs of its chunk it finished, which are written too.
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ from multiprocessing.managers import SyncManager
 from typing import Any, Protocol
 
 from voabench.config.plugins import Plugins, PluginUnavailable, load_in_worker, received, shipped
-from voabench.errors import ClusterLost
+from voabench.errors import ClusterLost, describe
 from voabench.harness.execute import (
     ChunkStopped,
     Progress,
@@ -222,16 +222,13 @@ def _wind_down(
 
 
 def forks() -> bool:
-    """Whether a local pool forks its workers: on Linux, from a process with no other thread
-    (a fork copies only the calling thread). A forked worker starts with this process's
-    modules, plugins and loaded kernels, where a spawned one spends a second and a half
-    importing and loading them; elsewhere the workers are spawned."""
+    """Whether a local pool forks its workers (with this process's modules, plugins and
+    kernels; a spawned one spends 1.5 s loading them): on Linux, with no other thread."""
     return sys.platform.startswith("linux") and threading.active_count() == 1
 
 
 class _Pool:
-    """A started pool of workers (forked where :func:`forks`, else spawned), with its stop
-    event and progress queue."""
+    """A started pool of workers (forked where :func:`forks`), its stop event and queue."""
 
     def __init__(self, workers: int, progress: bool, plugins: Plugins = ()) -> None:
         ctx = mp.get_context("fork" if forks() else "spawn")
@@ -277,9 +274,8 @@ def keep_pools() -> Iterator[None]:
 
 
 class LocalExecutor:
-    """A pool of ``workers`` processes on this machine (today's ``--jobs N``), forked from
-    this one where :func:`forks` (warm them first with
-    :func:`~voabench.harness.compile.warm_first_runs`), else spawned.
+    """A pool of ``workers`` processes on this machine (``--jobs N``), forked where
+    :func:`forks` (warmed first: :func:`~voabench.harness.compile.warm_first_runs`).
 
     A worker that dies (a backend that segfaults) breaks the pool: the unfinished chunks'
     jobs are then run one at a time, each in a fresh single-worker pool, and a job that kills
@@ -389,13 +385,11 @@ class LocalExecutor:
 
 # --- Dask ------------------------------------------------------------------------------------
 
-#: Dask retries of a chunk whose task raised (a worker that dies is retried by the scheduler
-#: itself, up to its ``distributed.scheduler.allowed-failures``, 3 by default)
+#: Dask retries of a chunk whose task raised (a worker that dies: the scheduler's own retries)
 DASK_RETRIES = 2
 
-#: seconds a study waits on a cluster without workers (``--worker-timeout``) before it stops:
-#: long enough for workers started beside the client (a batch queue, ``dask worker`` on other
-#: machines) to register, short enough that a forgotten cluster is noticed
+#: seconds a study waits on a cluster without workers (``--worker-timeout``): long enough for
+#: workers started beside the client to register, short enough to notice a forgotten cluster
 WORKER_TIMEOUT_S = 60.0
 
 #: seconds between the client's looks at a cluster while no chunk comes back
@@ -417,12 +411,7 @@ def _lost(fut: Any, exc: BaseException) -> str | None:
     lost = KilledWorker | CommClosedError | CancelledError
     if fut.status == "error" and not isinstance(exc, lost):
         return None
-    return _first_line(exc)
-
-
-def _first_line(exc: BaseException) -> str:
-    text = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
-    return f"{type(exc).__name__}" + (f": {text}" if text else "")
+    return describe(exc)
 
 
 class DaskExecutor:
@@ -567,7 +556,7 @@ class DaskExecutor:
                             lost.append(why)
                             continue
                         # the task raised, after its retries
-                        reason = f"dask worker failed: {_first_line(exc)}"
+                        reason = f"dask worker failed: {describe(exc)}"
                         result = failed_chunk(chunk, reason[:300])
                     on_result(chunk, result)
                     fut.release()

@@ -194,7 +194,7 @@ def run_and_report(
         # the report step made ready beside the runs (a study's statistics need it too)
         is_sampled = experiment.sample is not None
         with (
-            report_host(figures or is_sampled, study=is_sampled) as host,
+            report_host(write_outputs, figures or is_sampled, study=is_sampled) as host,
             keep_pools(),  # a study's worst runs are rerun on its workers
         ):
             written = run_experiment(

@@ -22,10 +22,14 @@ import contextlib
 import multiprocessing
 import os
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
+
+#: how the host writes an output directory: ``write(out, figures, page, study)`` returns the
+#: report's path and the figures drawn (:func:`voabench.workflows.pipeline.write_outputs`)
+Write = Callable[[Path, bool, "bool | None", Any], tuple[Path, list[Path]]]
 
 #: seconds a closing command waits for its host to end before it kills it
 CLOSE_TIMEOUT_S = 5.0
@@ -83,8 +87,8 @@ def _idle_priority() -> Iterator[None]:
             os.sched_setscheduler(0, before, os.sched_param(0))
 
 
-def _serve(conn: Connection, study: bool) -> None:
-    """The host's life: prepare, then write the outputs of each directory asked for."""
+def _serve(conn: Connection, study: bool, write: Write) -> None:
+    """The host's life: prepare, then ``write`` the outputs of each directory asked for."""
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -92,7 +96,6 @@ def _serve(conn: Connection, study: bool) -> None:
     with _idle_priority(), contextlib.suppress(Exception):  # a failed warm-up costs its time
         _prepare(study)
     from voabench.reporting.study import study_tables
-    from voabench.workflows.pipeline import write_outputs
 
     studies: dict[str, Any] = {}
     while True:
@@ -114,7 +117,7 @@ def _serve(conn: Connection, study: bool) -> None:
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
                 study = studies.pop(out, None)
-                report, drawn = write_outputs(Path(out), figures, page, study)
+                report, drawn = write(Path(out), figures, page, study)
             reply: tuple[Any, ...] = (
                 "ok",
                 str(report),
@@ -132,16 +135,17 @@ def _serve(conn: Connection, study: bool) -> None:
 class ReportHost:
     """The forked report process of one command (see the module's docstring)."""
 
-    def __init__(self, study: bool = False) -> None:
+    def __init__(self, write: Write, study: bool = False) -> None:
         from voabench.reporting.drawing import can_fork
 
+        self._write = write
         self._conn: Connection | None = None
         self._proc: Any = None
         if not can_fork():
             return
         ours, theirs = multiprocessing.Pipe()
         proc = multiprocessing.get_context("fork").Process(
-            target=_serve, args=(theirs, study), name="voabench-report"
+            target=_serve, args=(theirs, study, write), name="voabench-report"
         )  # not a daemon: it forks the processes that draw
         try:
             proc.start()
@@ -165,10 +169,8 @@ class ReportHost:
     def write_outputs(
         self, out: Path, figures: bool = True, page: bool | None = None
     ) -> tuple[Path, list[Path]]:
-        """:func:`voabench.workflows.pipeline.write_outputs` of ``out``, by the host where it
-        is there and answers, else in this process."""
-        from voabench.workflows.pipeline import write_outputs
-
+        """The host's ``write`` of ``out``, by the host where it is there and answers, else in
+        this process."""
         if self._conn is not None:
             try:
                 self._conn.send(("write", str(out), figures, page))
@@ -184,7 +186,7 @@ class ReportHost:
                     warnings.warn(text, kind, stacklevel=2)
                 return Path(report), [Path(p) for p in drawn]
             self.close()  # written again here, where the error (if any) is raised as itself
-        return write_outputs(out, figures=figures, page=page)
+        return self._write(out, figures, page, None)
 
     def close(self) -> None:
         """End the host (it finishes what it writes first)."""
@@ -202,10 +204,13 @@ class ReportHost:
 
 
 @contextlib.contextmanager
-def report_host(enabled: bool = True, study: bool = False) -> Iterator[ReportHost | None]:
-    """The command's report host for the ``with`` block (made ready for a ``study``'s
-    statistics too): started here, or the one an enclosing block started (a study's worst
-    runs write through the study's host); None when not ``enabled``."""
+def report_host(
+    write: Write, enabled: bool = True, study: bool = False
+) -> Iterator[ReportHost | None]:
+    """The command's report host for the ``with`` block, writing with ``write``
+    (:func:`voabench.workflows.pipeline.write_outputs`; made ready for a ``study``'s statistics
+    too): started here, or the one an enclosing block started (a study's worst runs write
+    through the study's host); None when not ``enabled``."""
     global _current
     if not enabled:
         yield None
@@ -213,7 +218,7 @@ def report_host(enabled: bool = True, study: bool = False) -> Iterator[ReportHos
     if _current is not None:
         yield _current
         return
-    host = ReportHost(study)
+    host = ReportHost(write, study)
     _current = host
     try:
         yield host

@@ -62,7 +62,11 @@ Six tables, each printed and written as CSV under ``--out``:
   included); parallel efficiency = (2-worker runs/s) / (2 x 1-worker runs/s); overhead per run
   = (wall x workers - the runs' own loop time) / runs. A first row times the same runs in this
   process once it is warm, as in a pool worker after its first chunk (no start-up, no
-  tables): the overhead there is what each run costs outside its simulation loop.
+  tables): the overhead there is what each run costs outside its simulation loop. Two last
+  rows run ``voabench run`` on the same study with 1 and 2 local workers, launch to exit
+  (imports, runs, worst reruns, reports, figures), in fresh processes: their efficiency is the
+  whole process's, and ``fixed_s`` is the wall time less the same runs' wall time in this
+  process, what the study costs outside its runs.
 - ``startup``: the wall time, launch to exit, of ``voabench --help``, ``voabench validate
   quick`` and ``voabench run quick`` (into an empty folder), each the median of 5 fresh
   processes with a warm numba cache (``wall_s_median``), the repetitions interleaved.

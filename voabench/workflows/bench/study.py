@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 import tempfile
 import time
 from pathlib import Path as FsPath
@@ -26,6 +27,7 @@ def study_table(n_runs: int = 400, duration: float | None = None) -> pd.DataFram
     experiment = expand(raw, stem, source, overrides)
     rows = [_warm_process_row(experiment)]
     base = None
+    in_process: dict[int, float] = {}
     for label, executor, workers in (
         ("local, 1 worker", "local", 1),
         ("local, 2 workers", "local", 2),
@@ -39,6 +41,8 @@ def study_table(n_runs: int = 400, duration: float | None = None) -> pd.DataFram
         rate = len(summary) / wall
         base = rate if base is None else base
         loop = float(summary["wall_s"].sum())
+        if executor == "local":
+            in_process[workers] = wall
         rows.append(
             {
                 "executor": label,
@@ -50,7 +54,47 @@ def study_table(n_runs: int = 400, duration: float | None = None) -> pd.DataFram
                 "overhead_ms_per_run": 1e3 * (wall * workers - loop) / len(summary),
             }
         )
+    if duration is not None:  # the overrides, in the config the processes read
+        raw = {**raw, "task": {**raw["task"], "duration": duration}}
+        raw["control"] = {**raw.get("control", {}), "duration": None}
+    rows += _whole_process_rows(raw, in_process)
     return pd.DataFrame(rows)
+
+
+def _whole_process_rows(raw: dict[str, Any], in_process: dict[int, float]) -> list[dict]:
+    """``voabench run`` of the same study with 1 and 2 local workers, launch to exit (imports,
+    runs, worst reruns, reports and figures), each in a fresh process; its parallel efficiency
+    against the 1-worker process, and ``fixed_s``: its wall time less the same runs' wall time
+    in this process (:func:`study_table`'s local rows), what the study costs outside its runs."""
+    import yaml
+
+    from voabench.workflows.bench.startup import wall_time
+
+    rows: list[dict] = []
+    with tempfile.TemporaryDirectory(prefix="voabench-study-") as tmp:
+        config = FsPath(tmp) / "study.yaml"
+        config.write_text(yaml.safe_dump(raw, sort_keys=False), encoding="utf-8")
+        base = None
+        for workers in (1, 2):
+            out = FsPath(tmp) / f"out-{workers}"
+            argv = [sys.executable, "-m", "voabench", "run", str(config), "--out", str(out)]
+            wall = wall_time([*argv, "--jobs", str(workers), "--quiet"])
+            runs = len(pd.read_parquet(out / "summary.parquet", columns=["run_id"]))
+            rate = runs / wall
+            base = rate if base is None else base
+            rows.append(
+                {
+                    "executor": f"voabench run, local, launch to exit, {workers} worker(s)",
+                    "workers": workers,
+                    "runs": runs,
+                    "wall_s": wall,
+                    "runs_per_s": rate,
+                    "parallel_efficiency": rate / (workers * base),
+                    "overhead_ms_per_run": np.nan,
+                    "fixed_s": wall - in_process.get(workers, np.nan),
+                }
+            )
+    return rows
 
 
 def _warm_process_row(experiment: Any) -> dict[str, Any]:
