@@ -87,10 +87,13 @@ def _idle_priority() -> Iterator[None]:
             os.sched_setscheduler(0, before, os.sched_param(0))
 
 
-def _serve(conn: Connection, study: bool, write: Write) -> None:
-    """The host's life: prepare, then ``write`` the outputs of each directory asked for."""
+def _serve(conn: Connection, command_end: Connection, study: bool, write: Write) -> None:
+    """The host's life: prepare, then ``write`` the outputs of each directory asked for. The
+    command's end of the pipe, inherited, is closed first: the host sees the command go (end
+    of file) only once no process holds that end."""
     import signal
 
+    command_end.close()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     with _idle_priority(), contextlib.suppress(Exception):  # a failed warm-up costs its time
@@ -145,7 +148,7 @@ class ReportHost:
             return
         ours, theirs = multiprocessing.Pipe()
         proc = multiprocessing.get_context("fork").Process(
-            target=_serve, args=(theirs, study, write), name="voabench-report"
+            target=_serve, args=(theirs, ours, study, write), name="voabench-report"
         )  # not a daemon: it forks the processes that draw
         try:
             proc.start()
@@ -201,6 +204,21 @@ class ReportHost:
             if proc.is_alive():
                 proc.kill()
                 proc.join()
+
+
+def _forget_in_child() -> None:
+    """In a process forked from the command (a pool worker, say): close its copy of the
+    command's end of the host's pipe, so that the host still sees the command go."""
+    global _current
+    host, _current = _current, None
+    if host is not None and host._conn is not None:
+        with contextlib.suppress(OSError):
+            host._conn.close()
+        host._conn = host._proc = None
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_in_child)
 
 
 @contextlib.contextmanager
