@@ -173,6 +173,32 @@ def test_pool_workers_exit_when_the_parent_is_killed(tmp_path: Path) -> None:
     assert len(list((out / "runs").glob("*.parquet"))) == parts
 
 
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads the process table from /proc")
+def test_the_report_processes_end_with_a_killed_command(tmp_path: Path) -> None:
+    """kill -9 of ``voabench run`` while it draws: the report host and the processes that draw
+    end with it (none writes into DIR beside the next command)."""
+    out = tmp_path / "out"
+    proc = _start("quick", out)
+    _wait_for(out, "**/figures/*.png", 1, proc)
+    helpers = _children(proc.pid)
+    helpers += [g for h in helpers for g in _children(h)]
+    assert helpers, "no report host"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    time.sleep(0.2)  # what a helper had under way when it was killed
+    files = sorted(str(p) for p in out.rglob("*"))
+    t0 = time.monotonic()
+    while any(_alive(h) for h in helpers) and time.monotonic() - t0 < 30:
+        time.sleep(0.05)
+    left = [h for h in helpers if _alive(h)]
+    for h in left:
+        os.kill(h, signal.SIGKILL)
+    assert left == [], "report processes outlived the command"
+    # and nothing was written after the kill (the figures left to draw took a second)
+    time.sleep(1.0)
+    assert sorted(str(p) for p in out.rglob("*")) == files
+
+
 def test_a_rerun_over_an_interrupted_first_run_removes_its_parts(tmp_path: Path) -> None:
     # an interrupted first run leaves its marker and its parts, and no manifest
     big = write(tmp_path, CFG.replace("schemes: [woa, voa]", "schemes: [woa, toa, voa]"), "b.yaml")

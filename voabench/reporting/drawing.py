@@ -300,12 +300,16 @@ def _draw(job: FigureJob) -> tuple[bool, str]:
         return False, f"figure {job.path.name} left out: {type(exc).__name__}: {text}"
 
 
-def _ignore_signals() -> None:
-    """Drawing processes leave Ctrl-C and SIGTERM to the process that started them."""
+def _ignore_signals(parent: int) -> None:
+    """Drawing processes leave Ctrl-C and SIGTERM to the process that started them, and end
+    with it."""
     import signal
+
+    from voabench._support.parent import die_with_parent
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    die_with_parent(parent)
 
 
 def can_fork() -> bool:
@@ -327,7 +331,10 @@ class Drawing:
         if n > 1 and can_fork():
             _JOBS[:] = self.jobs
             self._pool = ProcessPoolExecutor(
-                n, mp_context=multiprocessing.get_context("fork"), initializer=_ignore_signals
+                n,
+                mp_context=multiprocessing.get_context("fork"),
+                initializer=_ignore_signals,
+                initargs=(os.getpid(),),
             )
             self._futures = [self._pool.submit(_run_job, i) for i in range(len(self.jobs))]
         else:

@@ -8,6 +8,7 @@ report``.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -193,8 +194,9 @@ def run_and_report(
         compile_kernels(experiment, show=compile_note, bar=progress)
         # the report step made ready beside the runs (a study's statistics need it too)
         is_sampled = experiment.sample is not None
+        busy = executor == "local" and jobs >= (os.cpu_count() or 1)  # every core running
         with (
-            report_host(write_outputs, figures or is_sampled, study=is_sampled) as host,
+            report_host(write_outputs, figures or is_sampled, is_sampled, busy) as host,
             keep_pools(),  # a study's worst runs are rerun on its workers
         ):
             written = run_experiment(

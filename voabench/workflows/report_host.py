@@ -87,16 +87,26 @@ def _idle_priority() -> Iterator[None]:
             os.sched_setscheduler(0, before, os.sched_param(0))
 
 
-def _serve(conn: Connection, command_end: Connection, study: bool, write: Write) -> None:
+def _serve(
+    conn: Connection,
+    command_end: Connection,
+    parent: int,
+    study: bool,
+    idle: bool,
+    write: Write,
+) -> None:
     """The host's life: prepare, then ``write`` the outputs of each directory asked for. The
     command's end of the pipe, inherited, is closed first: the host sees the command go (end
     of file) only once no process holds that end."""
     import signal
 
+    from voabench._support.parent import die_with_parent
+
+    die_with_parent(parent)  # never writing into the output after the command was killed
     command_end.close()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    with _idle_priority(), contextlib.suppress(Exception):  # a failed warm-up costs its time
+    with _idle_priority() if idle else contextlib.nullcontext(), contextlib.suppress(Exception):
         _prepare(study)
     from voabench.reporting.study import study_tables
 
@@ -138,7 +148,7 @@ def _serve(conn: Connection, command_end: Connection, study: bool, write: Write)
 class ReportHost:
     """The forked report process of one command (see the module's docstring)."""
 
-    def __init__(self, write: Write, study: bool = False) -> None:
+    def __init__(self, write: Write, study: bool = False, idle: bool = False) -> None:
         from voabench.reporting.drawing import can_fork
 
         self._write = write
@@ -147,9 +157,11 @@ class ReportHost:
         if not can_fork():
             return
         ours, theirs = multiprocessing.Pipe()
-        proc = multiprocessing.get_context("fork").Process(
-            target=_serve, args=(theirs, ours, study, write), name="voabench-report"
-        )  # not a daemon: it forks the processes that draw
+        proc = multiprocessing.get_context("fork").Process(  # not a daemon: it forks
+            target=_serve,
+            args=(theirs, ours, os.getpid(), study, idle, write),
+            name="voabench-report",
+        )
         try:
             proc.start()
         except OSError:  # no process to spare: the command writes its outputs itself
@@ -223,11 +235,13 @@ if hasattr(os, "register_at_fork"):
 
 @contextlib.contextmanager
 def report_host(
-    write: Write, enabled: bool = True, study: bool = False
+    write: Write, enabled: bool = True, study: bool = False, idle: bool = False
 ) -> Iterator[ReportHost | None]:
     """The command's report host for the ``with`` block, writing with ``write``
     (:func:`voabench.workflows.pipeline.write_outputs`; made ready for a ``study``'s statistics
-    too): started here, or the one an enclosing block started (a study's worst runs write
+    too; ``idle``: preparing on idle CPU time only, for runs that keep every core busy; with a
+    core to spare the scheduler would leave an idle-priority host waiting beside them): started
+    here, or the one an enclosing block started (a study's worst runs write
     through the study's host); None when not ``enabled``."""
     global _current
     if not enabled:
@@ -236,7 +250,7 @@ def report_host(
     if _current is not None:
         yield _current
         return
-    host = ReportHost(write, study)
+    host = ReportHost(write, study, idle)
     _current = host
     try:
         yield host
