@@ -11,16 +11,18 @@ load them.
 
 from __future__ import annotations
 
+import contextlib
 import sys
 import time
 from collections.abc import Iterable, Iterator
 from typing import Any, TextIO
 
+from numba.core import event
 from tqdm import tqdm
 
 from voabench._support import numba_cache
 from voabench.config import Experiment
-from voabench.harness.execute import warm_up
+from voabench.harness.execute import is_warm, warm_up
 from voabench.harness.plan import RunSpec, iter_jobs
 from voabench.harness.scene import build_scene
 
@@ -65,6 +67,8 @@ def warm_first_runs(experiment: Experiment, steps: Iterable[RunSpec] | None = No
     """The untimed warm-up of each of :func:`first_runs` (or of ``steps``), in this process:
     the kernels are loaded (compiled, with an empty cache) and each (scheme, solver) is warm."""
     for spec in first_runs(experiment) if steps is None else steps:
+        if is_warm(spec):
+            continue
         try:
             scene = build_scene(spec.scenario, spec.coords.scheme, spec.coords.seed)
         except Exception:  # the run records its own setup error
@@ -72,15 +76,49 @@ def warm_first_runs(experiment: Experiment, steps: Iterable[RunSpec] | None = No
         warm_up(spec, scene)
 
 
+class _CompileNote(event.Listener):
+    """Says once, on ``stream``, that numba starts compiling: its ``numba:compile`` event
+    comes only for a kernel the cache lacks (a cached one loads without it)."""
+
+    def __init__(self, stream: TextIO) -> None:
+        self.stream, self.since = stream, None
+
+    def on_start(self, ev: event.Event) -> None:
+        if self.since is None:
+            self.since = time.perf_counter()
+            print(
+                f"compiling kernels the cache lacks (once, at most about {estimate_s():.0f} s)",
+                file=self.stream,
+                flush=True,
+            )
+
+    def on_end(self, ev: event.Event) -> None:
+        pass
+
+
 def compile_kernels(
-    experiment: Experiment, show: bool = True, bar: bool = True, stream: TextIO | None = None
+    experiment: Experiment,
+    show: bool = True,
+    bar: bool = True,
+    stream: TextIO | None = None,
+    warm_here: bool = False,
 ) -> float | None:
     """With an empty numba cache, compile the kernels the experiment's runs call, saying so on
     ``stream`` (stderr) when ``show``, with a bar when ``bar``; the seconds it took, or None
-    when the cache is not empty (nothing done)."""
-    if not numba_cache.is_empty():
-        return None
+    when the cache is not empty. With a filled cache and ``warm_here`` (the runs use this
+    process's warm-up: one worker here, or workers forked from here), warm up now, and say
+    so if a kernel the cache lacks has to be compiled (a solver or scheme not run before)."""
     stream = sys.stderr if stream is None else stream
+    if not numba_cache.is_empty():
+        if warm_here:
+            note = _CompileNote(stream)
+            listening = event.install_listener("numba:compile", note)
+            with listening if show else contextlib.nullcontext():
+                warm_first_runs(experiment)
+            if note.since is not None:
+                took = time.perf_counter() - note.since
+                print(f"compiled the kernels in {took:.0f} s", file=stream, flush=True)
+        return None
     specs = first_runs(experiment)
     if not specs:
         return None

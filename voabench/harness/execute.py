@@ -59,9 +59,18 @@ def freeze_after_warm_up(on: bool = True) -> None:
     _freeze_after_warm_up = on
 
 
+def _warm_key(spec: RunSpec) -> tuple[str, str, str]:
+    return (spec.coords.scheme, spec.solver.solver, repr(sorted(spec.solver.options.items())))
+
+
+def is_warm(spec: RunSpec) -> bool:
+    """Whether this process has warmed up ``spec``'s (scheme, solver, options)."""
+    return _warm_key(spec) in _WARM
+
+
 def warm_up(spec: RunSpec, scene: Scene) -> None:
     """Run a few untimed ticks so a run's wall time excludes compilation and first calls."""
-    key = (spec.coords.scheme, spec.solver.solver, repr(sorted(spec.solver.options.items())))
+    key = _warm_key(spec)
     if key in _WARM:
         return
     _WARM.add(key)

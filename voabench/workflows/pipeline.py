@@ -18,7 +18,7 @@ import pandas as pd
 from voabench.config import Experiment
 from voabench.harness import plan, run_experiment
 from voabench.harness.compile import compile_kernels
-from voabench.harness.executors import WORKER_TIMEOUT_S, keep_pools
+from voabench.harness.executors import WORKER_TIMEOUT_S, forks, keep_pools
 from voabench.harness.outdir import finish, output_lock, recover, work_dir
 from voabench.harness.runner import restrict
 from voabench.harness.scene import build_path, build_robot
@@ -191,14 +191,15 @@ def run_and_report(
         recover(out)
         work = work_dir(out, resume, force)
         previous = manifest_outputs(out) if work == out else None
-        compile_kernels(experiment, show=compile_note, bar=progress)
-        # the report step made ready beside the runs (a study's statistics need it too)
+        # the report step made ready beside the warm-up and the runs (a study's statistics too)
         is_sampled = experiment.sample is not None
         busy = executor == "local" and jobs >= (os.cpu_count() or 1)  # every core running
         with (
             report_host(write_outputs, figures or is_sampled, is_sampled, busy) as host,
             keep_pools(),  # a study's worst runs are rerun on its workers
         ):
+            here = executor == "local" and (jobs <= 1 or forks())  # the runs use this warm-up
+            compile_kernels(experiment, show=compile_note, bar=progress, warm_here=here)
             written = run_experiment(
                 experiment,
                 work,

@@ -33,8 +33,11 @@ def test_an_empty_cache_is_announced_with_its_estimate_and_compiled_first(
 ) -> None:
     package = tmp_path / "pkg"
     (package / "__pycache__").mkdir(parents=True)
+    from voabench.harness import execute
+
     monkeypatch.setattr(numba_cache, "PACKAGE", package)  # the estimate is kept there
     monkeypatch.setattr(numba_cache, "is_empty", lambda *a, **k: True)
+    monkeypatch.setattr(execute, "_WARM", set())  # as in a fresh process
     warmed: list[tuple[str, str]] = []
     real = compile_step.warm_up
     monkeypatch.setattr(
@@ -67,3 +70,39 @@ def test_a_filled_cache_compiles_nothing_up_front(
     out = tmp_path / "out"
     assert main(["run", "quick", "--out", str(out), "--duration", "0.05", "--schemes", "voa"]) == 0
     assert "compil" not in capsys.readouterr().err
+
+
+def test_a_kernel_the_cache_lacks_is_announced_before_it_compiles(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A filled cache that lacks a kernel the config needs (a solver not run before): numba's
+    compile event says so before the compilation, and the time it took after; an uncached
+    numba function called in the warm-up stands for that kernel."""
+    import numba
+
+    @numba.njit(cache=False)
+    def uncached(x: float) -> float:
+        return 2.0 * x
+
+    from voabench.harness import execute
+
+    monkeypatch.setattr(numba_cache, "is_empty", lambda *a, **k: False)
+    monkeypatch.setattr(execute, "_WARM", set())  # as in a fresh process
+    real = compile_step.warm_up
+    order: list[str] = []
+
+    def warm(spec, scene):  # noqa: ANN001, ANN202
+        if not order:
+            order.append(capsys.readouterr().err)  # before the compile: nothing said
+            uncached(1.0)
+            order.append(capsys.readouterr().err)  # said as it started
+        return real(spec, scene)
+
+    monkeypatch.setattr(compile_step, "warm_up", warm)
+    out = tmp_path / "out"
+    args = ["run", "quick", "--out", str(out), "--duration", "0.05", "--solvers", DAQP]
+    assert main([*args, "--no-figures"]) == 0
+    err = capsys.readouterr().err
+    assert "compiling" not in order[0]
+    assert order[1].startswith("compiling kernels the cache lacks (once, at most about ")
+    assert re.search(r"^compiled the kernels in \d+ s$", err, re.M)
