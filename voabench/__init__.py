@@ -13,11 +13,11 @@ nothing::
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 __version__ = "0.1.0"
 
+from voabench._support.lazy import lazy_names as _lazy_names  # noqa: E402
 from voabench._support.lazy_qpsolvers import install as _lazy_qpsolvers  # noqa: E402
 from voabench._support.numba_cache import ensure_fresh as _ensure_fresh_cache  # noqa: E402
 
@@ -65,13 +65,7 @@ if TYPE_CHECKING:
     from voabench.workflows.pipeline import run_and_report
 
 
-def __getattr__(name: str) -> Any:
-    module = _API.get(name)
-    if module is None:
-        raise AttributeError(f"module 'voabench' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value  # later lookups skip this hook
-    return value
+__getattr__ = _lazy_names("voabench", _API, globals())
 
 
 def __dir__() -> list[str]:

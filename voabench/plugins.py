@@ -25,9 +25,9 @@ A name already held by a built-in or by another plugin is refused, naming both.
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
+from voabench._support.lazy import lazy_names
 from voabench.solvers.base import SolverAdapter, SolveResult
 from voabench.solvers.plugins import register_adapter, solver
 from voabench.tasks.base import Path, PathParams, register_path
@@ -61,13 +61,7 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'voabench.plugins' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_names(__name__, _LAZY, globals())
 
 
 def __dir__() -> list[str]:

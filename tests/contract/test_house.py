@@ -94,6 +94,7 @@ def test_importing_the_root_loads_no_layer() -> None:
         [
             "voabench",
             "voabench._support",
+            "voabench._support.lazy",
             "voabench._support.lazy_qpsolvers",
             "voabench._support.numba_cache",
         ]

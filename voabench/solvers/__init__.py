@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING, Any
 
 from voabench._support import lazy_qpsolvers
 from voabench._support.constants import ACCURACY_PROFILES
+from voabench._support.lazy import lazy_names
 from voabench.errors import MissingExtraError
 
 if TYPE_CHECKING:
@@ -264,16 +265,14 @@ def backend_table(names: Collection[str] | None = None) -> list[dict[str, Any]]:
 _LAZY = {"SolverAdapter": "voabench.solvers.base", "SolveResult": "voabench.solvers.base"}
 
 
+_lazy = lazy_names(__name__, _LAZY, globals())
+
+
 def __getattr__(name: str) -> Any:
     if name == "NATIVE":
         # the installed native adapters, in registry order (each imported to know it)
         return tuple(k.name for k in KNOWN if k.native and k.name in ADAPTERS)
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
+    return _lazy(name)
 
 
 __all__ = [
