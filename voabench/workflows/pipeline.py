@@ -213,16 +213,15 @@ def run_and_report(
                 worker_timeout=worker_timeout,
             )
             write_manifest(work, experiment, command, manifest_runs(experiment))
-            if host is not None and is_study(read_manifest(work)):
+            study = is_study(read_manifest(work))
+            if host is not None and study:
                 host.start_study(work, figures)  # its statistics beside the worst runs
-            if figures and is_study(read_manifest(work)):
+            if figures and study:
                 worst = rerun_worst(
                     experiment, work, command, jobs, executor, scheduler, worker_timeout
                 )
                 written = [*written, *worst]
-            if host is None:
-                report, drawn = write_outputs(work, figures=figures, page=page)
-            else:
-                report, drawn = host.write_outputs(work, figures=figures, page=page)
+            write = write_outputs if host is None else host.write_outputs
+            report, drawn = write(work, figures=figures, page=page)
         finish(out, work, [*written, *_written(work, report, drawn)], previous)
         return read_summary_table(out)
