@@ -1,9 +1,18 @@
+import signal
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from voabench.robot import jaco2_wheelchair
+
+
+def pytest_sessionstart(session: pytest.Session) -> None:
+    """Ctrl-C reaches the suite even when it was started as a shell's background job, which
+    starts with SIGINT ignored (POSIX): the interrupt tests send it to themselves and to the
+    processes they start, which would inherit it ignored and, as designed, keep it so."""
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture
