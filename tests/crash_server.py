@@ -27,6 +27,8 @@ def _quick_pictures() -> None:
 
     Figure.savefig = savefig  # type: ignore[method-assign]
     report_html.render_report_html = lambda *a, **k: "<html></html>\n"  # type: ignore[assignment]
+    report_html.page_parts = lambda *a, **k: ("placeholder", [])  # type: ignore[assignment]
+    report_html.page_text = lambda *a, **k: "<html></html>\n"  # type: ignore[assignment]
 
 
 def _die_at(k: int, count_file: str | None) -> None:

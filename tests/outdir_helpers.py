@@ -63,3 +63,5 @@ def quick_pictures(monkeypatch: pytest.MonkeyPatch) -> None:
 
     monkeypatch.setattr(Figure, "savefig", savefig)
     monkeypatch.setattr(report_html, "render_report_html", lambda *a, **k: "<html></html>\n")
+    monkeypatch.setattr(report_html, "page_parts", lambda *a, **k: ("placeholder", []))
+    monkeypatch.setattr(report_html, "page_text", lambda *a, **k: "<html></html>\n")

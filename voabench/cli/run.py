@@ -95,8 +95,7 @@ def register(sub: Any) -> None:
 
 def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """Run the matrix into ``--out`` and print a line per run (or per scheme and solver)."""
-    from voabench.config import load_experiment
-    from voabench.workflows.pipeline import run_and_report
+    from voabench._support import collector
 
     changes = overrides(args)
     only = names(args.only)
@@ -108,7 +107,11 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         raise UsageError("--worker-timeout needs --executor dask")
     if args.scheduler is not None:
         check_scheduler(args.scheduler)
-    experiment = load_experiment(args.config, changes)
+    with collector.paused():  # start-up: imports and the config
+        from voabench.config import load_experiment
+        from voabench.workflows.pipeline import run_and_report
+
+        experiment = load_experiment(args.config, changes)
     default = Path("results") / experiment.name
     if only:
         default = Path("results") / f"{experiment.name}-only"

@@ -28,11 +28,14 @@ def register(sub: Any) -> None:
 
 def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """Load the config and print its scenarios (and first runs of a sample)."""
-    import yaml
+    from voabench._support import collector
 
-    from voabench.config import load_experiment
+    with collector.paused():  # start-up: imports and the config
+        import yaml
 
-    experiment = load_experiment(args.config, overrides(args))
+        from voabench.config import load_experiment
+
+        experiment = load_experiment(args.config, overrides(args))
     print(
         f"{experiment.source}: valid; config {experiment.name!r}, hash {experiment.hash[:16]}, "
         f"{experiment.n_runs} run(s)"

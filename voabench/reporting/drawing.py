@@ -31,6 +31,9 @@ if TYPE_CHECKING:
 MAX_POINTS = 2000
 #: raster resolution of the PNG figures [dots per inch]
 DPI = 110
+#: zlib level of the PNG figures: level 1 takes a third of the time of PIL's default (6), for
+#: files about a tenth larger (plots of lines and text compress well at any level)
+PNG_COMPRESS = 1
 #: processes that draw the figures of one output at most (beside the caller); 1 draws in the
 #: calling process. Forking is cheap (the drawing modules are already imported), a spawned
 #: interpreter is not, so the figures are drawn serially where fork is unsafe (see
@@ -228,7 +231,8 @@ def save_figure(fig: Figure, path: Path, **options: Any) -> None:
                 with matplotlib.rc_context({"svg.hashsalt": path.stem}):
                     fig.savefig(tmp, format="svg", metadata={"Date": None}, **options)
             else:
-                fig.savefig(tmp, format="png", **options)
+                png = {"compress_level": PNG_COMPRESS}
+                fig.savefig(tmp, format="png", pil_kwargs=png, **options)
             os.replace(tmp, target)
         finally:
             tmp.unlink(missing_ok=True)

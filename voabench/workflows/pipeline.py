@@ -15,6 +15,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from voabench._support import collector
 from voabench.config import Experiment
 from voabench.harness import plan, run_experiment
 from voabench.harness.compile import compile_kernels
@@ -29,7 +30,7 @@ from voabench.harness.store import (
     read_summary_table,
 )
 from voabench.reporting.figures import SceneModels, figure_jobs, start_drawing
-from voabench.reporting.html import write_report_html
+from voabench.reporting.html import prepare_report_html, write_report_html
 from voabench.reporting.manifest import ManifestRun, read_manifest, write_manifest
 from voabench.reporting.markdown import write_report
 from voabench.reporting.study import (
@@ -125,10 +126,11 @@ def write_outputs(
         if page:
             write_report_html(out, SCENE_MODELS, figures=False)
         return report, []
-    drawing = start_drawing(figure_jobs(out, SCENE_MODELS))  # drawn while report.md is written
+    drawing = start_drawing(figure_jobs(out, SCENE_MODELS))  # drawn while the reports are written
     report = write_report(out)
+    write_page = prepare_report_html(out, SCENE_MODELS)  # its tables and replay
     drawn = drawing.wait()
-    write_report_html(out, SCENE_MODELS)  # embeds the figures' SVG
+    write_page()  # embeds the figures' SVG
     return report, drawn
 
 
@@ -199,7 +201,8 @@ def run_and_report(
             keep_pools(),  # a study's worst runs are rerun on its workers
         ):
             here = executor == "local" and (jobs <= 1 or forks())  # the runs use this warm-up
-            compile_kernels(experiment, show=compile_note, bar=progress, warm_here=here)
+            with collector.paused():  # the kernels' warm-up: numba's own imports, mostly
+                compile_kernels(experiment, show=compile_note, bar=progress, warm_here=here)
             written = run_experiment(
                 experiment,
                 work,

@@ -100,13 +100,18 @@ def _serve(
     of file) only once no process holds that end."""
     import signal
 
+    from voabench._support import collector
     from voabench._support.parent import die_with_parent
 
     die_with_parent(parent)  # never writing into the output after the command was killed
     command_end.close()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    with _idle_priority() if idle else contextlib.nullcontext(), contextlib.suppress(Exception):
+    with (
+        _idle_priority() if idle else contextlib.nullcontext(),
+        collector.paused(),
+        contextlib.suppress(Exception),
+    ):
         _prepare(study)
     from voabench.reporting.study import study_tables
 

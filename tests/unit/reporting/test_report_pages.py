@@ -107,3 +107,26 @@ def test_a_figure_without_its_column_is_left_out_with_a_warning(
         written = {p.name for p in write_figures(copy, SCENE_MODELS)}
     gone = "activity_base.png" if column == "active_rows" else "rates_base.png"
     assert gone not in written and "path3d_base.png" in written
+
+
+def test_a_page_prepared_before_its_figures_are_drawn_embeds_them(
+    circle_dir: Path, tmp_path: Path
+) -> None:
+    """``voabench run`` computes report.html's tables and replay while the figures are drawn:
+    the page it then writes is the page written in one step once they are drawn."""
+    from voabench.reporting.figures import figure_jobs, start_drawing
+    from voabench.reporting.html import prepare_report_html, write_report_html
+    from voabench.workflows.pipeline import SCENE_MODELS
+
+    out = tmp_path / "out"
+    shutil.copytree(circle_dir, out)
+    shutil.rmtree(out / "figures")
+    (out / "report.html").unlink()
+    write_page = prepare_report_html(out, SCENE_MODELS)  # no figure on disk yet
+    start_drawing(figure_jobs(out, SCENE_MODELS)).wait()
+    two_steps = write_page().read_text(encoding="utf-8")
+    for name in ("path3d_base", "min_distance_base", "rates_base", "performance_profile"):
+        svg = (out / "figures" / f"{name}.svg").read_text(encoding="utf-8")
+        body = svg[svg.index("<svg") :]
+        assert body[:200] in two_steps, name  # each figure's own SVG, inline
+    assert two_steps == write_report_html(out, SCENE_MODELS).read_text(encoding="utf-8")

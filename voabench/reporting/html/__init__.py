@@ -10,7 +10,7 @@ replay of the default runs (:mod:`voabench.reporting.html.report_html`).
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from voabench.errors import ViewError
@@ -28,6 +28,7 @@ __all__ = [
     "ViewError",
     "default_runs",
     "load_replays",
+    "prepare_report_html",
     "replay_source",
     "write_report_html",
     "write_view",
@@ -105,3 +106,20 @@ def write_report_html(out: Path, models: SceneModels, figures: bool = True) -> P
     path = out / "report.html"
     atomic_write_text(path, render_report_html(out, summary, manifest, models, figures))
     return path
+
+
+def prepare_report_html(out: Path, models: SceneModels) -> Callable[[], Path]:
+    """:func:`write_report_html` of ``out`` with its figures in two steps: its tables and
+    replay now, while the figures are still being drawn; the call returned embeds their SVG
+    files and writes the page."""
+    from voabench.reporting.html.report_html import page_parts, page_text
+
+    summary, manifest = read_output(out)
+    title, blocks = page_parts(out, summary, manifest, models)
+
+    def write() -> Path:
+        path = out / "report.html"
+        atomic_write_text(path, page_text(out, title, blocks))
+        return path
+
+    return write

@@ -16,7 +16,7 @@ from typing import Any
 
 import pandas as pd
 
-from voabench.reporting.document import Heading, Html
+from voabench.reporting.document import Block, Heading, Html
 from voabench.reporting.figures import SceneModels
 
 
@@ -39,6 +39,45 @@ def _replay_html(
     )
 
 
+def page_parts(
+    out: Path,
+    summary: pd.DataFrame,
+    manifest: dict[str, Any],
+    models: SceneModels,
+    figures: bool = True,
+    ticks: pd.DataFrame | None = None,
+) -> tuple[str, list[Block]]:
+    """The title and blocks of ``report.html``: the report's (``ticks``: its stored ticks as
+    :func:`~voabench.reporting.markdown.read_ticks` gives them, read here if None), with the
+    replay after the header and the outcome table. Figures are blocks that name their files:
+    they need not be drawn yet."""
+    from voabench.reporting.markdown import read_ticks, report_blocks
+
+    if ticks is None:
+        path = out / "ticks.parquet"
+        ticks = read_ticks(out) if path.is_file() else pd.DataFrame({"run_id": [], "t": []})
+        if "run_id" in ticks.columns:
+            ticks["run_id"] = ticks["run_id"].astype(str)
+    blocks = report_blocks(summary, ticks, manifest, figures)
+    if len(summary):
+        # the replay after the header and the outcome table, before the settings
+        at = next(
+            (i for i, b in enumerate(blocks) if isinstance(b, Heading) and b.text == "Settings"),
+            len(blocks),
+        )
+        blocks.insert(at, Html(_replay_html(out, summary, manifest, models)))
+    return f"voabench report: {manifest['config']['name']}", blocks
+
+
+def page_text(out: Path, title: str, blocks: list[Block]) -> str:
+    """The text of ``report.html`` from :func:`page_parts`; the figures' SVG files under
+    ``out/figures`` are read now."""
+    from voabench.reporting.document import to_html
+    from voabench.reporting.html.page import html_page
+
+    return html_page(title, to_html(blocks, out))
+
+
 def render_report_html(
     out: Path,
     summary: pd.DataFrame,
@@ -48,21 +87,4 @@ def render_report_html(
 ) -> str:
     """The text of ``report.html`` (``figures``: with the figures under ``out/figures``, already
     drawn; without, the tables and the replay)."""
-    from voabench.reporting.document import to_html
-    from voabench.reporting.html.page import html_page
-    from voabench.reporting.markdown import read_ticks, report_blocks
-
-    path = out / "ticks.parquet"
-    ticks = read_ticks(out) if path.is_file() else pd.DataFrame({"run_id": [], "t": []})
-    if "run_id" in ticks.columns:
-        ticks["run_id"] = ticks["run_id"].astype(str)
-    blocks = report_blocks(summary, ticks, manifest, figures)
-    if len(summary):
-        # the replay after the header and the outcome table, before the settings
-        at = next(
-            (i for i, b in enumerate(blocks) if isinstance(b, Heading) and b.text == "Settings"),
-            len(blocks),
-        )
-        blocks.insert(at, Html(_replay_html(out, summary, manifest, models)))
-    title = f"voabench report: {manifest['config']['name']}"
-    return html_page(title, to_html(blocks, out))
+    return page_text(out, *page_parts(out, summary, manifest, models, figures))
