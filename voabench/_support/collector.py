@@ -4,8 +4,8 @@ Imports, the config and the kernels' warm-up allocate objects that live until th
 ends; the collections their allocations trigger find nothing to free, and took about a tenth
 of a command's start-up (full collections over a heap that only grows). :func:`paused` turns
 the collector off for such a block and then moves what exists to the permanent generation
-(:func:`gc.freeze`), so that later collections do not walk it either (and processes forked
-later do not copy its pages by touching it); the runs and everything after them collect as
+(:func:`gc.freeze`), so that later collections do not walk it either (nor, in the processes
+forked later, copy its pages by walking it); the runs and everything after them collect as
 usual.
 """
 
