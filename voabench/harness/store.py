@@ -59,6 +59,8 @@ _ARROW_TYPES = {"str": pa.string(), "int": pa.int64(), "float": pa.float64(), "b
 SUMMARY_SCHEMA = pa.schema(
     [pa.field(f.name, _ARROW_TYPES[str(f.type)]) for f in fields(RunSummary)]
 )
+#: the stored type of each summary column by name (the index too): a part is written per chunk
+_PART_TYPES = {**{f.name: f.type for f in SUMMARY_SCHEMA}, INDEX_COLUMN: pa.int64()}
 
 
 @dataclass(frozen=True)
@@ -120,15 +122,12 @@ def _atomic_table(table: pa.Table, path: Path) -> None:
 
 def _summary_table(df: pd.DataFrame) -> pa.Table:
     table = pa.Table.from_pandas(df, preserve_index=False)
-    typed = []
-    for name in table.column_names:
-        col = table.column(name)
-        if name in SUMMARY_SCHEMA.names:
-            col = col.cast(SUMMARY_SCHEMA.field(name).type)
-        elif name == INDEX_COLUMN:
-            col = col.cast(pa.int64())
-        typed.append(col)
-    return pa.Table.from_arrays(typed, names=table.column_names)
+    names = table.column_names
+    typed = [
+        col.cast(_PART_TYPES[name]) if name in _PART_TYPES else col
+        for name, col in zip(names, table.columns, strict=True)
+    ]
+    return pa.Table.from_arrays(typed, names=names)
 
 
 def write_chunk(out: Path, result: ChunkResult) -> Path:
