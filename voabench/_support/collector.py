@@ -3,10 +3,12 @@
 Imports, the config and the kernels' warm-up allocate objects that live until the command
 ends; the collections their allocations trigger find nothing to free, and took about a tenth
 of a command's start-up (full collections over a heap that only grows). :func:`paused` turns
-the collector off for such a block and then moves what exists to the permanent generation
-(:func:`gc.freeze`), so that later collections do not walk it either (nor, in the processes
-forked later, copy its pages by walking it); the runs and everything after them collect as
-usual.
+the collector off for such a block. In the ``voabench`` program (:func:`for_command`), it then
+moves what exists to the permanent generation (:func:`gc.freeze`), so that later collections do
+not walk it either (nor, in the processes forked later, copy its pages by walking it): the
+process ends with the command. A program that calls voabench's functions keeps its collector
+as it was, only paused for those blocks: a freeze there would keep for good any cycle that was
+garbage at that moment. The runs and everything after them collect as usual.
 """
 
 from __future__ import annotations
@@ -15,17 +17,27 @@ import contextlib
 import gc
 from collections.abc import Iterator
 
+_freeze = False
+
+
+def for_command() -> None:
+    """This process is the ``voabench`` program: it ends when its command does, so what its
+    start-up made may be frozen after each :func:`paused` block."""
+    global _freeze
+    _freeze = True
+
 
 @contextlib.contextmanager
 def paused() -> Iterator[None]:
-    """The block without automatic garbage collection; after it, what exists is frozen
-    (:func:`gc.freeze`) and the collector is back as it was (a block inside another stays
-    paused)."""
+    """The block without automatic garbage collection; after it (in the ``voabench`` program,
+    :func:`for_command`) what exists is frozen, and the collector is back as it was (a block
+    inside another stays paused)."""
     enabled = gc.isenabled()
     gc.disable()
     try:
         yield
     finally:
-        gc.freeze()
+        if _freeze:
+            gc.freeze()
         if enabled:
             gc.enable()

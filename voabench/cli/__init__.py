@@ -63,9 +63,13 @@ def console() -> None:
     teardown. Freeing every module of a run (numba's and LLVM's among them) took over half a
     second after the last file was written; the exit handlers still run and the standard
     streams are flushed, and every file the command writes is closed before :func:`main`
-    returns."""
+    returns. What the command's start-up made is frozen out of the garbage collector's walks
+    (:func:`voabench._support.collector.for_command`)."""
     import atexit
 
+    from voabench._support import collector
+
+    collector.for_command()
     code = main()
     atexit._run_exitfuncs()
     for stream in (sys.stdout, sys.stderr):

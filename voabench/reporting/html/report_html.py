@@ -45,19 +45,16 @@ def page_parts(
     manifest: dict[str, Any],
     models: SceneModels,
     figures: bool = True,
-    ticks: pd.DataFrame | None = None,
 ) -> tuple[str, list[Block]]:
-    """The title and blocks of ``report.html``: the report's (``ticks``: its stored ticks as
-    :func:`~voabench.reporting.markdown.read_ticks` gives them, read here if None), with the
-    replay after the header and the outcome table. Figures are blocks that name their files:
-    they need not be drawn yet."""
+    """The title and blocks of ``report.html``: the report's, with the replay after the header
+    and the outcome table. Figures are blocks that name their files: they need not be drawn
+    yet."""
     from voabench.reporting.markdown import read_ticks, report_blocks
 
-    if ticks is None:
-        path = out / "ticks.parquet"
-        ticks = read_ticks(out) if path.is_file() else pd.DataFrame({"run_id": [], "t": []})
-        if "run_id" in ticks.columns:
-            ticks["run_id"] = ticks["run_id"].astype(str)
+    path = out / "ticks.parquet"
+    ticks = read_ticks(out) if path.is_file() else pd.DataFrame({"run_id": [], "t": []})
+    if "run_id" in ticks.columns:
+        ticks["run_id"] = ticks["run_id"].astype(str)
     blocks = report_blocks(summary, ticks, manifest, figures)
     if len(summary):
         # the replay after the header and the outcome table, before the settings
