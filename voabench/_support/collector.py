@@ -31,7 +31,14 @@ def for_command() -> None:
 def paused() -> Iterator[None]:
     """The block without automatic garbage collection; after it (in the ``voabench`` program,
     :func:`for_command`) what exists is frozen, and the collector is back as it was (a block
-    inside another stays paused)."""
+    inside another stays paused). With numba's cache empty the block runs as usual: the first
+    run compiles the kernels (at import too), and numba's compiler makes garbage cycles by the
+    million (with the collector off, ``run quick``'s first run took 0.9 GB instead of 0.6)."""
+    from voabench._support import numba_cache
+
+    if numba_cache.is_empty():
+        yield
+        return
     enabled = gc.isenabled()
     gc.disable()
     try:

@@ -20,7 +20,7 @@ from typing import Any, TextIO
 from numba.core import event
 from tqdm import tqdm
 
-from voabench._support import numba_cache
+from voabench._support import collector, numba_cache
 from voabench.config import Experiment
 from voabench.harness.execute import is_warm, warm_up
 from voabench.harness.plan import RunSpec, iter_jobs
@@ -113,7 +113,10 @@ def compile_kernels(
         if warm_here:
             note = _CompileNote(stream)
             listening = event.install_listener("numba:compile", note)
-            with listening if show else contextlib.nullcontext():
+            # loading cached kernels makes what lives on (numba's registries, mostly): no
+            # collection (a compile from an empty cache, below, makes garbage cycles: with the
+            # collector off it took half as much memory again)
+            with collector.paused(), listening if show else contextlib.nullcontext():
                 warm_first_runs(experiment)
             if note.since is not None:
                 took = time.perf_counter() - note.since

@@ -15,7 +15,6 @@ from pathlib import Path
 
 import pandas as pd
 
-from voabench._support import collector
 from voabench.config import Experiment
 from voabench.harness import plan, run_experiment
 from voabench.harness.compile import compile_kernels
@@ -201,8 +200,7 @@ def run_and_report(
             keep_pools(),  # a study's worst runs are rerun on its workers
         ):
             here = executor == "local" and (jobs <= 1 or forks())  # the runs use this warm-up
-            with collector.paused():  # the kernels' warm-up: numba's own imports, mostly
-                compile_kernels(experiment, show=compile_note, bar=progress, warm_here=here)
+            compile_kernels(experiment, show=compile_note, bar=progress, warm_here=here)
             written = run_experiment(
                 experiment,
                 work,

@@ -8,6 +8,7 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 from repo_paths import REPO_ROOT
@@ -18,6 +19,10 @@ from voabench._support import collector
 
 if sys.argv[1] == "command":
     collector.for_command()
+if sys.argv[2] == "empty":  # no kernel beside the sources either: a first run
+    from voabench._support import numba_cache
+
+    numba_cache.is_empty = lambda *args, **kwargs: True
 seen = {}
 before = gc.get_freeze_count()
 with collector.paused():
@@ -39,23 +44,35 @@ print(json.dumps(seen))
 """
 
 
-def _probe(kind: str) -> dict:
-    env = {**os.environ, "PYTHONPATH": str(REPO_ROOT)}
-    done = subprocess.run(
-        [sys.executable, "-c", PROBE, kind], capture_output=True, text=True, env=env, timeout=120
-    )
+def _probe(kind: str, cache: Path, empty: bool = False) -> dict:
+    env = {**os.environ, "PYTHONPATH": str(REPO_ROOT), "NUMBA_CACHE_DIR": str(cache)}
+    argv = [sys.executable, "-c", PROBE, kind, "empty" if empty else "filled"]
+    done = subprocess.run(argv, capture_output=True, text=True, env=env, timeout=120)
     assert done.returncode == 0, done.stderr
     return json.loads(done.stdout)
 
 
+@pytest.fixture
+def filled(tmp_path: Path) -> Path:
+    """A numba cache dir that holds a kernel of the package (what a run after the first sees)."""
+    (tmp_path / "voabench").mkdir()
+    (tmp_path / "voabench" / "kernel.nbi").write_bytes(b"")
+    return tmp_path
+
+
 @pytest.mark.parametrize("kind", ["command", "library"])
-def test_the_collector_is_off_in_the_block_and_back_after_it(kind: str) -> None:
-    seen = _probe(kind)
+def test_the_collector_is_off_in_the_block_and_back_after_it(kind: str, filled: Path) -> None:
+    seen = _probe(kind, filled)
     assert seen["inside"] is False and seen["after_inner"] is False  # nested: still paused
     assert seen["after"] is True  # back on once the outer block ends
     assert seen["kept_off"] is False  # a collector off before stays off, even on an error
 
 
-def test_what_the_block_made_is_frozen_in_the_program_only() -> None:
-    assert _probe("command")["frozen"] >= 1000  # the block's 1,000 lists (and what existed)
-    assert _probe("library")["frozen"] == 0  # a caller's cycles are never kept for good
+def test_what_the_block_made_is_frozen_in_the_program_only(filled: Path) -> None:
+    assert _probe("command", filled)["frozen"] >= 1000  # the block's lists (and what existed)
+    assert _probe("library", filled)["frozen"] == 0  # a caller's cycles are never kept for good
+
+
+def test_with_an_empty_cache_the_block_collects_as_usual(tmp_path: Path) -> None:
+    seen = _probe("command", tmp_path, empty=True)  # the first run compiles: its garbage goes
+    assert seen["inside"] is True and seen["frozen"] == 0
