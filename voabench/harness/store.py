@@ -54,6 +54,26 @@ _PART = re.compile(r"part-(\d+)-(\d+)\.parquet")
 #: or a crash can leave one, so every command that writes into DIR removes them first
 TEMPORARY = re.compile(r"\.[^/]+\.(?:csv|parquet|json|md|html|png|py)\.tmp-\d+")
 
+
+def write_options(schema: pa.Schema) -> dict[str, object]:
+    """How every table here is written (``pq.write_table`` / ``pq.ParquetWriter`` keywords):
+    zstd; a dictionary for the text columns only (run ids, statuses: few distinct values),
+    not for the numbers, whose trajectories hardly repeat a value (Arrow would build a
+    dictionary for each before falling back to plain pages: time spent, nothing saved); the
+    floats ``BYTE_STREAM_SPLIT`` (their bytes grouped by position, which zstd compresses: a
+    stored run's ticks about a third smaller and written about three times faster than with
+    Arrow's defaults; lossless, and read by every reader of Parquet format 2.8 or later)."""
+    text = [
+        f.name
+        for f in schema
+        if pa.types.is_string(f.type)
+        or pa.types.is_large_string(f.type)
+        or pa.types.is_dictionary(f.type)
+    ]
+    floats = {f.name: "BYTE_STREAM_SPLIT" for f in schema if pa.types.is_floating(f.type)}
+    return {"compression": "zstd", "use_dictionary": text, "column_encoding": floats or None}
+
+
 _ARROW_TYPES = {"str": pa.string(), "int": pa.int64(), "float": pa.float64(), "bool": pa.bool_()}
 #: Arrow schema of the summary columns (from :class:`RunSummary`'s field types)
 SUMMARY_SCHEMA = pa.schema(
@@ -116,7 +136,7 @@ def summary_frame(rows: Sequence[dict[str, object]]) -> pd.DataFrame:
 
 def _atomic_table(table: pa.Table, path: Path) -> None:
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    pq.write_table(table, tmp, compression="zstd")
+    pq.write_table(table, tmp, **write_options(table.schema))
     os.replace(tmp, path)
 
 
@@ -244,7 +264,7 @@ def compact(out: Path, n_runs: int, ticks: bool = True) -> list[str]:
     csv = n_runs <= CSV_ROW_LIMIT
     tmp = out / f".{SUMMARY_PARQUET}.tmp-{os.getpid()}"
     tmp_csv = out / f".{SUMMARY_FILE}.tmp-{os.getpid()}"
-    with pq.ParquetWriter(tmp, out_schema, compression="zstd") as writer:
+    with pq.ParquetWriter(tmp, out_schema, **write_options(out_schema)) as writer:
         header = True
         for batch in _batches(metas, COMPACT_BATCH_ROWS):
             tables = [_conform(pq.read_table(p).drop_columns(drop), out_schema) for p in batch]
@@ -305,7 +325,7 @@ def _compact_ticks(out: Path, paths: Sequence[Path]) -> None:
     schema = _schema(present)
     if "status" in schema.names:
         schema = schema.set(schema.get_field_index("status"), pa.field("status", status_type))
-    with pq.ParquetWriter(tmp, schema, compression="zstd") as writer:
+    with pq.ParquetWriter(tmp, schema, **write_options(schema)) as writer:
         for p in present:
             table = pq.read_table(p)
             if "status" in table.column_names:

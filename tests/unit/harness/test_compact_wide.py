@@ -97,3 +97,34 @@ def test_a_part_already_in_the_tables_schema_is_not_conformed_column_by_column(
     compact(tmp_path, 3, ticks=True)
     # 3 summary parts, 3 tick parts: every one already in the compacted table's schema
     assert untouched == [True] * 6
+
+
+def _encodings(path: Path) -> dict[str, set[str]]:
+    meta = pq.read_metadata(path)
+    found: dict[str, set[str]] = {}
+    for g in range(meta.num_row_groups):
+        for c in range(meta.num_columns):
+            column = meta.row_group(g).column(c)
+            found.setdefault(column.path_in_schema, set()).update(column.encodings)
+    return found
+
+
+def test_parts_and_tables_store_floats_byte_split_and_only_text_in_dictionaries(
+    tmp_path: Path,
+) -> None:
+    labels = _labels(8)
+    ticks = _part(tmp_path, 0, labels, 500, seed=4)
+    part = next((tmp_path / "runs").glob("ticks-*.parquet"))
+    written = [_encodings(part)]  # a worker's part, then the compacted table
+    compact(tmp_path, 1, ticks=True)
+    written.append(_encodings(tmp_path / "ticks.parquet"))
+    for enc in written:
+        for name in ("t", "pos_err_m", *(f"d_{x}" for x in labels)):
+            assert "BYTE_STREAM_SPLIT" in enc[name] and "RLE_DICTIONARY" not in enc[name], name
+        assert "RLE_DICTIONARY" in enc["run_id"] and "RLE_DICTIONARY" in enc["status"]
+        assert "RLE_DICTIONARY" not in enc["tick"]
+    got = pd.read_parquet(tmp_path / "ticks.parquet")
+    for name in ("t", "pos_err_m", *(f"d_{x}" for x in labels)):  # bit for bit
+        np.testing.assert_array_equal(got[name].to_numpy(), ticks[name].to_numpy())
+    summary = _encodings(tmp_path / "summary.parquet")
+    assert "RLE_DICTIONARY" in summary["run_id"]
