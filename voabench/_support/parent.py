@@ -6,9 +6,17 @@ import contextlib
 import os
 import signal
 import sys
+import threading
 
 #: ``prctl`` option: the signal the calling process gets when its parent ends (Linux)
 PR_SET_PDEATHSIG = 1
+
+
+def can_fork() -> bool:
+    """Whether this process may fork a helper or a worker (which then has its modules,
+    plugins and kernels without loading them again): on Linux, with no other Python thread (a
+    fork copies only the calling thread, and a lock another one held would stay locked)."""
+    return sys.platform.startswith("linux") and threading.active_count() == 1
 
 
 def die_with_parent(parent: int) -> None:

@@ -109,7 +109,6 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         check_scheduler(args.scheduler)
     with collector.paused():  # start-up: imports and the config
         from voabench.config import load_experiment
-        from voabench.workflows.pipeline import run_and_report
 
         experiment = load_experiment(args.config, changes)
     default = Path("results") / experiment.name
@@ -121,23 +120,31 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         n_s = len(experiment.scenarios)
         n = f"{len(only)} of {experiment.n_runs}" if only else str(experiment.n_runs)
         print(f"{experiment.name}: {n} run(s) over {n_s} scenario(s) -> {out}")
-    # a refused output directory (OutputRefused) is an error of the family: exit 2, one line
-    summary = run_and_report(
-        experiment,
-        out,
-        jobs=args.jobs,
-        resume=args.resume,
-        progress=show,
-        command=["voabench", *argv],
-        executor=args.executor,
-        scheduler=args.scheduler,
-        chunk=args.chunk,
-        force=args.force,
-        only=only,
-        figures=not args.no_figures,
-        compile_note=not args.quiet,
-        **({} if args.worker_timeout is None else {"worker_timeout": args.worker_timeout}),
-    )
+    from voabench.workflows.report_host import host_settings, report_host
+
+    # the report host forked before the runs' own imports, which it does beside them
+    sampled = experiment.sample is not None and not only
+    settings = host_settings(sampled, not args.no_figures, args.jobs, args.executor)
+    with report_host(_write_outputs, *settings, imports=["voabench.workflows.pipeline"]):
+        with collector.paused():
+            from voabench.workflows.pipeline import run_and_report
+        # a refused output directory (OutputRefused) is an error of the family: exit 2, one line
+        summary = run_and_report(
+            experiment,
+            out,
+            jobs=args.jobs,
+            resume=args.resume,
+            progress=show,
+            command=["voabench", *argv],
+            executor=args.executor,
+            scheduler=args.scheduler,
+            chunk=args.chunk,
+            force=args.force,
+            only=only,
+            figures=not args.no_figures,
+            compile_note=not args.quiet,
+            **({} if args.worker_timeout is None else {"worker_timeout": args.worker_timeout}),
+        )
     failed = summary[summary["outcome"] == "failed"]
     if len(summary) and len(failed) == len(summary):
         first = failed.iloc[0]
@@ -159,6 +166,14 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
                 print(f"  {scheme}/{solver}: {len(df)} runs, success {100 * rate:.1f} %")
         print(f"wrote {out}: {outputs_line(out)}")
     return EXIT_OK
+
+
+def _write_outputs(out: Path, figures: bool, page: bool | None, study: Any) -> Any:
+    """The report host's write (:func:`voabench.workflows.pipeline.write_outputs`), imported
+    where it is called: the host is forked before the pipeline is imported."""
+    from voabench.workflows.pipeline import write_outputs
+
+    return write_outputs(out, figures, page, study)
 
 
 def outputs_line(out: Path) -> str:

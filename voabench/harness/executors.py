@@ -36,6 +36,7 @@ from itertools import islice
 from multiprocessing.managers import SyncManager
 from typing import Any, Protocol
 
+from voabench._support.parent import can_fork
 from voabench.config.plugins import Plugins, PluginUnavailable, load_in_worker, received, shipped
 from voabench.errors import ClusterLost, describe
 from voabench.harness.execute import (
@@ -221,10 +222,9 @@ def _wind_down(
     _stop(executor, [p for p in processes if p.is_alive()])
 
 
-def forks() -> bool:
-    """Whether a local pool forks its workers (with this process's modules, plugins and
-    kernels; a spawned one spends 1.5 s loading them): on Linux, with no other thread."""
-    return sys.platform.startswith("linux") and threading.active_count() == 1
+#: whether a local pool forks its workers, which then have this process's modules, plugins and
+#: kernels (a spawned one spends 1.5 s loading them)
+forks = can_fork
 
 
 class _Pool:

@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import multiprocessing
 import os
-import sys
-import threading
 import warnings
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor
@@ -22,6 +20,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
+
+from voabench._support.parent import can_fork
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -314,12 +314,6 @@ def _ignore_signals(parent: int) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     die_with_parent(parent)
-
-
-def can_fork() -> bool:
-    """Whether drawing may fork: on Linux, from a process with no other Python thread (a
-    fork copies only the calling thread, and a lock another one held would stay locked)."""
-    return sys.platform.startswith("linux") and threading.active_count() == 1
 
 
 class Drawing:

@@ -8,7 +8,6 @@ report``.
 
 from __future__ import annotations
 
-import os
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -43,7 +42,7 @@ from voabench.reporting.study import (
     write_study_outputs,
 )
 from voabench.results.stats import WORST_COLUMNS, worst_cases
-from voabench.workflows.report_host import report_host
+from voabench.workflows.report_host import host_settings, report_host
 
 #: how figures rebuild a scenario's robot and path: exactly as the runs built them
 SCENE_MODELS = SceneModels(robot=build_robot, path=build_path)
@@ -193,10 +192,9 @@ def run_and_report(
         work = work_dir(out, resume, force)
         previous = manifest_outputs(out) if work == out else None
         # the report step made ready beside the warm-up and the runs (a study's statistics too)
-        is_sampled = experiment.sample is not None
-        busy = executor == "local" and jobs >= (os.cpu_count() or 1)  # every core running
+        settings = host_settings(experiment.sample is not None, figures, jobs, executor)
         with (
-            report_host(write_outputs, figures or is_sampled, is_sampled, busy) as host,
+            report_host(write_outputs, *settings) as host,
             keep_pools(),  # a study's worst runs are rerun on its workers
         ):
             here = executor == "local" and (jobs <= 1 or forks())  # the runs use this warm-up

@@ -8,11 +8,14 @@ output directory; it writes the reports and figures (drawing them in processes i
 which inherit what it loaded) and answers with what it wrote.
 
 The host is a fork of the command taken before any run (so it has the command's plugins and
-modules, and no thread). It ignores Ctrl-C and SIGTERM, which the command handles; it ends when
-the command closes it or when the command is gone (its end of the pipe closes). Where fork is
-not available or not safe (see :func:`voabench.reporting.drawing.can_fork`), or the host fails
-for any reason, the command writes the outputs itself, as it would without a host: the files
-written are the same either way.
+modules, and no thread). ``voabench run`` forks it as soon as the config is loaded, before it
+imports the runs' own modules (pandas, numba, the harness): the host imports them too, on the
+core the command's imports and warm-up leave free, instead of waiting for the runs to end
+with the rest of its preparation. It ignores Ctrl-C and SIGTERM, which the command handles;
+it ends when the command closes it or when the command is gone (its end of the pipe closes).
+Where fork is not available or not safe (see :func:`voabench._support.parent.can_fork`), or
+the host fails for any reason, the command writes the outputs itself, as it would without a
+host: the files written are the same either way.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ import contextlib
 import multiprocessing
 import os
 import warnings
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
@@ -37,10 +40,12 @@ CLOSE_TIMEOUT_S = 5.0
 _current: ReportHost | None = None
 
 
-def _prepare(study: bool) -> None:
-    """Import the reporting stack (with scipy.stats for a ``study``'s statistics) and draw a
-    small figure with text (font lookup and glyph caches), so that the figures drawn later,
-    and the processes forked to draw them, start warm."""
+def _prepare(study: bool, imports: Sequence[str] = ()) -> None:
+    """Import the reporting stack (with scipy.stats for a ``study``'s statistics, and the
+    modules named in ``imports``: the write's own, where the host was forked before it was
+    imported) and draw a small figure with text (font lookup and glyph caches), so that the
+    figures drawn later, and the processes forked to draw them, start warm."""
+    import importlib
     import io
 
     from matplotlib.figure import Figure
@@ -50,6 +55,9 @@ def _prepare(study: bool) -> None:
 
     import voabench.reporting.html.report_html  # noqa: F401
     import voabench.reporting.study  # noqa: F401
+
+    for name in imports:
+        importlib.import_module(name)
     from voabench.reporting.drawing import DPI
 
     fig = Figure(figsize=(2.0, 1.5), dpi=DPI)
@@ -94,6 +102,7 @@ def _serve(
     study: bool,
     idle: bool,
     write: Write,
+    imports: Sequence[str] = (),
 ) -> None:
     """The host's life: prepare, then ``write`` the outputs of each directory asked for. The
     command's end of the pipe, inherited, is closed first: the host sees the command go (end
@@ -112,7 +121,7 @@ def _serve(
         collector.paused(),
         contextlib.suppress(Exception),
     ):
-        _prepare(study)
+        _prepare(study, imports)
     from voabench.reporting.study import study_tables
 
     studies: dict[str, Any] = {}
@@ -153,8 +162,10 @@ def _serve(
 class ReportHost:
     """The forked report process of one command (see the module's docstring)."""
 
-    def __init__(self, write: Write, study: bool = False, idle: bool = False) -> None:
-        from voabench.reporting.drawing import can_fork
+    def __init__(
+        self, write: Write, study: bool = False, idle: bool = False, imports: Sequence[str] = ()
+    ) -> None:
+        from voabench._support.parent import can_fork
 
         self._write = write
         self._conn: Connection | None = None
@@ -164,7 +175,7 @@ class ReportHost:
         ours, theirs = multiprocessing.Pipe()
         proc = multiprocessing.get_context("fork").Process(  # not a daemon: it forks
             target=_serve,
-            args=(theirs, ours, os.getpid(), study, idle, write),
+            args=(theirs, ours, os.getpid(), study, idle, write, tuple(imports)),
             name="voabench-report",
         )
         try:
@@ -238,16 +249,32 @@ if hasattr(os, "register_at_fork"):
     os.register_at_fork(after_in_child=_forget_in_child)
 
 
+def host_settings(
+    sampled: bool, figures: bool, jobs: int, executor: str
+) -> tuple[bool, bool, bool]:
+    """``(enabled, study, idle)`` of :func:`report_host` for a command that runs a ``sampled``
+    study or not, draws ``figures`` or not, on ``jobs`` workers of ``executor``: a host where
+    there is something to write beside the runs (figures, or a study's statistics), idle
+    while the runs keep every core of this machine busy."""
+    busy = executor == "local" and jobs >= (os.cpu_count() or 1)
+    return figures or sampled, sampled, busy
+
+
 @contextlib.contextmanager
 def report_host(
-    write: Write, enabled: bool = True, study: bool = False, idle: bool = False
+    write: Write,
+    enabled: bool = True,
+    study: bool = False,
+    idle: bool = False,
+    imports: Sequence[str] = (),
 ) -> Iterator[ReportHost | None]:
     """The command's report host for the ``with`` block, writing with ``write``
     (:func:`voabench.workflows.pipeline.write_outputs`; made ready for a ``study``'s statistics
     too; ``idle``: preparing on idle CPU time only, for runs that keep every core busy; with a
-    core to spare the scheduler would leave an idle-priority host waiting beside them): started
-    here, or the one an enclosing block started (a study's worst runs write
-    through the study's host); None when not ``enabled``."""
+    core to spare the scheduler would leave an idle-priority host waiting beside them; the
+    modules named in ``imports`` imported while it prepares): started here, or the one an
+    enclosing block started (``voabench run``'s, or a study's for its worst runs); None when
+    not ``enabled``."""
     global _current
     if not enabled:
         yield None
@@ -255,7 +282,7 @@ def report_host(
     if _current is not None:
         yield _current
         return
-    host = ReportHost(write, study, idle)
+    host = ReportHost(write, study, idle, imports)
     _current = host
     try:
         yield host
